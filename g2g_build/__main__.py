@@ -1,0 +1,3 @@
+from g2g_build.cli import main
+
+main()

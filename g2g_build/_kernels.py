@@ -1,0 +1,412 @@
+"""Numba kernels over a padded flat grid (one blocked border cell, floors stacked).
+
+Strategy: directions are numbered 0..7 counter-clockwise from east; ``offs[d]`` is the flat
+offset of direction ``d``. Bit 8 of a turn mask means "fresh" (at the source, or just off a
+portal): the next move may go any way without counting a turn.
+Lengths are exact sums of 1 and sqrt(2) in float64; two lengths are equal within EPS.
+"""
+
+import numba
+import numpy as np
+
+SQRT2 = np.sqrt(2.0)
+EPS = 1e-9
+FRESH = 256
+
+
+@numba.njit(cache=True, inline="always")
+def _move_ok(free, offs, u, d, corner_cut):
+    """May one step from u in direction d be taken (target free, no wall corner cut)?"""
+    if free[u + offs[d]] & 1 == 0:
+        return False
+    if d & 1 and not corner_cut:
+        return free[u + offs[d - 1]] & 1 != 0 and free[u + offs[(d + 1) & 7]] & 1 != 0
+    return True
+
+
+@numba.njit(cache=True)
+def _settle_turns(st, offs, u, dist, m, mask, rptr, rsrc, rcost, corner_cut):
+    """Fewest turns to reach u along tight (optimal) edges; store m[u] and its arrival mask.
+    ``st``: bit 0 walkable, bit 1 settled."""
+    best = 1 << 30
+    bits = 0
+    for d in range(8):
+        p = u - offs[d]
+        if st[p] & 2 == 0 or not _move_ok(st, offs, p, d, corner_cut):
+            continue
+        step = SQRT2 if d & 1 else 1.0
+        if abs(dist[p] + step - dist[u]) > EPS:
+            continue
+        t = m[p] if (mask[p] & ((1 << d) | FRESH)) else m[p] + 1
+        if t < best:
+            best = t
+            bits = 1 << d
+        elif t == best:
+            bits |= 1 << d
+    for e in range(rptr[u], rptr[u + 1]):
+        p = rsrc[e]
+        if st[p] & 2 == 0 or abs(dist[p] + rcost[e] - dist[u]) > EPS:
+            continue
+        if m[p] < best:
+            best = m[p]
+            bits = FRESH
+        elif m[p] == best:
+            bits |= FRESH
+    m[u] = best
+    mask[u] = bits
+
+
+@numba.njit(cache=True)
+def _backtrack(offs, source, target, dist, m, mask, rptr, rsrc, rcost):
+    """Corner nodes of a fewest-turn optimal path, source first."""
+    out = np.empty(16, np.int64)
+    n_out = 0
+    out[0] = target
+    n_out = 1
+    u = target
+    a = -1
+    for d in range(9):                       # arrival direction at the target
+        if mask[u] & (1 << d):
+            a = d
+            break
+    while u != source:
+        if a == 8:                           # arrived through a portal: find its other end
+            p = -1
+            for e in range(rptr[u], rptr[u + 1]):
+                q = rsrc[e]
+                if m[q] == m[u] and abs(dist[q] + rcost[e] - dist[u]) <= EPS:
+                    p = q
+                    break
+            turned = True
+        else:
+            p = u - offs[a]
+            turned = False
+        nxt = a
+        if not (a < 8 and mask[p] & (1 << a)):
+            if mask[p] & FRESH:
+                nxt = 8
+            else:
+                for d in range(8):
+                    if mask[p] & (1 << d):
+                        nxt = d
+                        break
+        if nxt != a:
+            turned = True
+        if (turned or a == 8) and out[n_out - 1] != p:
+            if n_out + 2 > out.size:
+                grown = np.empty(out.size * 2, np.int64)
+                grown[:n_out] = out[:n_out]
+                out = grown
+            if a == 8 and out[n_out - 1] != u:
+                out[n_out] = u
+                n_out += 1
+            out[n_out] = p
+            n_out += 1
+        u = p
+        a = nxt
+    if out[n_out - 1] != source:
+        if n_out + 1 > out.size:
+            grown = np.empty(out.size + 1, np.int64)
+            grown[:n_out] = out[:n_out]
+            out = grown
+        out[n_out] = source
+        n_out += 1
+    return out[:n_out][::-1].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def _relax_portals(u, du, st, dist, pptr, pdst, pcost, bucket, count, nb, b, k):
+    """Relax u's portal edges (rare, so kept out of the hot loop); returns (bucket, pushes)."""
+    pushed = 0
+    for e in range(pptr[u], pptr[u + 1]):
+        v = pdst[e]
+        nd = du + pcost[e]
+        dv = dist[v]
+        if st[v] & 3 == 1 and nd < dv - EPS:
+            dist[v] = nd
+            if dv < np.inf and int(dv) == int(nd):
+                continue
+            vb = int(nd) - k + b
+            if vb >= nb:
+                vb -= nb
+            c = count[vb]
+            if c == bucket.shape[1]:
+                grown = np.empty((nb, c * 2), np.int64)
+                grown[:, :c] = bucket
+                bucket = grown
+            bucket[vb, c] = v
+            count[vb] = c + 1
+            pushed += 1
+    return bucket, pushed
+
+
+def _make_sssp(WITH_PATHS):
+    """Compile one kernel with the turn bookkeeping and path output, one without (lengths
+    only, as fast as a plain Dial's Dijkstra): the flag is a constant in each closure."""
+
+    @numba.njit(cache=True, nogil=True)
+    def sssp(free, offs, pptr, pdst, pcost, rptr, rsrc, rcost, source, targets, corner_cut):
+        """Single-source routes to ``targets`` by a bucket-queue Dijkstra with turn tie-break.
+
+        Every edge costs at least 1, so all nodes in the bucket [k, k+1) are final when it is
+        reached (Dial's algorithm with unit-wide buckets); a ring of ceil(max cost) + 2 buckets
+        suffices. Stops once every target is settled. ``free`` packs per node: bit 0 walkable,
+        bit 2 has outgoing portals; the kernel adds bit 1, settled, in its own copy.
+        Returns (dist to each target, turns to each target, path corner nodes, their offsets).
+        """
+        n = free.size
+        st = free.copy()
+        dist = np.full(n, np.inf)
+        if WITH_PATHS:
+            m = np.zeros(n, np.int32)
+            mask = np.zeros(n, np.uint16)
+        else:
+            m = np.zeros(1, np.int32)
+            mask = np.zeros(1, np.uint16)
+        want = np.zeros(n, np.uint8)
+        remaining = 0
+        for t in targets:
+            if want[t] == 0 and free[t]:
+                want[t] = 1
+                remaining += 1
+        maxc = SQRT2
+        for c in pcost:
+            maxc = max(maxc, c)
+        nb = int(maxc) + 2
+        cap = 4096
+        bucket = np.empty((nb, cap), np.int64)
+        count = np.zeros(nb, np.int64)
+        dist[source] = 0.0
+        if WITH_PATHS:
+            mask[source] = FRESH
+        bucket[0, 0] = source
+        count[0] = 1
+        pending = 1
+        k = 0
+        b = 0
+        while pending > 0 and remaining > 0:
+            while count[b] > 0:
+                count[b] -= 1
+                pending -= 1
+                u = bucket[b, count[b]]
+                su = st[u]
+                if su & 2:
+                    continue
+                if WITH_PATHS and u != source:
+                    _settle_turns(st, offs, u, dist, m, mask, rptr, rsrc, rcost, corner_cut)
+                st[u] = su | 2
+                if want[u]:
+                    remaining -= 1
+                    if remaining == 0:
+                        break
+                du = dist[u]
+                for d in range(8):
+                    v = u + offs[d]
+                    if st[v] & 3 != 1:
+                        continue
+                    if d & 1:
+                        if not corner_cut and (st[u + offs[d - 1]] & 1 == 0 or st[u + offs[(d + 1) & 7]] & 1 == 0):
+                            continue
+                        nd = du + SQRT2
+                    else:
+                        nd = du + 1.0
+                    dv = dist[v]
+                    if nd < dv - EPS:
+                        dist[v] = nd
+                        if dv < np.inf and int(dv) == int(nd):
+                            continue           # already queued in this very bucket
+                        vb = int(nd) - k + b
+                        if vb >= nb:
+                            vb -= nb
+                        c = count[vb]
+                        if c == cap:
+                            grown = np.empty((nb, cap * 2), np.int64)
+                            grown[:, :cap] = bucket
+                            bucket = grown
+                            cap *= 2
+                        bucket[vb, c] = v
+                        count[vb] = c + 1
+                        pending += 1
+                if su & 4:
+                    bucket, pushed = _relax_portals(u, du, st, dist, pptr, pdst, pcost, bucket,
+                                                    count, nb, b, k)
+                    pending += pushed
+                    cap = bucket.shape[1]
+            k += 1
+            b = b + 1 if b + 1 < nb else 0
+        nt = targets.size
+        out_d = np.empty(nt)
+        out_t = np.zeros(nt, np.int32)
+        ptr = np.zeros(nt + 1, np.int64)
+        for i in range(nt):
+            t = targets[i]
+            out_d[i] = dist[t] if st[t] & 2 else np.inf
+            if WITH_PATHS:
+                out_t[i] = m[t]
+        if not WITH_PATHS:
+            return out_d, out_t, np.empty(0, np.int64), ptr
+        paths = []
+        total = 0
+        for i in range(nt):
+            if st[targets[i]] & 2:
+                p = _backtrack(offs, source, targets[i], dist, m, mask, rptr, rsrc, rcost)
+            else:
+                p = np.empty(0, np.int64)
+            paths.append(p)
+            total += p.size
+            ptr[i + 1] = total
+        flat = np.empty(total, np.int64)
+        for i in range(nt):
+            flat[ptr[i]:ptr[i + 1]] = paths[i]
+        return out_d, out_t, flat, ptr
+
+    return sssp
+
+
+sssp_routes = _make_sssp(True)
+sssp_lengths = _make_sssp(False)
+
+
+@numba.njit(cache=True, nogil=True)
+def astar(free, offs, width, source, goal, corner_cut):
+    """A* with the octile heuristic on one padded grid; ties on f go to the larger h, so
+    every tight predecessor of a node is settled before it and turn counts stay exact.
+    Returns (length, corner nodes, nodes settled)."""
+    n = free.size
+    g = np.full(n, np.inf)
+    m = np.zeros(n, np.int32)
+    mask = np.zeros(n, np.uint16)
+    st = free.copy()                   # bit 0 walkable, bit 1 settled
+    empty_ptr = np.zeros(n + 1, np.int64)
+    empty_i = np.empty(0, np.int64)
+    empty_f = np.empty(0)
+    gr, gc = goal // width, goal % width
+    cap = 1024
+    hk = np.empty(cap)       # f
+    hh = np.empty(cap)       # h (tie-break: larger first)
+    hn = np.empty(cap, np.int64)
+    size = 0
+    g[source] = 0.0
+    mask[source] = FRESH
+    dr, dc = abs(source // width - gr), abs(source % width - gc)
+    h0 = max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
+    hk[0], hh[0], hn[0] = h0, h0, source
+    size = 1
+    settled = 0
+    while size > 0:
+        u = hn[0]
+        # pop root
+        size -= 1
+        lk, lh, ln = hk[size], hh[size], hn[size]
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and (hk[c + 1] < hk[c] - EPS or (abs(hk[c + 1] - hk[c]) <= EPS and hh[c + 1] > hh[c])):
+                c += 1
+            if hk[c] < lk - EPS or (abs(hk[c] - lk) <= EPS and hh[c] > lh):
+                hk[i], hh[i], hn[i] = hk[c], hh[c], hn[c]
+                i = c
+            else:
+                break
+        if size > 0:
+            hk[i], hh[i], hn[i] = lk, lh, ln
+        if st[u] & 2:
+            continue
+        if u != source:
+            _settle_turns(st, offs, u, g, m, mask, empty_ptr, empty_i, empty_f, corner_cut)
+        st[u] |= 2
+        settled += 1
+        if u == goal:
+            path = _backtrack(offs, source, goal, g, m, mask, empty_ptr, empty_i, empty_f)
+            return g[goal], path, settled
+        for d in range(8):
+            v = u + offs[d]
+            if st[v] & 2 or not _move_ok(st, offs, u, d, corner_cut):
+                continue
+            nd = g[u] + (SQRT2 if d & 1 else 1.0)
+            if nd < g[v] - EPS:
+                g[v] = nd
+                dr, dc = abs(v // width - gr), abs(v % width - gc)
+                h = max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
+                if size == cap:
+                    cap *= 2
+                    nk = np.empty(cap)
+                    nh = np.empty(cap)
+                    nn = np.empty(cap, np.int64)
+                    nk[:size], nh[:size], nn[:size] = hk[:size], hh[:size], hn[:size]
+                    hk, hh, hn = nk, nh, nn
+                # push and sift up
+                i = size
+                size += 1
+                f = nd + h
+                while i > 0:
+                    par = (i - 1) // 2
+                    if f < hk[par] - EPS or (abs(f - hk[par]) <= EPS and h > hh[par]):
+                        hk[i], hh[i], hn[i] = hk[par], hh[par], hn[par]
+                        i = par
+                    else:
+                        break
+                hk[i], hh[i], hn[i] = f, h, v
+    return np.inf, np.empty(0, np.int64), settled
+
+
+@numba.njit(cache=True)
+def line_of_sight(free, r0, c0, r1, c1):
+    """Does the segment between two cell centres touch only free cells?
+
+    Walks every cell the segment enters (Amanatides-Woo in exact integer arithmetic); where
+    it passes exactly through a cell corner both side cells must be free too, so a sight
+    line never squeezes between two diagonal walls. ``free`` is an (H, W) array.
+    """
+    h, w = free.shape
+    dr, dc = r1 - r0, c1 - c0
+    sr = 1 if dr > 0 else -1
+    sc = 1 if dc > 0 else -1
+    adr, adc = abs(dr), abs(dc)
+    r, c = r0, c0
+    i, j = 0, 0                # row / column boundaries crossed so far
+    for _ in range(adr + adc + 1):
+        if r < 0 or c < 0 or r >= h or c >= w or not free[r, c]:
+            return False
+        if r == r1 and c == c1:
+            return True
+        # next boundary crossing times: row (2i+1)/(2adr), col (2j+1)/(2adc)
+        tr = (2 * i + 1) * adc if adr else 1 << 60
+        tc = (2 * j + 1) * adr if adc else 1 << 60
+        if adr and adc and tr == tc:
+            if not free[r + sr, c] or not free[r, c + sc]:
+                return False
+            r += sr
+            c += sc
+            i += 1
+            j += 1
+        elif tr < tc:
+            r += sr
+            i += 1
+        else:
+            c += sc
+            j += 1
+    return False
+
+
+@numba.njit(cache=True)
+def string_pull(free, cells):
+    """Indices of a subsequence of ``cells`` (a path) whose consecutive members see each
+    other: from each anchor, advance while the next path cell is still in sight."""
+    n = cells.shape[0]
+    keep = np.empty(n, np.int64)
+    keep[0] = 0
+    k = 1
+    a = 0
+    while a < n - 1:
+        best = a + 1
+        for b in range(a + 2, n):
+            if not line_of_sight(free, cells[a, 0], cells[a, 1], cells[b, 0], cells[b, 1]):
+                break
+            best = b
+        keep[k] = best
+        k += 1
+        a = best
+    return keep[:k].copy()

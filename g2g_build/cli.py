@@ -1,0 +1,60 @@
+"""Command line: ``python -m g2g_build build venues/<name>``. Thin: parse, call, report."""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import click
+
+from g2g_build import pipeline
+from g2g_build.errors import G2GError
+
+
+@click.group()
+@click.option("-v", "--verbose", is_flag=True, help="Log each stage.")
+def cli(verbose):
+    """Grid2Guide: floor plans -> offline kiosk wayfinding sites."""
+    logging.basicConfig(level=logging.INFO if verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+
+
+@cli.command()
+@click.argument("venue_dir", type=click.Path(path_type=Path))
+@click.option("--out", type=click.Path(path_type=Path), default=Path("build"), show_default=True)
+@click.option("--render", type=click.Choice(["slm", "template"]), default="slm", show_default=True,
+              help="Phrase instructions with the bundled small language model, or templates only.")
+@click.option("--model", default=None, help="Path of a local chat model (default: bundled SmolLM2).")
+def build(venue_dir, out, render, model):
+    """Build one venue's kiosk site."""
+    report = pipeline.build_venue(venue_dir, out, render=render, model=model)
+    click.echo(summary(report))
+
+
+def summary(r: dict) -> str:
+    ran = [s for s, v in r["stages"].items() if v == "run"]
+    reused = [s for s, v in r["stages"].items() if v == "reused"]
+    ln = r["lines"]
+    unreach = ", ".join(f"{p}: {n}" for p, n in r["unreachable"].items())
+    return (f"{r['venue']}: built in {r['seconds']['total']:.1f} s; ran {', '.join(ran) or 'nothing'}"
+            f"{'; reused ' + ', '.join(reused) if reused else ''}\n"
+            f"  {r['routes_changed']} routes changed; unreachable pairs {unreach}\n"
+            f"  lines: {ln['requested']} requested, {ln['cached']} cached, {ln['rendered']} rendered, "
+            f"{ln['slm_verified']} verified, {ln['fallback']} fell back (model: {r['model']})")
+
+
+def main():
+    try:
+        cli.main(standalone_mode=False)
+    except G2GError as exc:
+        click.echo(f"error: {exc.format_message()}", err=True)
+        sys.exit(exc.exit_code)
+    except click.exceptions.Abort:
+        sys.exit(1)
+    except click.ClickException as exc:
+        exc.show()
+        sys.exit(2)
+    except Exception as exc:   # an internal failure: one line, exit 1
+        click.echo(f"internal error: {type(exc).__name__}: {exc}", err=True)
+        sys.exit(1)

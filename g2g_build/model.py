@@ -1,0 +1,184 @@
+"""Frozen data shared by all stages. Arrays are copied and made read-only."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+PORTAL_KINDS = ("stairs", "escalator", "elevator", "ramp")
+PROFILES = {"default": PORTAL_KINDS, "step_free": ("elevator", "ramp")}
+
+
+def _frozen_array(obj, name, dtype):
+    arr = np.array(getattr(obj, name), dtype=dtype)
+    arr.setflags(write=False)
+    object.__setattr__(obj, name, arr)
+
+
+@dataclass(frozen=True, slots=True)
+class FloorSpec:
+    id: str
+    name: str
+    image: Path | None            # absolute path of the floor image (None for IMDF levels)
+    grid: tuple[int, int]         # rows, cols
+    rule: str = "majority"        # majority | any | fraction
+    threshold: float = 0.5        # blocked when blocked fraction > threshold
+    ink_below: int = 128          # grey level under which a pixel is ink (blocked)
+    crop: tuple[int, int, int, int] | None = None   # x0, y0, x1, y1 in image pixels
+    masks: tuple[tuple[int, int, int, int], ...] = ()  # pixel boxes painted free (labels)
+    ordinal: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class PoiSpec:
+    id: str
+    name: str
+    category: str
+    floor: str
+    cell: tuple[int, int]
+    aliases: tuple[str, ...] = ()
+    kiosk: bool = False
+    snap: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class PortalSpec:
+    id: str
+    kind: str
+    cells: tuple[tuple[str, int, int], ...]   # (floor id, row, col), in order
+    one_way: bool = False                      # only cells[i] -> cells[i+1]
+    cost_m: float = 10.0                       # metres-equivalent per hop
+    name: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class VenueSpec:
+    name: str
+    root: Path                   # the venue folder
+    cell_size_m: float
+    floors: tuple[FloorSpec, ...]
+    pois: tuple[PoiSpec, ...]
+    portals: tuple[PortalSpec, ...]
+    public_url: str = ""
+    walking_speed_mps: float = 1.2
+    step_free_speed_mps: float = 0.9
+    min_segment_m: float = 2.0
+    landmark_radius_m: float = 12.0
+    languages: tuple[str, ...] = ("en", "it")
+    title: str = ""
+    imdf: Path | None = None     # source = "imdf": the GeoJSON / zip it came from
+
+    def floor(self, floor_id: str) -> FloorSpec:
+        return next(f for f in self.floors if f.id == floor_id)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Grid:
+    """One floor as walkable cells."""
+
+    floor: str
+    free: np.ndarray                           # (H, W) bool, True = walkable
+    crop: tuple[int, int, int, int]            # image pixels covered (x0, y0, x1, y1)
+    cell_px: tuple[float, float]               # pixels per cell (x, y)
+
+    def __post_init__(self):
+        _frozen_array(self, "free", bool)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Graph:
+    """Floors stacked into one padded grid plus a portal edge list.
+
+    The stacked grid is ``width`` = max W + 2 columns wide; row 0 is blocked, floor ``k``
+    fills rows ``row0[k] .. row0[k] + H_k - 1`` (its cell (r, c) is node
+    ``(row0[k] + r) * width + c + 1``) and one blocked row separates floors, so every cell
+    has the same eight neighbour offsets and kernels need no bounds checks.
+    """
+
+    floors: tuple[str, ...]
+    shapes: tuple[tuple[int, int], ...]
+    free: np.ndarray           # (n,) uint8 over the stacked padded grid
+    width: int
+    row0: tuple[int, ...]
+    portal_src: np.ndarray     # (P,) int64 node
+    portal_dst: np.ndarray     # (P,) int64 node
+    portal_cost: np.ndarray    # (P,) float64, in cells
+    portal_id: tuple[str, ...]
+
+    def __post_init__(self):
+        _frozen_array(self, "free", np.uint8)
+        _frozen_array(self, "portal_src", np.int64)
+        _frozen_array(self, "portal_dst", np.int64)
+        _frozen_array(self, "portal_cost", np.float64)
+
+    def node(self, floor: str, row: int, col: int) -> int:
+        return (self.row0[self.floors.index(floor)] + row) * self.width + col + 1
+
+    def cell(self, node: int) -> tuple[int, int, int]:
+        """(floor index, row, col) of a node."""
+        r, c = divmod(int(node), self.width)
+        k = max(i for i, r0 in enumerate(self.row0) if r0 <= r)
+        return k, r - self.row0[k], c - 1
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class RouteTable:
+    """All-pairs routes for one profile, paths as corner cells (run-length form)."""
+
+    profile: str
+    dist: np.ndarray            # (N, N) float64, in cells, inf where unreachable
+    offsets: np.ndarray         # (N*N+1,) int64 into corners, pair (i, j) at i*N + j
+    corners: np.ndarray         # (K, 3) int16 floor index, row, col
+    turns: np.ndarray           # (N, N) int32 direction changes of each path
+
+    def __post_init__(self):
+        _frozen_array(self, "dist", np.float64)
+        _frozen_array(self, "offsets", np.int64)
+        _frozen_array(self, "corners", np.int16)
+        _frozen_array(self, "turns", np.int32)
+
+    def path(self, i: int, j: int) -> np.ndarray:
+        n = self.dist.shape[0]
+        return self.corners[self.offsets[i * n + j]: self.offsets[i * n + j + 1]]
+
+
+@dataclass(frozen=True, slots=True)
+class Step:
+    """One instruction: the single source of truth for template and SLM text."""
+
+    kind: str                      # depart | turn | continue | portal | arrive
+    turn: str | None = None        # straight | slight_left | left | sharp_left | uturn | ...
+    heading: str | None = None     # compass word of the walking direction
+    distance_m: int | None = None  # spoken (rounded) metres walked in this step
+    exact_m: float | None = None   # unrounded metres
+    landmark: str | None = None    # POI id
+    from_floor: str | None = None
+    to_floor: str | None = None
+    portal: str | None = None      # portal id
+    portal_kind: str | None = None
+    updown: str | None = None      # up | down | None
+    side: str | None = None        # arrive: left | right | ahead
+    floor: str | None = None       # floor the step happens on
+
+    def as_json(self) -> dict:
+        return {k: getattr(self, k) for k in self.__slots__}
+
+
+@dataclass(frozen=True, slots=True)
+class Route:
+    origin: str
+    target: str
+    profile: str
+    distance_m: float
+    time_s: float
+    legs: tuple[tuple[str, tuple[tuple[int, int], ...]], ...]   # (floor, polyline corners)
+    terse: tuple[str, ...]
+    steps: tuple[Step, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class BuildReport:
+    stages: dict = field(default_factory=dict)
+    seconds: dict = field(default_factory=dict)

@@ -1,0 +1,90 @@
+"""Floor image -> Grid (OpenCV): crop, ink mask, blocked fraction per cell, rule."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from g2g_build.errors import VenueError
+from g2g_build.model import FloorSpec, Grid
+
+
+def blocked_fraction(ink: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """Fraction of ink pixels in each cell's image rectangle.
+
+    Cell (r, c) covers pixels ``floor(c * w / cols) .. ceil((c + 1) * w / cols)`` (likewise
+    rows), so with a non-integer scale a pixel on a cell border counts for both cells: the
+    ``any`` rule then blocks every cell that touches ink.
+
+    Parameters
+    ----------
+    ink : (h, w) bool ndarray
+    rows, cols : int
+
+    Returns
+    -------
+    (rows, cols) float64 ndarray
+
+    Examples
+    --------
+    >>> ink = np.zeros((4, 4), bool); ink[0, 0] = True
+    >>> blocked_fraction(ink, 2, 2)
+    array([[0.25, 0.  ],
+           [0.  , 0.  ]])
+    """
+    h, w = ink.shape
+    integ = cv2.integral(ink.astype(np.uint8), sdepth=cv2.CV_64F)   # (h+1, w+1)
+    x0 = np.floor(np.arange(cols) * w / cols).astype(int)
+    x1 = np.ceil(np.arange(1, cols + 1) * w / cols).astype(int)
+    y0 = np.floor(np.arange(rows) * h / rows).astype(int)
+    y1 = np.ceil(np.arange(1, rows + 1) * h / rows).astype(int)
+    total = (integ[np.ix_(y1, x1)] - integ[np.ix_(y0, x1)]
+             - integ[np.ix_(y1, x0)] + integ[np.ix_(y0, x0)])
+    area = np.outer(y1 - y0, x1 - x0)
+    return total / area
+
+
+def build_grid(image: np.ndarray, floor: FloorSpec) -> Grid:
+    """Turn a greyscale floor image into walkable cells.
+
+    Parameters
+    ----------
+    image : (h, w) uint8 ndarray
+        Dark pixels (``< floor.ink_below``) are walls or other obstacles.
+    floor : FloorSpec
+        ``grid`` (rows, cols), ``rule`` (``majority``: blocked when more than half the cell is
+        ink, as in the paper; ``fraction``: more than ``threshold``; ``any``: any ink pixel,
+        which keeps 1-px walls of line drawings), optional ``crop`` and free ``masks``.
+
+    Returns
+    -------
+    Grid
+
+    Examples
+    --------
+    >>> from g2g_build.model import FloorSpec
+    >>> img = np.full((4, 4), 255, np.uint8); img[:, 1] = 0     # a 1-px wall
+    >>> build_grid(img, FloorSpec("L0", "G", None, (2, 2), rule="any")).free
+    array([[False,  True],
+           [False,  True]])
+    >>> build_grid(img, FloorSpec("L0", "G", None, (2, 2))).free.all()   # majority loses it
+    np.True_
+    """
+    if image.ndim != 2 or image.dtype != np.uint8:
+        raise VenueError(f"{floor.image}: expected a greyscale 8-bit image, got {image.dtype} {image.shape}")
+    h, w = image.shape
+    x0, y0, x1, y1 = floor.crop or (0, 0, w, h)
+    if x1 > w or y1 > h:
+        raise VenueError(f"{floor.image}: floors '{floor.id}'.crop = {[x0, y0, x1, y1]}: "
+                         f"outside the {w} x {h} image")
+    rows, cols = floor.grid
+    if rows > y1 - y0 or cols > x1 - x0:
+        raise VenueError(f"{floor.image}: floors '{floor.id}'.grid = {[rows, cols]}: more cells "
+                         f"than pixels in the {x1 - x0} x {y1 - y0} image area")
+    ink = image[y0:y1, x0:x1] < floor.ink_below
+    for mx0, my0, mx1, my1 in floor.masks:
+        ink[max(my0 - y0, 0):max(my1 - y0, 0), max(mx0 - x0, 0):max(mx1 - x0, 0)] = False
+    frac = blocked_fraction(ink, rows, cols)
+    threshold = {"majority": 0.5, "any": 0.0}.get(floor.rule, floor.threshold)
+    return Grid(floor=floor.id, free=frac <= threshold, crop=(x0, y0, x1, y1),
+                cell_px=((x1 - x0) / cols, (y1 - y0) / rows))

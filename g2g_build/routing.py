@@ -1,0 +1,199 @@
+"""Shortest routes on occupancy grids: 8-connected, cost 1 / sqrt(2), no corner cutting.
+
+Public wrappers over ``_kernels``: they validate and coerce inputs, call a kernel and wrap
+the result. Among optimal paths the one with the fewest direction changes is returned.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from g2g_build import _kernels
+from g2g_build.model import Graph, RouteTable
+
+
+def _threads() -> int:
+    env = os.environ.get("G2G_THREADS")
+    return max(1, int(env)) if env else max(1, min(2, len(os.sched_getaffinity(0))))
+
+
+def _offsets(width: int) -> np.ndarray:
+    return np.array([1, -width + 1, -width, -width - 1, -1, width - 1, width, width + 1], np.int64)
+
+
+def _pad(free) -> np.ndarray:
+    free = np.asarray(free)
+    if free.ndim != 2 or free.shape[0] < 1 or free.shape[1] < 1:
+        raise ValueError(f"free must be a 2-D array, got shape {free.shape}")
+    padded = np.zeros((free.shape[0] + 2, free.shape[1] + 2), np.uint8)
+    padded[1:-1, 1:-1] = free.astype(bool)
+    return padded
+
+
+def _check_cell(free, cell, what):
+    r, c = int(cell[0]), int(cell[1])
+    if not (0 <= r < free.shape[0] and 0 <= c < free.shape[1]):
+        raise ValueError(f"{what} {tuple(cell)} is outside the {free.shape[0]} x {free.shape[1]} grid")
+    return r, c
+
+
+def _csr(n, src, dst, cost):
+    order = np.argsort(src, kind="stable")
+    ptr = np.zeros(n + 1, np.int64)
+    np.add.at(ptr, src + 1, 1)
+    return np.cumsum(ptr), np.ascontiguousarray(dst[order]), np.ascontiguousarray(cost[order])
+
+
+def shortest_path(free, start, goal, *, corner_cutting=False):
+    """One shortest path by A* with the octile heuristic.
+
+    Parameters
+    ----------
+    free : (H, W) bool ndarray
+        True where walkable.
+    start, goal : (row, col)
+    corner_cutting : bool
+        Allow a diagonal step past a blocked orthogonal neighbour (default: no).
+
+    Returns
+    -------
+    length : float
+        In cells (orthogonal step 1, diagonal sqrt(2)); inf when unreachable.
+    cells : (L, 2) int ndarray
+        Every [row, col] from start to goal; empty (0, 2) when unreachable.
+
+    Examples
+    --------
+    >>> free = np.array([[1, 1, 1], [0, 0, 1], [1, 1, 1]], bool)
+    >>> length, cells = shortest_path(free, (0, 0), (2, 0))
+    >>> round(length, 3), cells.tolist()
+    (6.0, [[0, 0], [0, 1], [0, 2], [1, 2], [2, 2], [2, 1], [2, 0]])
+    """
+    padded = _pad(free)
+    (sr, sc), (gr, gc) = _check_cell(free, start, "start"), _check_cell(free, goal, "goal")
+    width = padded.shape[1]
+    if not (padded[sr + 1, sc + 1] and padded[gr + 1, gc + 1]):
+        return np.inf, np.empty((0, 2), np.int64)
+    length, corners, _ = _kernels.astar(padded.ravel(), _offsets(width), width,
+                                        (sr + 1) * width + sc + 1, (gr + 1) * width + gc + 1,
+                                        corner_cutting)
+    if not np.isfinite(length):
+        return np.inf, np.empty((0, 2), np.int64)
+    rc = np.stack(np.divmod(corners, width), axis=1) - 1
+    return float(length), expand_corners(rc)
+
+
+def expand_corners(corners: np.ndarray) -> np.ndarray:
+    """Every cell of a path given by its corner cells (straight 8-way runs between them).
+
+    Examples
+    --------
+    >>> expand_corners(np.array([[0, 0], [0, 2], [2, 4]])).tolist()
+    [[0, 0], [0, 1], [0, 2], [1, 3], [2, 4]]
+    """
+    corners = np.asarray(corners, np.int64)
+    if len(corners) < 2:
+        return corners.reshape(-1, 2).copy()
+    out = [corners[:1]]
+    for a, b in zip(corners[:-1], corners[1:]):
+        n = int(np.abs(b - a).max())
+        steps = np.arange(1, n + 1)[:, None]
+        out.append(a + np.sign(b - a) * steps)
+    return np.concatenate(out)
+
+
+def pairwise_lengths(free, cells, *, corner_cutting=False) -> np.ndarray:
+    """Shortest lengths between all pairs of the given cells on one floor.
+
+    One single-source search per cell (a bucket-queue Dijkstra that stops once it has
+    reached every given cell), run on as many threads as there are free cores.
+
+    Parameters
+    ----------
+    free : (H, W) bool ndarray
+    cells : (N, 2) int array of [row, col]
+    corner_cutting : bool
+
+    Returns
+    -------
+    (N, N) float64 ndarray, inf where unreachable (and for a cell that is blocked).
+
+    Examples
+    --------
+    >>> free = np.ones((3, 3), bool); free[1, 1] = False
+    >>> pairwise_lengths(free, [(0, 0), (2, 2), (1, 1)]).round(3).tolist()
+    [[0.0, 4.0, inf], [4.0, 0.0, inf], [inf, inf, inf]]
+    """
+    padded = _pad(free)
+    cells = np.asarray(cells, np.int64).reshape(-1, 2)
+    for cell in cells:
+        _check_cell(free, cell, "cell")
+    width = padded.shape[1]
+    nodes = (cells[:, 0] + 1) * width + cells[:, 1] + 1
+    flat = padded.ravel()
+    no_ptr = np.zeros(flat.size + 1, np.int64)
+    no_i, no_f = np.empty(0, np.int64), np.empty(0)
+    offs = _offsets(width)
+
+    def one(s):
+        if not flat[s]:
+            return np.full(len(nodes), np.inf)
+        d, _, _, _ = _kernels.sssp_lengths(flat, offs, no_ptr, no_i, no_f, no_ptr, no_i, no_f,
+                                           s, nodes, corner_cutting)
+        return d
+
+    with ThreadPoolExecutor(_threads()) as pool:
+        return np.array(list(pool.map(one, nodes)), np.float64).reshape(len(nodes), len(nodes))
+
+
+def all_pairs(graph: Graph, poi_nodes, profile: str, *, progress=None) -> RouteTable:
+    """Routes between all pairs of POI nodes over stacked floors and portals.
+
+    Parameters
+    ----------
+    graph : Graph
+        From ``graph.build_graph`` for this profile.
+    poi_nodes : (N,) int array of graph nodes
+    profile : str
+        Recorded in the table.
+    progress : callable or None
+        Called with 1 after each source.
+
+    Returns
+    -------
+    RouteTable
+        ``dist`` in cells (inf where unreachable), fewest-turn optimal paths as corner cells.
+    """
+    nodes = np.ascontiguousarray(poi_nodes, np.int64)
+    n = graph.free.size
+    pptr, pdst, pcost = _csr(n, graph.portal_src, graph.portal_dst, graph.portal_cost)
+    rptr, rsrc, rcost = _csr(n, graph.portal_dst, graph.portal_src, graph.portal_cost)
+    offs = _offsets(graph.width)
+    packed = graph.free.copy()            # bit 0 walkable, bit 2 has portals (kernel contract)
+    packed[graph.portal_src] |= 4
+
+    def one(s):
+        out = _kernels.sssp_routes(packed, offs, pptr, pdst, pcost, rptr, rsrc, rcost,
+                                    s, nodes, False)
+        if progress:
+            progress(1)
+        return out
+
+    with ThreadPoolExecutor(_threads()) as pool:
+        results = list(pool.map(one, nodes))
+    count = len(nodes)
+    dist = np.array([r[0] for r in results]).reshape(count, count)
+    turns = np.array([r[1] for r in results], np.int32).reshape(count, count)
+    pieces, offsets = [], [0]
+    for d, t, flat, ptr in results:
+        for i in range(count):
+            seg = flat[ptr[i]:ptr[i + 1]]
+            pieces.append(seg)
+            offsets.append(offsets[-1] + len(seg))
+    allnodes = np.concatenate(pieces) if pieces else np.empty(0, np.int64)
+    corners = np.array([graph.cell(int(v)) for v in allnodes], np.int16).reshape(-1, 3)
+    return RouteTable(profile=profile, dist=dist, offsets=np.array(offsets, np.int64),
+                      corners=corners, turns=turns)

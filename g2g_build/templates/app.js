@@ -1,0 +1,238 @@
+/* Grid2Guide kiosk page: no network, no framework. All venue text goes in as textContent. */
+(function () {
+  "use strict";
+  var V = window.G2G_VENUE;
+  var SVGNS = "http://www.w3.org/2000/svg";
+  var params = new URLSearchParams(location.search);
+  var kiosk = params.get("kiosk");
+  var state = { origin: null, dest: null, profile: params.get("profile") === "step_free" ? "step_free" : "default",
+                lang: V.languages[0], floor: null, route: null };
+  var byId = {};
+  V.pois.forEach(function (p) { byId[p.id] = p; });
+  var floorById = {};
+  V.floors.forEach(function (f) { floorById[f.id] = f; });
+  window.G2G_DATA = window.G2G_DATA || {};
+  var $ = function (id) { return document.getElementById(id); };
+
+  function fold(s) { return s.normalize("NFD").replace(/[\u0300-\u036f]/g, "").toLowerCase(); }
+
+  function loadRoutes(profile, origin) {
+    var key = profile + "/" + origin;
+    if (window.G2G_DATA[key]) return Promise.resolve(window.G2G_DATA[key]);
+    return new Promise(function (resolve, reject) {
+      var s = document.createElement("script");
+      s.src = "data/routes/" + profile + "/" + encodeURIComponent(origin) + ".js";
+      s.onload = function () { window.G2G_DATA[key] ? resolve(window.G2G_DATA[key]) : reject(new Error("no data")); };
+      s.onerror = function () { reject(new Error("cannot load " + s.src)); };
+      document.head.appendChild(s);
+    });
+  }
+
+  function matches(q, exclude) {
+    var f = fold(q.trim());
+    var out = V.pois.filter(function (p) {
+      if (p.id === exclude) return false;
+      if (!f) return true;
+      var hay = [p.name, p.category].concat(p.aliases || []).map(fold);
+      return hay.some(function (h) { return h.indexOf(f) !== -1; });
+    });
+    out.sort(function (a, b) {
+      var sa = fold(a.name).indexOf(f) === 0 ? 0 : 1, sb = fold(b.name).indexOf(f) === 0 ? 0 : 1;
+      return sa - sb || a.name.localeCompare(b.name);
+    });
+    return out.slice(0, 12);
+  }
+
+  function combobox(input, list, onPick, excludeFn) {
+    var active = -1, items = [];
+    function close() { list.hidden = true; input.setAttribute("aria-expanded", "false"); active = -1; }
+    function show() {
+      items = matches(input.value, excludeFn());
+      list.textContent = "";
+      items.forEach(function (p, i) {
+        var li = document.createElement("li");
+        li.id = list.id + "-" + i;
+        li.setAttribute("role", "option");
+        li.dataset.poi = p.id;
+        li.appendChild(document.createTextNode(p.name));
+        var small = document.createElement("small");
+        small.textContent = p.category + " · " + floorById[p.floor].name;
+        li.appendChild(small);
+        li.addEventListener("mousedown", function (e) { e.preventDefault(); pick(i); });
+        list.appendChild(li);
+      });
+      list.hidden = items.length === 0;
+      input.setAttribute("aria-expanded", String(!list.hidden));
+    }
+    function mark() {
+      Array.prototype.forEach.call(list.children, function (li, i) { li.setAttribute("aria-selected", String(i === active)); });
+      if (active >= 0) input.setAttribute("aria-activedescendant", list.id + "-" + active);
+    }
+    function pick(i) { var p = items[i]; if (!p) return; input.value = p.name; close(); onPick(p); }
+    input.addEventListener("input", show);
+    input.addEventListener("focus", show);
+    input.addEventListener("blur", function () { setTimeout(close, 100); });
+    input.addEventListener("keydown", function (e) {
+      if (e.key === "ArrowDown") { if (list.hidden) show(); active = Math.min(active + 1, items.length - 1); mark(); e.preventDefault(); }
+      else if (e.key === "ArrowUp") { active = Math.max(active - 1, 0); mark(); e.preventDefault(); }
+      else if (e.key === "Enter") { pick(active >= 0 ? active : 0); e.preventDefault(); }
+      else if (e.key === "Escape") { close(); }
+    });
+  }
+
+  function el(tag, attrs, ns) {
+    var n = ns ? document.createElementNS(SVGNS, tag) : document.createElement(tag);
+    Object.keys(attrs || {}).forEach(function (k) { n.setAttribute(k, attrs[k]); });
+    return n;
+  }
+
+  function drawPanels(route) {
+    var panels = $("panels"), tabs = $("tabs");
+    panels.textContent = ""; tabs.textContent = "";
+    var legsByFloor = {};
+    (route ? route.legs : []).forEach(function (leg) { (legsByFloor[leg.floor] = legsByFloor[leg.floor] || []).push(leg.polyline); });
+    V.floors.forEach(function (f) {
+      var tab = el("button", { type: "button", role: "tab", id: "tab-" + f.id, "aria-controls": "panel-" + f.id });
+      tab.textContent = f.name + (legsByFloor[f.id] ? " •" : "");
+      tab.addEventListener("click", function () { showFloor(f.id); });
+      tabs.appendChild(tab);
+      var panel = el("div", { "class": "panel", id: "panel-" + f.id, role: "tabpanel", "aria-labelledby": "tab-" + f.id });
+      var h = el("h2"); h.textContent = f.name; panel.appendChild(h);
+      var svg = el("svg", { viewBox: "0 0 " + f.cols + " " + f.rows, role: "img", "aria-label": "Map of " + f.name }, true);
+      svg.appendChild(el("image", { href: f.image, x: 0, y: 0, width: f.cols, height: f.rows, preserveAspectRatio: "none" }, true));
+      var sw = Math.max(f.cols, f.rows) / 160;
+      (legsByFloor[f.id] || []).forEach(function (poly) {
+        var pts = poly.map(function (rc) { return (rc[1] + 0.5) + "," + (rc[0] + 0.5); }).join(" ");
+        svg.appendChild(el("polyline", { "class": "route", points: pts, "stroke-width": sw }, true));
+      });
+      if (route) {
+        var a = byId[route.origin], b = byId[route.target];
+        route.legs.forEach(function (leg, i) {
+          if (leg.floor !== f.id) return;
+          var first = leg.polyline[0], last = leg.polyline[leg.polyline.length - 1];
+          if (i > 0) marker(svg, first, "#6a1b9a", sw * 2.2, "portal-marker");
+          if (i < route.legs.length - 1) marker(svg, last, "#6a1b9a", sw * 2.2, "portal-marker");
+        });
+        if (a.floor === f.id) marker(svg, [a.cell[0], a.cell[1]], "#1b7f3b", sw * 2.6, "start-marker");
+        if (b.floor === f.id) marker(svg, [b.cell[0], b.cell[1]], "#d1341f", sw * 2.6, "end-marker");
+      }
+      panel.appendChild(svg);
+      panels.appendChild(panel);
+    });
+  }
+
+  function marker(svg, rc, color, r, cls) {
+    svg.appendChild(el("circle", { cx: rc[1] + 0.5, cy: rc[0] + 0.5, r: r, fill: color, stroke: "#fff", "stroke-width": r / 3, "class": cls }, true));
+  }
+
+  function showFloor(id) {
+    state.floor = id;
+    V.floors.forEach(function (f) {
+      $("panel-" + f.id).hidden = f.id !== id;
+      $("tab-" + f.id).setAttribute("aria-selected", String(f.id === id));
+    });
+  }
+
+  function fmtTime(s) { var m = Math.max(1, Math.round(s / 60)); return m + " min"; }
+
+  function showRoute() {
+    var t0 = performance.now();
+    var summary = $("summary"), steps = $("steps");
+    steps.textContent = ""; summary.textContent = "";
+    $("qr").hidden = true;
+    if (!state.origin || !state.dest) { drawPanels(null); showFloor((state.origin || V.pois[0]).floor); return Promise.resolve(); }
+    var origin = state.origin, dest = state.dest, profile = state.profile;
+    return loadRoutes(profile, origin.id).then(function (data) {
+      if (state.origin !== origin || state.dest !== dest || state.profile !== profile) return;
+      var route = data.routes[dest.id];
+      state.route = route || null;
+      if (!route) {
+        var warn = el("span", { "class": "warn" });
+        warn.textContent = profile === "step_free" ? "No step-free route to " + dest.name + ". Turn off “Step-free route” or ask at the information desk."
+                                                  : "No route to " + dest.name + " from here.";
+        summary.appendChild(warn);
+        drawPanels(null); showFloor(dest.floor);
+        return;
+      }
+      summary.textContent = "About " + Math.round(route.distance_m) + " m · " + fmtTime(route.time_s);
+      var lines = route.text[state.lang] || route.text[V.languages[0]];
+      lines.forEach(function (line, i) {
+        var li = el("li", { tabindex: "0", "data-floor": route.steps[i].floor || "" });
+        li.textContent = line;
+        li.addEventListener("click", function () { if (li.dataset.floor) showFloor(li.dataset.floor); });
+        li.addEventListener("keydown", function (e) { if (e.key === "Enter" && li.dataset.floor) showFloor(li.dataset.floor); });
+        steps.appendChild(li);
+      });
+      drawPanels(route);
+      showFloor(route.legs[0].floor);
+      if (data.qr && data.qr[dest.id]) showQr(data.qr[dest.id]);
+      window.G2G_LAST_RENDER_MS = performance.now() - t0;
+      document.body.dataset.routeShown = origin.id + ">" + dest.id;
+    }).catch(function (err) { summary.textContent = "Route data missing: " + err.message; });
+  }
+
+  function showQr(qr) {
+    var box = $("qr-img"); box.textContent = "";
+    var svg = el("svg", { viewBox: "0 0 " + qr.size + " " + qr.size, role: "img", "aria-label": "QR code for this route" }, true);
+    svg.appendChild(el("rect", { width: qr.size, height: qr.size, fill: "#fff" }, true));
+    svg.appendChild(el("path", { d: qr.d, fill: "#000" }, true));
+    box.appendChild(svg);
+    $("qr").hidden = false;
+  }
+
+  function updateUrl() {
+    var p = new URLSearchParams();
+    if (kiosk) p.set("kiosk", kiosk); else if (state.origin) p.set("from", state.origin.id);
+    if (state.dest) p.set("to", state.dest.id);
+    if (state.profile === "step_free") p.set("profile", "step_free");
+    try { history.replaceState(null, "", "?" + p.toString()); } catch (e) { /* file:// in some browsers */ }
+  }
+
+  function setDest(p) { state.dest = p; updateUrl(); return showRoute(); }
+  function setOrigin(p) { state.origin = p; updateUrl(); return showRoute(); }
+
+  function reset() {
+    state.dest = null; $("dest").value = "";
+    if (!kiosk) { state.origin = null; $("origin").value = ""; }
+    updateUrl(); showRoute();
+  }
+
+  function init() {
+    document.title = V.title + " — wayfinding";
+    var langSel = $("lang");
+    langSel.addEventListener("change", function () { state.lang = langSel.value; showRoute(); });
+    var sf = $("stepfree");
+    sf.checked = state.profile === "step_free";
+    sf.addEventListener("change", function () { state.profile = sf.checked ? "step_free" : "default"; updateUrl(); showRoute(); });
+    combobox($("dest"), $("dest-list"), setDest, function () { return state.origin && state.origin.id; });
+    combobox($("origin"), $("origin-list"), setOrigin, function () { return state.dest && state.dest.id; });
+    $("reset").addEventListener("click", reset);
+    $("print").addEventListener("click", function () { window.print(); });
+    if ("speechSynthesis" in window) {
+      var sp = $("speak"); sp.hidden = false;
+      sp.addEventListener("click", function () {
+        var text = Array.prototype.map.call($("steps").children, function (li) { return li.textContent; }).join(" ");
+        if (!text) return;
+        window.speechSynthesis.cancel();
+        var u = new SpeechSynthesisUtterance(text); u.lang = state.lang; window.speechSynthesis.speak(u);
+      });
+    }
+    if (kiosk && byId[kiosk]) {
+      state.origin = byId[kiosk];
+      $("origin-box").hidden = true;
+      var here = $("here"); here.hidden = false; here.textContent = "You are here: " + state.origin.name;
+      var idle;
+      var arm = function () { clearTimeout(idle); idle = setTimeout(reset, (V.idle_reset_s || 90) * 1000); };
+      ["pointerdown", "keydown", "input"].forEach(function (ev) { document.addEventListener(ev, arm, true); });
+      arm();
+    } else if (params.get("from") && byId[params.get("from")]) {
+      state.origin = byId[params.get("from")]; $("origin").value = state.origin.name;
+    }
+    var to = params.get("to");
+    if (to && byId[to]) { state.dest = byId[to]; $("dest").value = state.dest.name; }
+    showRoute();
+  }
+  window.G2G = { setDest: function (id) { $("dest").value = byId[id].name; return setDest(byId[id]); },
+                 setOrigin: function (id) { return setOrigin(byId[id]); } };
+  init();
+})();
