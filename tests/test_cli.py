@@ -1,0 +1,32 @@
+from pathlib import Path
+from unittest import mock
+
+from click.testing import CliRunner
+
+from g2g_build import cli, pipeline
+
+REPORT = {"venue": "orio", "stages": {"venue": "run", "grid": "reused"}, "routes_changed": 3,
+          "unreachable": {"default": 0, "step_free": 2},
+          "lines": {"requested": 10, "cached": 4, "rendered": 6, "slm_verified": 6, "fallback": 0},
+          "model": "template", "seconds": {"total": 1.5}}
+
+
+def test_build_parses_options_and_calls_the_library():
+    with mock.patch.object(pipeline, "build_venue", autospec=True, return_value=REPORT) as build:
+        r = CliRunner().invoke(cli.cli, ["build", "venues/orio", "--out", "o", "--render", "template",
+                                         "--model", "/models/tiny"])
+    assert r.exit_code == 0, r.output
+    build.assert_called_once_with(Path("venues/orio"), Path("o"), render="template", model="/models/tiny")
+    assert "3 routes changed" in r.output and "step_free: 2" in r.output
+    assert "10 requested, 4 cached, 6 rendered" in r.output
+
+
+def test_defaults_are_slm_and_build():
+    with mock.patch.object(pipeline, "build_venue", autospec=True, return_value=REPORT) as build:
+        CliRunner().invoke(cli.cli, ["build", "venues/orio"])
+    build.assert_called_once_with(Path("venues/orio"), Path("build"), render="slm", model=None)
+
+
+def test_bad_render_choice_is_a_usage_error():
+    r = CliRunner().invoke(cli.cli, ["build", "venues/orio", "--render", "gpt"])
+    assert r.exit_code == 2

@@ -1,0 +1,43 @@
+"""Golden files: tests/golden/<case>.json = {"steps", "names", "floors", "expected": {lang: lines}}.
+Regenerate on purpose with ``UPDATE=1 pytest tests/test_phrasing.py`` and review ``git diff``."""
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from g2g_build.model import Step
+from g2g_build.phrasing import load_phrases, render_step, template_lines
+
+GOLDEN = Path(__file__).parent / "golden"
+CASES = sorted(GOLDEN.glob("*.json"))
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.stem for c in CASES])
+def test_golden(case):
+    doc = json.loads(case.read_text())
+    steps = tuple(Step(**s) for s in doc["steps"])
+    got = {lang: template_lines(steps, lang, doc["names"], doc["floors"]) for lang in ("en", "it")}
+    if os.environ.get("UPDATE"):
+        doc["expected"] = got
+        case.write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n")
+    assert got == doc["expected"]
+
+
+def test_every_language_has_every_command_and_word():
+    en = load_phrases("en")
+    for lang in ("it",):
+        other = load_phrases(lang)
+        for command in ("depart", "continue", "turn", "portal", "arrive"):
+            assert "default" in other[command]
+        for group, words in en["words"].items():
+            assert set(other["words"][group]) == set(words), (lang, group)
+
+
+def test_most_specific_variant_wins():
+    phrases = load_phrases("en")
+    s = Step("turn", turn="left", distance_m=20, landmark="z")
+    assert render_step(s, {"turn": "turn left", "distance": "20", "landmark": "Zara"}, phrases) == \
+        "Then turn left at Zara and walk about 20 m."
+    assert render_step(s, {"turn": "turn left", "distance": "20"}, phrases) == "Then turn left and walk about 20 m."

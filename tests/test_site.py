@@ -1,0 +1,160 @@
+"""The kiosk page in real headless Chromium (Debian's /usr/bin/chromium via Playwright)."""
+
+import functools
+import http.server
+import json
+import shutil
+import threading
+from pathlib import Path
+
+import pytest
+
+from g2g_build import pipeline, site
+from tests.conftest import MINI
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+HOSTILE = "<img src=x onerror=alert(1)>"
+pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian chromium is not installed (make browser)")
+
+
+@pytest.fixture(scope="module")
+def hostile_site(tmp_path_factory):
+    root = tmp_path_factory.mktemp("hostile")
+    venue = root / "venues" / "mini"
+    shutil.copytree(MINI, venue)
+    toml = venue / "venue.toml"
+    toml.write_text(toml.read_text().replace('name = "Shop B"', f'name = "{HOSTILE}"')
+                    .replace('title = "Mini Mall"', 'title = "Mini </title><script>alert(2)</script>"'))
+    pipeline.build_venue(venue, root / "build", render="template")
+    return (root / "build" / "mini" / "site").resolve()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+            "--disable-sync", "--no-first-run", "--disable-quic"])
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser):
+    ctx = browser.new_context(viewport={"width": 1280, "height": 900})
+    pg = ctx.new_page()
+    pg.requests, pg.errors, pg.dialogs = [], [], []
+    pg.on("request", lambda r: pg.requests.append(r.url))
+    pg.on("pageerror", lambda e: pg.errors.append(str(e)))
+    pg.on("dialog", lambda d: (pg.dialogs.append(d.message), d.dismiss()))
+    yield pg
+    ctx.close()
+
+
+@pytest.fixture(scope="module")
+def server(hostile_site):
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(hostile_site))
+    handler.log_message = lambda *a: None
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=httpd.serve_forever, daemon=True).start()
+    yield f"http://127.0.0.1:{httpd.server_port}"
+    httpd.shutdown()
+
+
+def routes(site_dir, profile, origin):
+    return json.loads((site_dir / "data" / "routes" / profile / f"{origin}.json").read_text())["routes"]
+
+
+def assert_route_shown(page, site_dir, origin, target, profile="default"):
+    page.wait_for_selector(f"body[data-route-shown='{origin}>{target}']", timeout=10000)
+    lines = page.locator("#steps li").all_inner_texts()
+    expected = routes(site_dir, profile, origin)[target]["text"]["en"]
+    assert lines == expected
+    assert page.locator(".panel:not([hidden]) polyline.route").count() >= 1
+    pts = page.locator(".panel:not([hidden]) polyline.route").first.get_attribute("points")
+    assert len(pts.split()) >= 2
+
+
+def test_kiosk_deep_link_from_file(page, hostile_site):
+    page.goto(f"file://{hostile_site}/index.html?kiosk=desk&to=wc")
+    assert_route_shown(page, hostile_site, "desk", "wc")
+    assert page.locator("#here").inner_text() == "You are here: Help Desk"
+    assert page.locator("#qr svg path").count() == 1
+    # the route has two floors: the tabs switch the drawn panel
+    page.click("#tab-B")
+    assert page.locator("#panel-B").is_visible() and not page.locator("#panel-A").is_visible()
+    assert page.locator("#panel-B polyline.route").count() == 1
+    assert all(u.startswith(f"file://{hostile_site}/") for u in page.requests), page.requests
+    assert not page.errors
+
+
+def test_search_pick_and_step_free_over_http(page, server, hostile_site):
+    page.goto(f"{server}/index.html")
+    page.fill("#origin", "help")
+    page.keyboard.press("Enter")
+    page.fill("#dest", "coff")                       # an alias of the café
+    options = page.locator("#dest-list li").all_inner_texts()
+    assert len(options) == 1 and options[0].startswith("Café <b>Bold</b>")
+    page.keyboard.press("ArrowDown")
+    page.keyboard.press("Enter")
+    assert_route_shown(page, hostile_site, "desk", "cafe")
+    assert "to=cafe" in page.url and "from=desk" in page.url
+    page.fill("#dest", "restro")
+    page.keyboard.press("Enter")
+    assert_route_shown(page, hostile_site, "desk", "wc")
+    page.check("#stepfree")
+    page.wait_for_function("document.querySelector('#steps').innerText.includes('elevator')")
+    assert routes(hostile_site, "step_free", "desk")["wc"]["text"]["en"] == page.locator("#steps li").all_inner_texts()
+    page.select_option("#lang", "it")
+    page.wait_for_function("document.querySelector('#steps').innerText.includes('ascensore')")
+    assert all(u.startswith(server) for u in page.requests), page.requests
+    assert not page.errors
+
+
+def test_hostile_names_are_text(page, hostile_site):
+    page.goto(f"file://{hostile_site}/index.html?kiosk=desk&to=shop")
+    assert_route_shown(page, hostile_site, "desk", "shop")
+    page.wait_for_timeout(200)
+    assert page.dialogs == []
+    assert page.locator("img[src='x']").count() == 0
+    assert HOSTILE in page.locator("#steps").inner_text()
+    assert page.locator("#dest").input_value() == HOSTILE
+    assert page.locator("h1").inner_text() == "Mini </title><script>alert(2)</script>"
+    page.fill("#dest", "<img")
+    assert page.locator("#dest-list li").first.inner_text().startswith(HOSTILE)
+    assert page.locator("script:not([src])").count() == 0
+
+
+def test_keyboard_only_and_targets(page, hostile_site):
+    page.goto(f"file://{hostile_site}/index.html?kiosk=desk")
+    page.keyboard.press("Tab")                        # step-free toggle first
+    for _ in range(6):
+        if page.evaluate("document.activeElement.id") == "dest":
+            break
+        page.keyboard.press("Tab")
+    assert page.evaluate("document.activeElement.id") == "dest"
+    page.keyboard.type("restrooms")
+    page.keyboard.press("Enter")
+    page.wait_for_selector("body[data-route-shown='desk>wc']")
+    assert page.locator("#steps").get_attribute("aria-live") == "polite"
+    for sel in ("#reset", "#print", "#tabs button", "#dest"):
+        box = page.locator(sel).first.bounding_box()
+        assert box["height"] >= 44, sel
+    page.click("#reset")
+    assert page.locator("#steps li").count() == 0 and page.locator("#dest").input_value() == ""
+
+
+def test_no_step_free_route_is_said(tmp_path, browser):
+    venue = tmp_path / "venues" / "mini"
+    shutil.copytree(MINI, venue)
+    toml = venue / "venue.toml"
+    text = toml.read_text()
+    toml.write_text(text[:text.index('[[portals]]\nid = "lift"')])     # no lift: B is stairs-only
+    pipeline.build_venue(venue, tmp_path / "build", render="template")
+    pg = browser.new_page()
+    d = tmp_path / "build" / "mini" / "site"
+    pg.goto(f"file://{d.resolve()}/index.html?kiosk=desk&to=shop&profile=step_free")
+    pg.wait_for_selector(".summary .warn")
+    assert "No step-free route" in pg.locator("#summary").inner_text()
+    pg.close()
