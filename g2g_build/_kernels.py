@@ -114,16 +114,49 @@ def _backtrack(offs, source, target, dist, m, mask, rptr, rsrc, rcost):
     return out[:n_out][::-1].copy()
 
 
+@numba.njit(cache=True, inline="always")
+def _canonical(st, offs, u, arrived):
+    """Directions worth expanding from u, given the directions it was reached in optimally
+    (canonical Dijkstra, after Sturtevant and Rabin's canonical orderings, for grids without
+    corner cutting): after a diagonal move, that diagonal and its two orthogonal parts; after
+    an orthogonal move, straight on, plus the side and the forward diagonal on each side
+    where the cell beside the previous cell is blocked (the diagonal could not have been
+    taken earlier). Every cell keeps an optimal path made of such moves, so distances stay
+    exact while most cells relax 1 to 3 neighbours instead of 8. A source or a portal's far
+    end has ``arrived`` = 255: all eight."""
+    if arrived == 255:
+        return 255
+    cand = 0
+    for d in range(8):
+        if arrived & (1 << d):
+            if d & 1:
+                cand |= (1 << d) | (1 << (d - 1)) | (1 << ((d + 1) & 7))
+            else:
+                cand |= 1 << d
+                p = u - offs[d]
+                left = (d + 2) & 7
+                right = (d + 6) & 7
+                if st[p + offs[left]] & 1 == 0:
+                    cand |= (1 << left) | (1 << (d + 1))
+                if st[p + offs[right]] & 1 == 0:
+                    cand |= (1 << right) | (1 << ((d + 7) & 7))
+    return cand
+
+
 @numba.njit(cache=True, nogil=True)
-def _relax_portals(u, du, st, dist, pptr, pdst, pcost, bucket, count, nb, b, k):
-    """Relax u's portal edges (rare, so kept out of the hot loop); returns (bucket, pushes)."""
+def _relax_portals(u, du, st, dist, am, pptr, pdst, pcost, bucket, count, nb, b, k):
+    """Relax u's portal edges (rare, so kept out of the hot loop); returns (bucket, pushes).
+    A portal's far end is expanded in all eight directions, like a source."""
     pushed = 0
     for e in range(pptr[u], pptr[u + 1]):
         v = pdst[e]
         nd = du + pcost[e]
         dv = dist[v]
+        if st[v] & 3 == 1 and abs(nd - dv) <= EPS:
+            am[v] = 255
         if st[v] & 3 == 1 and nd < dv - EPS:
             dist[v] = nd
+            am[v] = 255
             if dv < np.inf and int(dv) == int(nd):
                 continue
             vb = int(nd) - k + b
@@ -131,7 +164,7 @@ def _relax_portals(u, du, st, dist, pptr, pdst, pcost, bucket, count, nb, b, k):
                 vb -= nb
             c = count[vb]
             if c == bucket.shape[1]:
-                grown = np.empty((nb, c * 2), np.int64)
+                grown = np.empty((nb, c * 2), bucket.dtype)
                 grown[:, :c] = bucket
                 bucket = grown
             bucket[vb, c] = v
@@ -163,6 +196,7 @@ def _make_sssp(WITH_PATHS):
         else:
             m = np.zeros(1, np.int32)
             mask = np.zeros(1, np.uint16)
+        am = np.zeros(n, np.uint8)       # every direction a node was reached in at its distance
         want = np.zeros(n, np.uint8)
         remaining = 0
         for t in targets:
@@ -174,9 +208,10 @@ def _make_sssp(WITH_PATHS):
             maxc = max(maxc, c)
         nb = int(maxc) + 2
         cap = 4096
-        bucket = np.empty((nb, cap), np.int64)
+        bucket = np.empty((nb, cap), np.int32)    # node ids: grids under 2**31 cells
         count = np.zeros(nb, np.int64)
         dist[source] = 0.0
+        am[source] = 255
         if WITH_PATHS:
             mask[source] = FRESH
         bucket[0, 0] = source
@@ -188,7 +223,7 @@ def _make_sssp(WITH_PATHS):
             while count[b] > 0:
                 count[b] -= 1
                 pending -= 1
-                u = bucket[b, count[b]]
+                u = np.int64(bucket[b, count[b]])
                 su = st[u]
                 if su & 2:
                     continue
@@ -200,7 +235,10 @@ def _make_sssp(WITH_PATHS):
                     if remaining == 0:
                         break
                 du = dist[u]
+                cand = 255 if corner_cut else _canonical(st, offs, u, am[u])
                 for d in range(8):
+                    if not (cand >> d) & 1:
+                        continue
                     v = u + offs[d]
                     if st[v] & 3 != 1:
                         continue
@@ -211,24 +249,29 @@ def _make_sssp(WITH_PATHS):
                     else:
                         nd = du + 1.0
                     dv = dist[v]
-                    if nd < dv - EPS:
-                        dist[v] = nd
-                        if dv < np.inf and int(dv) == int(nd):
-                            continue           # already queued in this very bucket
-                        vb = int(nd) - k + b
-                        if vb >= nb:
-                            vb -= nb
-                        c = count[vb]
-                        if c == cap:
-                            grown = np.empty((nb, cap * 2), np.int64)
-                            grown[:, :cap] = bucket
-                            bucket = grown
-                            cap *= 2
-                        bucket[vb, c] = v
-                        count[vb] = c + 1
-                        pending += 1
+                    if nd > dv + EPS:
+                        continue
+                    if nd >= dv - EPS:             # a tie: one more optimal arrival direction
+                        am[v] |= 1 << d
+                        continue
+                    dist[v] = nd
+                    am[v] = 1 << d
+                    if dv < np.inf and int(dv) == int(nd):
+                        continue                   # already queued in this very bucket
+                    vb = int(nd) - k + b
+                    if vb >= nb:
+                        vb -= nb
+                    c = count[vb]
+                    if c == cap:
+                        grown = np.empty((nb, cap * 2), bucket.dtype)
+                        grown[:, :cap] = bucket
+                        bucket = grown
+                        cap *= 2
+                    bucket[vb, c] = v
+                    count[vb] = c + 1
+                    pending += 1
                 if su & 4:
-                    bucket, pushed = _relax_portals(u, du, st, dist, pptr, pdst, pcost, bucket,
+                    bucket, pushed = _relax_portals(u, du, st, dist, am, pptr, pdst, pcost, bucket,
                                                     count, nb, b, k)
                     pending += pushed
                     cap = bucket.shape[1]

@@ -138,15 +138,22 @@ def pairwise_lengths(free, cells, *, corner_cutting=False) -> np.ndarray:
     no_i, no_f = np.empty(0, np.int64), np.empty(0)
     offs = _offsets(width)
 
-    def one(s):
-        if not flat[s]:
-            return np.full(len(nodes), np.inf)
+    n = len(nodes)
+
+    def one(i):
+        # moves are symmetric, so source i only needs the cells after it; it stops on reaching them
+        if not flat[nodes[i]]:
+            return np.full(n - i, np.inf)
         d, _, _, _ = _kernels.sssp_lengths(flat, offs, no_ptr, no_i, no_f, no_ptr, no_i, no_f,
-                                           s, nodes, corner_cutting)
+                                           nodes[i], nodes[i:], corner_cutting)
         return d
 
+    out = np.empty((n, n), np.float64)
     with ThreadPoolExecutor(_threads()) as pool:
-        return np.array(list(pool.map(one, nodes)), np.float64).reshape(len(nodes), len(nodes))
+        for i, row in enumerate(pool.map(one, range(n))):
+            out[i, i:] = row
+            out[i:, i] = row
+    return out
 
 
 def all_pairs(graph: Graph, poi_nodes, profile: str, *, progress=None) -> RouteTable:
