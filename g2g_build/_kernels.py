@@ -43,7 +43,8 @@ def _settle_turns(st, offs, u, dist, m, mask, rptr, rsrc, rcost, corner_cut):
             bits = 1 << d
         elif t == best:
             bits |= 1 << d
-    for e in range(rptr[u], rptr[u + 1]):
+    lo, hi = (rptr[u], rptr[u + 1]) if rptr.size else (0, 0)   # no portals: an empty rptr
+    for e in range(lo, hi):
         p = rsrc[e]
         if st[p] & 2 == 0 or abs(dist[p] + rcost[e] - dist[u]) > EPS:
             continue
@@ -185,7 +186,8 @@ def _make_sssp(WITH_PATHS):
         reached (Dial's algorithm with unit-wide buckets); a ring of ceil(max cost) + 2 buckets
         suffices. Stops once every target is settled. ``free`` packs per node: bit 0 walkable,
         bit 2 has outgoing portals; the kernel adds bit 1, settled, in its own copy.
-        Returns (dist to each target, turns to each target, path corner nodes, their offsets).
+        Returns (dist to each target, turns to each target, path corner nodes, their offsets,
+        cells settled).
         """
         n = free.size
         st = free.copy()
@@ -217,6 +219,7 @@ def _make_sssp(WITH_PATHS):
         bucket[0, 0] = source
         count[0] = 1
         pending = 1
+        settled = 0
         k = 0
         b = 0
         while pending > 0 and remaining > 0:
@@ -230,6 +233,7 @@ def _make_sssp(WITH_PATHS):
                 if WITH_PATHS and u != source:
                     _settle_turns(st, offs, u, dist, m, mask, rptr, rsrc, rcost, corner_cut)
                 st[u] = su | 2
+                settled += 1
                 if want[u]:
                     remaining -= 1
                     if remaining == 0:
@@ -287,7 +291,7 @@ def _make_sssp(WITH_PATHS):
             if WITH_PATHS:
                 out_t[i] = m[t]
         if not WITH_PATHS:
-            return out_d, out_t, np.empty(0, np.int64), ptr
+            return out_d, out_t, np.empty(0, np.int64), ptr, settled
         paths = []
         total = 0
         for i in range(nt):
@@ -301,7 +305,7 @@ def _make_sssp(WITH_PATHS):
         flat = np.empty(total, np.int64)
         for i in range(nt):
             flat[ptr[i]:ptr[i + 1]] = paths[i]
-        return out_d, out_t, flat, ptr
+        return out_d, out_t, flat, ptr, settled
 
     return sssp
 
@@ -310,89 +314,99 @@ sssp_routes = _make_sssp(True)
 sssp_lengths = _make_sssp(False)
 
 
-@numba.njit(cache=True, nogil=True)
-def astar(free, offs, width, source, goal, corner_cut):
-    """A* with the octile heuristic on one padded grid; ties on f go to the larger h, so
-    every tight predecessor of a node is settled before it and turn counts stay exact.
-    Returns (length, corner nodes, nodes settled)."""
-    n = free.size
-    g = np.full(n, np.inf)
-    m = np.zeros(n, np.int32)
-    mask = np.zeros(n, np.uint16)
-    st = free.copy()                   # bit 0 walkable, bit 1 settled
-    empty_ptr = np.zeros(n + 1, np.int64)
-    empty_i = np.empty(0, np.int64)
-    empty_f = np.empty(0)
-    gr, gc = goal // width, goal % width
-    cap = 1024
-    hk = np.empty(cap)       # f
-    hh = np.empty(cap)       # h (tie-break: larger first)
-    hn = np.empty(cap, np.int64)
-    size = 0
-    g[source] = 0.0
-    mask[source] = FRESH
-    dr, dc = abs(source // width - gr), abs(source % width - gc)
-    h0 = max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
-    hk[0], hh[0], hn[0] = h0, h0, source
-    size = 1
-    settled = 0
-    while size > 0:
-        u = hn[0]
-        # pop root
-        size -= 1
-        lk, lh, ln = hk[size], hh[size], hn[size]
-        i = 0
-        while True:
-            c = 2 * i + 1
-            if c >= size:
-                break
-            if c + 1 < size and (hk[c + 1] < hk[c] - EPS or (abs(hk[c + 1] - hk[c]) <= EPS and hh[c + 1] > hh[c])):
-                c += 1
-            if hk[c] < lk - EPS or (abs(hk[c] - lk) <= EPS and hh[c] > lh):
-                hk[i], hh[i], hn[i] = hk[c], hh[c], hn[c]
-                i = c
-            else:
-                break
-        if size > 0:
-            hk[i], hh[i], hn[i] = lk, lh, ln
-        if st[u] & 2:
-            continue
-        if u != source:
-            _settle_turns(st, offs, u, g, m, mask, empty_ptr, empty_i, empty_f, corner_cut)
-        st[u] |= 2
-        settled += 1
-        if u == goal:
-            path = _backtrack(offs, source, goal, g, m, mask, empty_ptr, empty_i, empty_f)
-            return g[goal], path, settled
-        for d in range(8):
-            v = u + offs[d]
-            if st[v] & 2 or not _move_ok(st, offs, u, d, corner_cut):
+def _make_astar(WITH_PATHS):
+    """A* with the turn bookkeeping and the path (shortest_path), or lengths only."""
+
+    @numba.njit(cache=True, nogil=True)
+    def astar(free, offs, width, source, goal, corner_cut):
+        """A* with the octile heuristic on one padded grid; ties on f go to the larger h, so
+        every tight predecessor of a node is settled before it and turn counts stay exact.
+        Returns (length, corner nodes, nodes settled)."""
+        n = free.size
+        g = np.full(n, np.inf)
+        m = np.zeros(n if WITH_PATHS else 1, np.int32)
+        mask = np.zeros(n if WITH_PATHS else 1, np.uint16)
+        st = free.copy()                   # bit 0 walkable, bit 1 settled
+        no_i = np.empty(0, np.int64)
+        no_f = np.empty(0)
+        gr, gc = goal // width, goal % width
+        cap = 1024
+        hk = np.empty(cap)       # f
+        hh = np.empty(cap)       # h (tie-break: larger first)
+        hn = np.empty(cap, np.int64)
+        size = 0
+        g[source] = 0.0
+        if WITH_PATHS:
+            mask[source] = FRESH
+        dr, dc = abs(source // width - gr), abs(source % width - gc)
+        h0 = max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
+        hk[0], hh[0], hn[0] = h0, h0, source
+        size = 1
+        settled = 0
+        while size > 0:
+            u = hn[0]
+            # pop root
+            size -= 1
+            lk, lh, ln = hk[size], hh[size], hn[size]
+            i = 0
+            while True:
+                c = 2 * i + 1
+                if c >= size:
+                    break
+                if c + 1 < size and (hk[c + 1] < hk[c] - EPS or (abs(hk[c + 1] - hk[c]) <= EPS and hh[c + 1] > hh[c])):
+                    c += 1
+                if hk[c] < lk - EPS or (abs(hk[c] - lk) <= EPS and hh[c] > lh):
+                    hk[i], hh[i], hn[i] = hk[c], hh[c], hn[c]
+                    i = c
+                else:
+                    break
+            if size > 0:
+                hk[i], hh[i], hn[i] = lk, lh, ln
+            if st[u] & 2:
                 continue
-            nd = g[u] + (SQRT2 if d & 1 else 1.0)
-            if nd < g[v] - EPS:
-                g[v] = nd
-                dr, dc = abs(v // width - gr), abs(v % width - gc)
-                h = max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
-                if size == cap:
-                    cap *= 2
-                    nk = np.empty(cap)
-                    nh = np.empty(cap)
-                    nn = np.empty(cap, np.int64)
-                    nk[:size], nh[:size], nn[:size] = hk[:size], hh[:size], hn[:size]
-                    hk, hh, hn = nk, nh, nn
-                # push and sift up
-                i = size
-                size += 1
-                f = nd + h
-                while i > 0:
-                    par = (i - 1) // 2
-                    if f < hk[par] - EPS or (abs(f - hk[par]) <= EPS and h > hh[par]):
-                        hk[i], hh[i], hn[i] = hk[par], hh[par], hn[par]
-                        i = par
-                    else:
-                        break
-                hk[i], hh[i], hn[i] = f, h, v
-    return np.inf, np.empty(0, np.int64), settled
+            if WITH_PATHS and u != source:
+                _settle_turns(st, offs, u, g, m, mask, no_i, no_i, no_f, corner_cut)
+            st[u] |= 2
+            settled += 1
+            if u == goal:
+                if WITH_PATHS:
+                    return g[goal], _backtrack(offs, source, goal, g, m, mask, no_i, no_i, no_f), settled
+                return g[goal], no_i, settled
+            for d in range(8):
+                v = u + offs[d]
+                if st[v] & 2 or not _move_ok(st, offs, u, d, corner_cut):
+                    continue
+                nd = g[u] + (SQRT2 if d & 1 else 1.0)
+                if nd < g[v] - EPS:
+                    g[v] = nd
+                    dr, dc = abs(v // width - gr), abs(v % width - gc)
+                    h = max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
+                    if size == cap:
+                        cap *= 2
+                        nk = np.empty(cap)
+                        nh = np.empty(cap)
+                        nn = np.empty(cap, np.int64)
+                        nk[:size], nh[:size], nn[:size] = hk[:size], hh[:size], hn[:size]
+                        hk, hh, hn = nk, nh, nn
+                    # push and sift up
+                    i = size
+                    size += 1
+                    f = nd + h
+                    while i > 0:
+                        par = (i - 1) // 2
+                        if f < hk[par] - EPS or (abs(f - hk[par]) <= EPS and h > hh[par]):
+                            hk[i], hh[i], hn[i] = hk[par], hh[par], hn[par]
+                            i = par
+                        else:
+                            break
+                    hk[i], hh[i], hn[i] = f, h, v
+        return np.inf, np.empty(0, np.int64), settled
+
+    return astar
+
+
+astar_path = _make_astar(True)
+astar_length = _make_astar(False)
 
 
 @numba.njit(cache=True)

@@ -77,13 +77,40 @@ def shortest_path(free, start, goal, *, corner_cutting=False):
     width = padded.shape[1]
     if not (padded[sr + 1, sc + 1] and padded[gr + 1, gc + 1]):
         return np.inf, np.empty((0, 2), np.int64)
-    length, corners, _ = _kernels.astar(padded.ravel(), _offsets(width), width,
+    length, corners, _ = _kernels.astar_path(padded.ravel(), _offsets(width), width,
                                         (sr + 1) * width + sc + 1, (gr + 1) * width + gc + 1,
                                         corner_cutting)
     if not np.isfinite(length):
         return np.inf, np.empty((0, 2), np.int64)
     rc = np.stack(np.divmod(corners, width), axis=1) - 1
     return float(length), expand_corners(rc)
+
+
+def query_lengths(free, starts, goals, *, corner_cutting=False) -> np.ndarray:
+    """Lengths of many single queries on one grid (A*, lengths only, on all free cores).
+
+    Examples
+    --------
+    >>> free = np.array([[1, 1, 1], [0, 0, 1], [1, 1, 1]], bool)
+    >>> query_lengths(free, [(0, 0), (0, 0)], [(2, 0), (0, 2)]).tolist()
+    [6.0, 2.0]
+    """
+    padded = _pad(free)
+    width = padded.shape[1]
+    flat, offs = padded.ravel(), _offsets(width)
+    starts, goals = np.asarray(starts, np.int64).reshape(-1, 2), np.asarray(goals, np.int64).reshape(-1, 2)
+    for a, b in zip(starts, goals):
+        _check_cell(free, a, "start"), _check_cell(free, b, "goal")
+    s = (starts[:, 0] + 1) * width + starts[:, 1] + 1
+    g = (goals[:, 0] + 1) * width + goals[:, 1] + 1
+
+    def one(i):
+        if not (flat[s[i]] and flat[g[i]]):
+            return np.inf
+        return _kernels.astar_length(flat, offs, width, s[i], g[i], corner_cutting)[0]
+
+    with ThreadPoolExecutor(_threads()) as pool:
+        return np.fromiter(pool.map(one, range(len(s))), np.float64, len(s))
 
 
 def expand_corners(corners: np.ndarray) -> np.ndarray:
@@ -105,7 +132,7 @@ def expand_corners(corners: np.ndarray) -> np.ndarray:
     return np.concatenate(out)
 
 
-def pairwise_lengths(free, cells, *, corner_cutting=False) -> np.ndarray:
+def pairwise_lengths(free, cells, *, corner_cutting=False, stats: dict | None = None) -> np.ndarray:
     """Shortest lengths between all pairs of the given cells on one floor.
 
     One single-source search per cell (a bucket-queue Dijkstra that stops once it has
@@ -116,6 +143,8 @@ def pairwise_lengths(free, cells, *, corner_cutting=False) -> np.ndarray:
     free : (H, W) bool ndarray
     cells : (N, 2) int array of [row, col]
     corner_cutting : bool
+    stats : dict, optional
+        Receives ``settled``, the number of cells the searches settled.
 
     Returns
     -------
@@ -143,16 +172,20 @@ def pairwise_lengths(free, cells, *, corner_cutting=False) -> np.ndarray:
     def one(i):
         # moves are symmetric, so source i only needs the cells after it; it stops on reaching them
         if not flat[nodes[i]]:
-            return np.full(n - i, np.inf)
-        d, _, _, _ = _kernels.sssp_lengths(flat, offs, no_ptr, no_i, no_f, no_ptr, no_i, no_f,
-                                           nodes[i], nodes[i:], corner_cutting)
-        return d
+            return np.full(n - i, np.inf), 0
+        out = _kernels.sssp_lengths(flat, offs, no_ptr, no_i, no_f, no_ptr, no_i, no_f,
+                                    nodes[i], nodes[i:], corner_cutting)
+        return out[0], out[4]
 
     out = np.empty((n, n), np.float64)
+    settled = 0
     with ThreadPoolExecutor(_threads()) as pool:
-        for i, row in enumerate(pool.map(one, range(n))):
+        for i, (row, count) in enumerate(pool.map(one, range(n))):
             out[i, i:] = row
             out[i:, i] = row
+            settled += count
+    if stats is not None:
+        stats["settled"] = settled
     return out
 
 
@@ -195,7 +228,7 @@ def all_pairs(graph: Graph, poi_nodes, profile: str, *, progress=None) -> RouteT
     dist = np.array([r[0] for r in results]).reshape(count, count)
     turns = np.array([r[1] for r in results], np.int32).reshape(count, count)
     pieces, offsets = [], [0]
-    for d, t, flat, ptr in results:
+    for d, t, flat, ptr, _ in results:
         for i in range(count):
             seg = flat[ptr[i]:ptr[i + 1]]
             pieces.append(seg)

@@ -1,0 +1,1 @@
+"""Benchmarks for `make bench`: medians and ratios against peers measured in the same run."""
