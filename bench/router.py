@@ -83,7 +83,7 @@ def check_all_scenarios():
     for m in sorted((SHARED / "movingai-grid-benchmarks").glob("*.map")):
         free = movingai.read_map(m)
         scen = movingai.read_scen(m.with_suffix(".map.scen"))
-        got = routing.query_lengths(free, [s.start for s in scen], [s.goal for s in scen])
+        got = routing.query_lengths(free, [s.start for s in scen], [s.goal for s in scen], method="dijkstra")
         err = np.abs(got - np.array([s.optimal for s in scen]))
         worst = max(worst, float(err.max()))
         bad += int((err > np.array([s.tol for s in scen])).sum())

@@ -315,7 +315,10 @@ sssp_lengths = _make_sssp(False)
 
 
 def _make_astar(WITH_PATHS):
-    """A* with the turn bookkeeping and the path (shortest_path), or lengths only."""
+    """A* with the turn bookkeeping and the path (shortest_path), or lengths only. Ties on f
+    go to the larger h when turns are counted (see below), else to the smaller h, which
+    reaches the goal sooner."""
+    TIE = 1.0 if WITH_PATHS else -1.0
 
     @numba.njit(cache=True, nogil=True)
     def astar(free, offs, width, source, goal, corner_cut):
@@ -353,9 +356,9 @@ def _make_astar(WITH_PATHS):
                 c = 2 * i + 1
                 if c >= size:
                     break
-                if c + 1 < size and (hk[c + 1] < hk[c] - EPS or (abs(hk[c + 1] - hk[c]) <= EPS and hh[c + 1] > hh[c])):
+                if c + 1 < size and (hk[c + 1] < hk[c] - EPS or (abs(hk[c + 1] - hk[c]) <= EPS and TIE * hh[c + 1] > TIE * hh[c])):
                     c += 1
-                if hk[c] < lk - EPS or (abs(hk[c] - lk) <= EPS and hh[c] > lh):
+                if hk[c] < lk - EPS or (abs(hk[c] - lk) <= EPS and TIE * hh[c] > TIE * lh):
                     hk[i], hh[i], hn[i] = hk[c], hh[c], hn[c]
                     i = c
                 else:
@@ -394,7 +397,7 @@ def _make_astar(WITH_PATHS):
                     f = nd + h
                     while i > 0:
                         par = (i - 1) // 2
-                        if f < hk[par] - EPS or (abs(f - hk[par]) <= EPS and h > hh[par]):
+                        if f < hk[par] - EPS or (abs(f - hk[par]) <= EPS and TIE * h > TIE * hh[par]):
                             hk[i], hh[i], hn[i] = hk[par], hh[par], hn[par]
                             i = par
                         else:

@@ -7,6 +7,8 @@ Turn thresholds (degrees of heading change, left positive), after Valhalla's:
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -140,36 +142,70 @@ def _delta(a: float, b: float) -> float:
     return (b - a + 180.0) % 360.0 - 180.0
 
 
-def landmark_at(free, cell, pois: list[PoiSpec], exclude: set, radius_cells: float) -> str | None:
-    """The nearest POI within ``radius_cells`` that can be seen from ``cell``."""
-    best, best_d = None, radius_cells
-    for p in pois:
-        if p.id in exclude:
-            continue
-        d = math.hypot(p.cell[0] - cell[0], p.cell[1] - cell[1])
-        if d <= best_d and _kernels.line_of_sight(free, int(cell[0]), int(cell[1]), p.cell[0], p.cell[1]):
-            best, best_d = p.id, d
-    return best
+def landmark_at(free, cell, pois: list[PoiSpec], cells: np.ndarray, exclude: set,
+                radius_cells: float) -> str | None:
+    """The nearest POI within ``radius_cells`` that can be seen from ``cell``.
+
+    ``cells`` is the (P, 2) array of the ``pois`` cells (vectorised distance filter first,
+    then line of sight from the nearest outwards).
+    """
+    if not len(pois):
+        return None
+    d = np.hypot(cells[:, 0] - cell[0], cells[:, 1] - cell[1])
+    for k in np.argsort(d, kind="stable"):
+        if d[k] > radius_cells:
+            break
+        p = pois[k]
+        if p.id not in exclude and _kernels.line_of_sight(free, int(cell[0]), int(cell[1]), p.cell[0], p.cell[1]):
+            return p.id
+    return None
 
 
-def build_route(spec: VenueSpec, free_by_floor: dict, corners: np.ndarray, origin: PoiSpec,
-                target: PoiSpec, profile: str, cost_cells: float, portal_of) -> Route:
+@dataclass(frozen=True)
+class RouteContext:
+    """What every route of a venue shares, computed once per build."""
+
+    spec: VenueSpec
+    free: dict                  # floor id -> (H, W) bool
+    portal_of: Callable         # (corner a, corner b) -> PortalSpec of that floor change
+    floors: list
+    names: list
+    ordinal: dict
+    pois_on: dict
+    poi_cells: dict
+
+
+def route_context(spec: VenueSpec, free_by_floor: dict, portal_of) -> RouteContext:
+    floors = [f.id for f in spec.floors]
+    pois_on = {f: [p for p in spec.pois if p.floor == f] for f in floors}
+    return RouteContext(spec=spec, free={f: np.ascontiguousarray(free_by_floor[f], np.uint8) for f in floors},
+                        portal_of=portal_of, floors=floors, names=[f.name for f in spec.floors],
+                        ordinal={f.id: f.ordinal for f in spec.floors}, pois_on=pois_on,
+                        poi_cells={f: np.array([p.cell for p in pois_on[f]], np.int64).reshape(-1, 2) for f in floors})
+
+
+def build_route(ctx: RouteContext, corners: np.ndarray, origin: PoiSpec, target: PoiSpec,
+                profile: str, cost_cells: float) -> Route:
     """One POI-to-POI route: legs (smoothed polylines per floor), terse commands, steps.
 
-    ``portal_of(a, b)`` gives the PortalSpec of a floor change between corners a and b.
+    Parameters
+    ----------
+    ctx : RouteContext
+    corners : (K, 3) int array of (floor index, row, col), the router's corner cells
+    origin, target : PoiSpec
+    profile : str
+    cost_cells : float
+        The route's cost in cells (portal costs included).
     """
-    floors = [f.id for f in spec.floors]
-    names = [f.name for f in spec.floors]
+    spec, floors, portal_of = ctx.spec, ctx.floors, ctx.portal_of
     cell_m = spec.cell_size_m
-    terse = terse_commands(corners, names, lambda a, b: portal_of(a, b).kind)
-    # split into legs at floor changes
+    terse = terse_commands(corners, ctx.names, lambda a, b: portal_of(a, b).kind)
     legs, start = [], 0
     for i in range(1, len(corners) + 1):
         if i == len(corners) or corners[i][0] != corners[i - 1][0]:
             k = int(corners[start][0])
-            legs.append((k, smooth_leg(free_by_floor[floors[k]], corners[start:i, 1:])))
+            legs.append((k, smooth_leg(ctx.free[floors[k]], corners[start:i, 1:])))
             start = i
-    pois_on = {f: [p for p in spec.pois if p.floor == f] for f in floors}
     exclude = {origin.id, target.id}
     radius = spec.landmark_radius_m / cell_m
     steps: list[Step] = []
@@ -184,8 +220,7 @@ def build_route(spec: VenueSpec, free_by_floor: dict, corners: np.ndarray, origi
                 from_floor = first.from_floor
             else:
                 from_floor = floors[prev_k]
-            up = next(f.ordinal for f in spec.floors if f.id == fid) > \
-                next(f.ordinal for f in spec.floors if f.id == from_floor)
+            up = ctx.ordinal[fid] > ctx.ordinal[from_floor]
             steps.append(Step(kind="portal", portal=portal.id, portal_kind=portal.kind,
                               from_floor=from_floor, to_floor=fid, updown="up" if up else "down",
                               floor=from_floor))
@@ -215,7 +250,7 @@ def build_route(spec: VenueSpec, free_by_floor: dict, corners: np.ndarray, origi
                 if turn == "straight" and prev.kind in ("depart", "continue", "turn"):
                     steps[-1] = _longer(prev, length)
                 else:
-                    lm = landmark_at(free_by_floor[fid], p, pois_on[fid], exclude, radius)
+                    lm = landmark_at(ctx.free[fid], p, ctx.pois_on[fid], ctx.poi_cells[fid], exclude, radius)
                     steps.append(Step(kind="turn", turn=turn, heading=_compass(h), floor=fid,
                                       distance_m=spoken_metres(length), exact_m=round(length, 2),
                                       landmark=lm))

@@ -182,7 +182,8 @@ def _routes(spec, grids, tables, table_keys, cache, timer):
             ka = (floors.index(a[0]), a[1], a[2])
             kb = (floors.index(b[0]), b[1], b[2])
             lookup[(ka, kb)] = lookup[(kb, ka)] = p
-    portal_of = lambda a, b: lookup[(tuple(int(v) for v in a), tuple(int(v) for v in b))]
+    ctx = commands.route_context(
+        spec, free, lambda a, b: lookup[(tuple(int(v) for v in a), tuple(int(v) for v in b))])
     routes, hashes = {}, {}
     n = len(spec.pois)
     step_params = {"spec": [spec.cell_size_m, spec.min_segment_m, spec.landmark_radius_m,
@@ -203,7 +204,7 @@ def _routes(spec, grids, tables, table_keys, cache, timer):
                     if i == j or not np.isfinite(dist[i, j]):
                         continue
                     c = corners[offsets[i * n + j]:offsets[i * n + j + 1]].astype(np.int64)
-                    r = commands.build_route(spec, free, c, a, b, profile, float(dist[i, j]), portal_of)
+                    r = commands.build_route(ctx, c, a, b, profile, float(dist[i, j]))
                     row[b.id] = {"distance_m": r.distance_m, "time_s": r.time_s,
                                  "legs": [{"floor": fl, "polyline": [list(x) for x in poly]} for fl, poly in r.legs],
                                  "terse": list(r.terse), "steps": [s.as_json() for s in r.steps],

@@ -86,8 +86,11 @@ def shortest_path(free, start, goal, *, corner_cutting=False):
     return float(length), expand_corners(rc)
 
 
-def query_lengths(free, starts, goals, *, corner_cutting=False) -> np.ndarray:
-    """Lengths of many single queries on one grid (A*, lengths only, on all free cores).
+def query_lengths(free, starts, goals, *, corner_cutting=False, method="astar") -> np.ndarray:
+    """Lengths of many single queries on one grid (lengths only, on all free cores).
+
+    ``method`` "astar" (octile heuristic) suits open maps; "dijkstra" (the bucket-queue
+    search, stopping at the goal) suits mazes, where the heuristic guides nothing.
 
     Examples
     --------
@@ -104,9 +107,15 @@ def query_lengths(free, starts, goals, *, corner_cutting=False) -> np.ndarray:
     s = (starts[:, 0] + 1) * width + starts[:, 1] + 1
     g = (goals[:, 0] + 1) * width + goals[:, 1] + 1
 
+    no_ptr = np.zeros(flat.size + 1, np.int64) if method == "dijkstra" else None
+    no_i, no_f = np.empty(0, np.int64), np.empty(0)
+
     def one(i):
         if not (flat[s[i]] and flat[g[i]]):
             return np.inf
+        if method == "dijkstra":
+            return _kernels.sssp_lengths(flat, offs, no_ptr, no_i, no_f, no_ptr, no_i, no_f,
+                                         s[i], g[i:i + 1], corner_cutting)[0][0]
         return _kernels.astar_length(flat, offs, width, s[i], g[i], corner_cutting)[0]
 
     with ThreadPoolExecutor(_threads()) as pool:

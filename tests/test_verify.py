@@ -1,0 +1,57 @@
+import pytest
+
+from g2g_build.model import Step
+from g2g_build.verify import check_line
+
+NAMES = {"zara": "Zara", "cafe": "Caffè Centrale", "h&m": "H&M", "gate12": "Gate 12"}
+FLOORS = {"L0": "Ground Floor", "L1": "First Floor"}
+TURN = Step("turn", turn="left", heading="north", distance_m=20, landmark="zara", floor="L0")
+DEPART = Step("depart", heading="north-east", distance_m=15, floor="L0", turn="straight")
+PORTAL = Step("portal", portal="esc", portal_kind="escalator", from_floor="L0", to_floor="L1", updown="up")
+ARRIVE = Step("arrive", landmark="cafe", side="right", floor="L1")
+SLIGHT = Step("turn", turn="slight_right", heading="east", distance_m=8, floor="L0")
+
+
+def check(line, step, is_last=False, route=("zara", "cafe")):
+    return check_line(line, step, names=NAMES, floor_names=FLOORS, route_pois=set(route),
+                      all_pois=NAMES, is_last=is_last)
+
+
+@pytest.mark.parametrize("line, step, last", [
+    ("Then turn left at Zara and keep going for about 20 m.", TURN, False),
+    ("Start by heading north-east for about 15 m.", DEPART, False),
+    ("Take the escalator up to reach First Floor.", PORTAL, False),
+    ("Finally, Caffè Centrale will be on your right.", ARRIVE, True),
+    ("Then bear slightly right and walk about 8 m.", SLIGHT, False),
+])
+def test_faithful_lines_pass(line, step, last):
+    assert check(line, step, last) is None
+
+
+@pytest.mark.parametrize("line, step, reason", [
+    ("Then turn left at Zara and walk about 25 m.", TURN, "numbers"),                    # changed number
+    ("Then turn left at Zara and walk about 20 m or 30 steps.", TURN, "numbers"),        # an extra number
+    ("Then turn right at Zara and walk about 20 m.", TURN, "does not say left"),         # swapped side
+    ("Then turn left at Zara, then right, and walk about 20 m.", TURN, "both left and right"),
+    ("Then turn left at H&M and walk about 20 m.", TURN, "not on this route"),           # invented shop
+    ("Then turn left and walk about 20 m.", TURN, "does not name 'Zara'"),               # dropped landmark
+    ("Then turn left at Zara. Walk about 20 m.", TURN, "more than one sentence"),        # two lines in one
+    ("Then turn left at Zara and walk about 20 m.\nThen stop.", TURN, "one line"),
+    ("Start by heading east for about 15 m.", DEPART, "direction"),                     # north-east -> east
+    ("Start by heading north-east for about 15 m, and you will reach your destination.", DEPART, "arrival"),
+    ("Take the elevator up to First Floor.", PORTAL, "does not name the escalator"),
+    ("Take the escalator down to First Floor.", PORTAL, "does not say up"),
+    ("Take the escalator up to Ground Floor.", PORTAL, "does not name 'First Floor'"),
+    ("Finally, Caffè Centrale will be on your left.", ARRIVE, "side"),
+    ("Then turn right and walk about 8 m.", SLIGHT, "slightly"),
+    ("2. Then turn left at Zara and walk about 20 m.", TURN, "number"),
+])
+def test_adversarial_lines_fail(line, step, reason):
+    why = check(line, step, is_last=step.kind == "arrive")
+    assert why is not None and reason in why, why
+
+
+def test_names_with_digits_are_not_numbers():
+    step = Step("turn", turn="right", heading="east", distance_m=30, landmark="gate12", floor="L0")
+    assert check("Then turn right at Gate 12 and walk about 30 m.", step, route=("gate12",)) is None
+    assert "numbers" in check("Then turn right at Gate 12 and walk about 12 m.", step, route=("gate12",))
