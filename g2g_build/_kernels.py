@@ -321,14 +321,12 @@ def _make_astar(WITH_PATHS):
     TIE = 1.0 if WITH_PATHS else -1.0
 
     @numba.njit(cache=True, nogil=True)
-    def astar(free, offs, width, source, goal, corner_cut):
+    def astar(free, offs, width, source, goal, corner_cut, g, m, mask, stamp, sid):
         """A* with the octile heuristic on one padded grid; ties on f go to the larger h, so
         every tight predecessor of a node is settled before it and turn counts stay exact.
+        ``g``, ``m``, ``mask`` are reused work arrays: g[u] counts only where stamp[u] == sid,
+        so a query costs what it explores, not the grid's size.
         Returns (length, corner nodes, nodes settled)."""
-        n = free.size
-        g = np.full(n, np.inf)
-        m = np.zeros(n if WITH_PATHS else 1, np.int32)
-        mask = np.zeros(n if WITH_PATHS else 1, np.uint16)
         st = free.copy()                   # bit 0 walkable, bit 1 settled
         no_i = np.empty(0, np.int64)
         no_f = np.empty(0)
@@ -339,6 +337,7 @@ def _make_astar(WITH_PATHS):
         hn = np.empty(cap, np.int64)
         size = 0
         g[source] = 0.0
+        stamp[source] = sid
         if WITH_PATHS:
             mask[source] = FRESH
         dr, dc = abs(source // width - gr), abs(source % width - gc)
@@ -380,8 +379,9 @@ def _make_astar(WITH_PATHS):
                 if st[v] & 2 or not _move_ok(st, offs, u, d, corner_cut):
                     continue
                 nd = g[u] + (SQRT2 if d & 1 else 1.0)
-                if nd < g[v] - EPS:
+                if stamp[v] != sid or nd < g[v] - EPS:
                     g[v] = nd
+                    stamp[v] = sid
                     dr, dc = abs(v // width - gr), abs(v % width - gc)
                     h = max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
                     if size == cap:

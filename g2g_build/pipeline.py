@@ -75,7 +75,9 @@ class _Timer:
 
 def venue_name(venue_dir: Path) -> str:
     name = Path(venue_dir).name
-    if not _NAME.match(name) or ".." in Path(venue_dir).parts:
+    if ".." in Path(venue_dir).parts:
+        raise VenueError(f"{venue_dir}: venue name must be a folder name, not a path with '..'")
+    if not _NAME.match(name):
         raise VenueError(f"{venue_dir}: venue name {name!r} must be letters, digits, '_' or '-'")
     if not (Path(venue_dir) / "venue.toml").is_file():
         raise VenueError(f"{venue_dir}/venue.toml: not found")
@@ -97,6 +99,21 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
         timer.mark("venue", True)
         cache = cachemod.Cache(vout / "cache")
         hashes = cachemod.FileHashes(vout / "cache" / "files.json")
+        bundle = _bundle_key(toml_path, spec, hashes, render, model)
+        previous = _previous_report(vout, name)
+        if previous and previous.get("bundle_key") == bundle:
+            # nothing the bundle depends on changed: keep it, say so, render nothing
+            for stage in ("grid", "routes", "steps", "phrases", "site"):
+                timer.mark(stage, False)
+            if render == "slm":
+                timer.mark("slm", False)
+            n = previous["lines"]["requested"]
+            report = {**previous, "stages": timer.stages, "routes_changed": 0, "newly_unreachable": {},
+                      "lines": {**previous["lines"], "cached": n, "rendered": 0},
+                      "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)}}
+            store.write_json(vout / "report.json", report)
+            hashes.save()
+            return report
         grids, images, grid_keys = {}, {}, {}
         for f in spec.floors:
             with timer("grid"):
@@ -116,6 +133,7 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
                     g = Grid(f.id, hit["free"].astype(bool), tuple(int(v) for v in hit["crop"]),
                              tuple(float(v) for v in hit["cell_px"]))
                 timer.mark("grid", hit is None)
+                timer.mark(f"grid:{f.id}", hit is None)
                 grids[f.id], grid_keys[f.id] = g, k
         spec = venue.place_pois(spec, grids, toml_path)
         poi_params = [[p.id, p.floor, list(p.cell)] for p in spec.pois]
@@ -142,7 +160,7 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
                     timer.mark("routes", False)
                 tables[profile], table_keys[profile] = hit, k
         with timer("steps"):
-            routes, changed = _routes(spec, grids, tables, table_keys, cache, timer)
+            routes, changed, lost = _routes(spec, grids, tables, table_keys, cache, timer)
         with timer("phrases"):
             lines = _phrase(spec, routes, render, model, cache, timer)
         with timer("site"):
@@ -150,7 +168,8 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
         timer.mark("site", True)
         unreachable = {p: int(sum(1 for i in range(len(spec.pois)) for j in range(len(spec.pois))
                                   if i != j and not np.isfinite(tables[p]["dist"][i, j]))) for p in tables}
-        report = {"venue": name, "stages": timer.stages, "routes_changed": changed,
+        report = {"venue": name, "bundle_key": bundle, "stages": timer.stages, "routes_changed": changed,
+                  "newly_unreachable": lost,
                   "unreachable": unreachable, "lines": lines["counts"], "model": lines["model"],
                   "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)}}
         with timer("write"):
@@ -159,6 +178,31 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
             store.write_json(vout / "report.json", report)
             hashes.save()
         return report
+
+
+def _previous_report(vout: Path, name: str) -> dict | None:
+    path = vout / "report.json"
+    if not (path.is_file() and (vout / "site" / "index.html").is_file() and (vout / f"{name}.h5").is_file()):
+        return None
+    try:
+        return store.read_json(path)
+    except (OSError, ValueError):
+        return None
+
+
+def _bundle_key(toml_path: Path, spec, hashes, render: str, model: str | None) -> str:
+    """Everything the site and HDF5 file depend on: the venue's files, the options, the code."""
+    here = Path(__file__).parent
+    code = sorted(p for p in here.rglob("*") if p.is_file() and p.suffix in (".py", ".json", ".j2", ".js", ".css"))
+    inputs = [hashes(toml_path)] + [hashes(f.image) for f in spec.floors if f.image is not None]
+    if spec.imdf is not None:
+        inputs.append(hashes(spec.imdf))
+    if render == "slm":
+        from g2g_build import slm
+        src = Path(model) if model else slm.bundled_gguf()
+        inputs.append(f"{src}:{slm._file_id(src) if src.exists() else 'missing'}")
+    inputs += [hashlib.sha256(p.read_bytes()).hexdigest()[:16] for p in code]
+    return cachemod.key("bundle", 1, {"render": render, "model": model}, inputs)
 
 
 def _make_grid(spec, f, image):
@@ -216,11 +260,16 @@ def _routes(spec, grids, tables, table_keys, cache, timer):
             for tgt, r in row.items():
                 hashes[f"{profile}/{o}/{tgt}"] = _route_hash(r)
     last_path = cache.root / "last_routes.json"
-    last = store.read_json(last_path) if last_path.is_file() else None
-    changed = len(hashes) if last is None else sum(1 for k, v in hashes.items() if last.get(k) != v) + \
-        sum(1 for k in last if k not in hashes)
+    last = store.read_json(last_path) if last_path.is_file() else {}
+    changed = sum(1 for k, v in hashes.items() if last.get(k) != v) + sum(1 for k in last if k not in hashes)
+    ids = {p.id for p in spec.pois}
+    lost = {}
+    for k in last:
+        profile, o, t = k.split("/", 2)
+        if k not in hashes and o in ids and t in ids:
+            lost.setdefault(profile, []).append([o, t])
     store.write_json(last_path, hashes)
-    return routes, changed
+    return routes, changed, lost
 
 
 def _phrase(spec, routes, render, model, cache, timer):

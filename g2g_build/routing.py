@@ -7,12 +7,30 @@ the result. Among optimal paths the one with the fewest direction changes is ret
 from __future__ import annotations
 
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from g2g_build import _kernels
 from g2g_build.model import Graph, RouteTable
+
+
+_work = threading.local()
+
+
+def _workspace(n: int):
+    """Per-thread A* work arrays for grids of up to n cells, reused across queries: entries
+    count only where their stamp is the query's, so nothing is cleared per query."""
+    ws = getattr(_work, "arrays", None)
+    if ws is None or ws[0].size < n:
+        ws = [np.empty(n), np.zeros(n, np.int32), np.zeros(n, np.uint16), np.zeros(n, np.int32), 0]
+        _work.arrays = ws
+    ws[4] += 1
+    if ws[4] == 2**31 - 1:
+        ws[3][:] = 0
+        ws[4] = 1
+    return ws[0], ws[1], ws[2], ws[3], ws[4]
 
 
 def _threads() -> int:
@@ -78,8 +96,8 @@ def shortest_path(free, start, goal, *, corner_cutting=False):
     if not (padded[sr + 1, sc + 1] and padded[gr + 1, gc + 1]):
         return np.inf, np.empty((0, 2), np.int64)
     length, corners, _ = _kernels.astar_path(padded.ravel(), _offsets(width), width,
-                                        (sr + 1) * width + sc + 1, (gr + 1) * width + gc + 1,
-                                        corner_cutting)
+                                             (sr + 1) * width + sc + 1, (gr + 1) * width + gc + 1,
+                                             corner_cutting, *_workspace(padded.size))
     if not np.isfinite(length):
         return np.inf, np.empty((0, 2), np.int64)
     rc = np.stack(np.divmod(corners, width), axis=1) - 1
@@ -116,7 +134,8 @@ def query_lengths(free, starts, goals, *, corner_cutting=False, method="astar") 
         if method == "dijkstra":
             return _kernels.sssp_lengths(flat, offs, no_ptr, no_i, no_f, no_ptr, no_i, no_f,
                                          s[i], g[i:i + 1], corner_cutting)[0][0]
-        return _kernels.astar_length(flat, offs, width, s[i], g[i], corner_cutting)[0]
+        return _kernels.astar_length(flat, offs, width, s[i], g[i], corner_cutting,
+                                     *_workspace(flat.size))[0]
 
     with ThreadPoolExecutor(_threads()) as pool:
         return np.fromiter(pool.map(one, range(len(s))), np.float64, len(s))

@@ -105,3 +105,29 @@ def write_site(site_link: Path, files: dict[str, bytes]) -> Path:
         if stale != new and (old is None or stale == old or stale.name.startswith("site-")):
             shutil.rmtree(stale, ignore_errors=True)
     return new
+
+
+def read_imdf(path: Path) -> list[dict]:
+    """IMDF features from one GeoJSON FeatureCollection or an IMDF zip (unit.geojson, …).
+
+    In a zip, a feature's type comes from its file's name when the feature does not say.
+    """
+    import zipfile
+    path = Path(path)
+    try:
+        if zipfile.is_zipfile(path):
+            features = []
+            with zipfile.ZipFile(path) as z:
+                for name in z.namelist():
+                    if name.endswith(".geojson"):
+                        kind = Path(name).stem
+                        for f in json.loads(z.read(name)).get("features", []):
+                            f.setdefault("feature_type", kind)
+                            features.append(f)
+            return features
+        doc = json.loads(path.read_text("utf-8"))
+    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+        raise VenueError(f"{path}: not a readable IMDF GeoJSON or zip: {exc}") from None
+    if doc.get("type") != "FeatureCollection":
+        raise VenueError(f"{path}: type = {doc.get('type')!r}: expected an IMDF FeatureCollection")
+    return doc["features"]

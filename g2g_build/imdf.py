@@ -1,0 +1,229 @@
+"""Apple IMDF (GeoJSON) -> floors, POIs and portals, and each level rasterised to a Grid.
+
+Levels become floors in ordinal order. Units are drawn at ``cell_size_m`` in a local
+equirectangular projection around the venue's centre: the level outline (or, without one,
+the union of its units) is walkable; structure, non-public and open-to-below units are
+blocked; room outlines are walls except where an opening (a door) crosses them. POIs come
+from named amenities and occupants, and from rooms (unnamed ones are called
+"<category> <n>", with a warning). Escalator, elevator and stairs units whose footprints stack
+on consecutive ordinals become portals.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from functools import lru_cache
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from g2g_build import store
+from g2g_build.errors import VenueError
+from g2g_build.model import FloorSpec, Grid, PoiSpec, PortalSpec, VenueSpec
+
+log = logging.getLogger(__name__)
+BLOCKED = {"structure", "nonpublic", "opentobelow", "shell", "void", "column", "wall"}
+PORTALS = {"escalator": "escalator", "elevator": "elevator", "stairs": "stairs", "steps": "stairs", "ramp": "ramp"}
+WALKWAYS = {"corridor", "walkway", "lobby", "foyer", "concourse"}
+SHIFT = 4                                    # cv2 sub-cell precision: 1/16 cell
+
+
+def _text(value) -> str:
+    if isinstance(value, dict):
+        return value.get("en") or next(iter(value.values()), "") or ""
+    return value or ""
+
+
+def _rings(geom) -> list[np.ndarray]:
+    if not geom:
+        return []
+    if geom["type"] == "Polygon":
+        return [np.asarray(r, float) for r in geom["coordinates"]]
+    if geom["type"] == "MultiPolygon":
+        return [np.asarray(r, float) for poly in geom["coordinates"] for r in poly]
+    if geom["type"] == "LineString":
+        return [np.asarray(geom["coordinates"], float)]
+    if geom["type"] == "MultiLineString":
+        return [np.asarray(r, float) for r in geom["coordinates"]]
+    if geom["type"] == "Point":
+        return [np.asarray([geom["coordinates"]], float)]
+    return []
+
+
+class Frame:
+    """lon/lat -> grid cells (row, col) of ``cell_m`` metres, north up."""
+
+    def __init__(self, points: np.ndarray, cell_m: float, margin: int = 2):
+        self.lon0, self.lat0 = points[:, 0].mean(), points[:, 1].mean()
+        self.kx = 111320.0 * math.cos(math.radians(self.lat0)) / cell_m
+        self.ky = 110540.0 / cell_m
+        xy = self.xy(points)
+        self.x0, self.y0 = xy[:, 0].min() - margin, xy[:, 1].min() - margin
+        self.cols = int(math.ceil(xy[:, 0].max() - self.x0)) + margin
+        self.rows = int(math.ceil(xy[:, 1].max() - self.y0)) + margin
+
+    def xy(self, lonlat: np.ndarray) -> np.ndarray:
+        return np.stack([(lonlat[:, 0] - self.lon0) * self.kx, (self.lat0 - lonlat[:, 1]) * self.ky], axis=1)
+
+    def px(self, lonlat: np.ndarray) -> np.ndarray:
+        """cv2 points (x = col, y = row) with SHIFT fractional bits."""
+        xy = self.xy(lonlat) - [self.x0, self.y0]
+        return np.round(xy * (1 << SHIFT)).astype(np.int32).reshape(-1, 1, 2)
+
+    def cell(self, lonlat) -> tuple[int, int]:
+        xy = self.xy(np.asarray([lonlat], float))[0] - [self.x0, self.y0]
+        return int(xy[1]), int(xy[0])
+
+
+@lru_cache(maxsize=4)
+def _load(path: Path, cell_m: float):
+    features = [f for f in store.read_imdf(path) if f.get("feature_type")]
+    levels = sorted((f for f in features if f["feature_type"] == "level"),
+                    key=lambda f: (f["properties"].get("ordinal", 0), f["id"]))
+    if not levels:
+        raise VenueError(f"{path}: no IMDF level features")
+    pts = np.concatenate([r for f in features if f["feature_type"] in ("unit", "level")
+                          for r in _rings(f.get("geometry")) if len(r)])
+    frame = Frame(pts, cell_m)
+    by_level = {lv["id"]: [] for lv in levels}
+    for f in features:
+        lid = f.get("properties", {}).get("level_id")
+        if lid in by_level:
+            by_level[lid].append(f)
+    return features, levels, by_level, frame
+
+
+def _mask(frame, rings, thickness=None) -> np.ndarray:
+    m = np.zeros((frame.rows, frame.cols), np.uint8)
+    pts = [frame.px(r) for r in rings if len(r)]
+    if not pts:
+        return m.astype(bool)
+    if thickness is None:
+        cv2.fillPoly(m, pts, 1, lineType=cv2.LINE_8, shift=SHIFT)
+    else:
+        cv2.polylines(m, pts, False, 1, thickness=thickness, lineType=cv2.LINE_8, shift=SHIFT)
+    return m.astype(bool)
+
+
+def level_grid(path: Path, cell_m: float, level_id: str) -> np.ndarray:
+    """(rows, cols) bool walkable cells of one level."""
+    features, levels, by_level, frame = _load(Path(path), cell_m)
+    level = next(lv for lv in levels if lv["id"] == level_id)
+    units = [f for f in by_level[level_id] if f["feature_type"] == "unit"]
+    outline = _rings(level.get("geometry"))
+    free = _mask(frame, outline) if outline else _mask(frame, [r for u in units for r in _rings(u["geometry"])])
+    cats = lambda u: (u["properties"].get("category") or "").lower()
+    free &= ~_mask(frame, [r for u in units if cats(u) in BLOCKED for r in _rings(u["geometry"])])
+    walls = _mask(frame, [r for u in units if cats(u) not in BLOCKED | WALKWAYS | set(PORTALS)
+                          for r in _rings(u["geometry"])], thickness=1)
+    if outline:
+        walls |= _mask(frame, outline, thickness=1)
+    doors = _mask(frame, [r for f in by_level[level_id] if f["feature_type"] == "opening"
+                          for r in _rings(f["geometry"])], thickness=2)
+    inside = _mask(frame, outline) if outline else np.ones_like(free)
+    return free & ~walls | (doors & inside & ~_mask(frame, [r for u in units if cats(u) in BLOCKED
+                                                          for r in _rings(u["geometry"])]))
+
+
+def _centre(feature) -> list[float]:
+    dp = feature.get("properties", {}).get("display_point")
+    if dp and dp.get("coordinates"):
+        return dp["coordinates"]
+    rings = _rings(feature.get("geometry"))
+    return rings[0].mean(axis=0).tolist() if rings else [0.0, 0.0]
+
+
+def _nearest_free(free, unit_mask, cell):
+    """The walkable cell of a unit nearest to ``cell`` (the unit's whole area if it must)."""
+    cand = free & unit_mask if (free & unit_mask).any() else free
+    rr, cc = np.nonzero(cand)
+    k = int(np.argmin((rr - cell[0]) ** 2 + (cc - cell[1]) ** 2))
+    return int(rr[k]), int(cc[k])
+
+
+def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
+    """Floors, POIs and portals of an IMDF venue (``source = "imdf"`` in venue.toml)."""
+    cell_m = common["cell_size_m"]
+    features, levels, by_level, frame = _load(Path(path), cell_m)
+    floors, pois, stacks = [], [], []
+    counters: dict[str, int] = {}
+    anchors = {f["id"]: f for f in features if f["feature_type"] == "anchor"}
+    ids = set()
+    for i, lv in enumerate(levels):
+        fid = _text(lv["properties"].get("short_name")) or f"L{lv['properties'].get('ordinal', i)}"
+        fid = "".join(ch if ch.isalnum() or ch in "_.:-" else "_" for ch in fid)
+        floors.append(FloorSpec(id=fid, name=_text(lv["properties"].get("name")) or fid, image=None,
+                                grid=(frame.rows, frame.cols), rule="imdf", threshold=0.0,
+                                ordinal=int(lv["properties"].get("ordinal", i))))
+        free = level_grid(path, cell_m, lv["id"])
+        n, comp = cv2.connectedComponents(free.astype(np.uint8), connectivity=8)
+        sizes = np.bincount(comp.ravel(), minlength=n)
+        sizes[0] = 0
+        main = int(np.argmax(sizes)) if n > 1 else -1
+        for f in by_level[lv["id"]]:
+            props, cat = f["properties"], (f["properties"].get("category") or "unspecified").lower()
+            if f["feature_type"] == "unit" and cat in PORTALS:
+                mask = _mask(frame, _rings(f["geometry"]))
+                stacks.append((PORTALS[cat], fid, floors[-1].ordinal, mask, _nearest_free(free, mask, frame.cell(_centre(f)))))
+                continue
+            if f["feature_type"] not in ("unit", "amenity", "occupant") or (f["feature_type"] == "unit" and cat in BLOCKED | WALKWAYS):
+                continue
+            name = _text(props.get("name"))
+            if f["feature_type"] == "occupant":
+                anchor = anchors.get(props.get("anchor_id"))
+                if not anchor:
+                    continue
+                where = _centre(anchor)
+            else:
+                where = _centre(f)
+            if not name:
+                counters[cat] = counters.get(cat, 0) + 1
+                name = f"{cat.replace('_', ' ').capitalize()} {counters[cat]}"
+                log.warning("%s: unnamed %s %s on level %s named %r", path, f["feature_type"], f.get("id"), fid, name)
+            mask = _mask(frame, _rings(f["geometry"])) if f["feature_type"] == "unit" else np.zeros_like(free)
+            cell = _nearest_free(free, mask, frame.cell(where))
+            if comp[cell] != main:
+                log.warning("%s: %r on level %s has no opening to the concourse; left out", path, name, fid)
+                continue
+            pid = f"{fid}-{len(pois)}"
+            ids.add(pid)
+            pois.append(PoiSpec(id=pid, name=name, category=cat, floor=fid, cell=cell))
+    portals = _stack_portals(stacks, cell_m)
+    if not pois:
+        raise VenueError(f"{path}: no POI could be placed on a walkable cell")
+    return VenueSpec(floors=tuple(floors), pois=tuple(pois), portals=tuple(portals), imdf=Path(path), **common)
+
+
+def _stack_portals(stacks, cell_m) -> list[PortalSpec]:
+    """Portal units whose footprints overlap on consecutive ordinals join into one portal."""
+    ordinals = sorted({s[2] for s in stacks})
+    used, portals = set(), []
+    for i, s in enumerate(stacks):
+        if i in used:
+            continue
+        chain, cur = [i], s
+        while True:
+            nxt_ord = next((o for o in ordinals if o > cur[2]), None)
+            match = next((j for j, t in enumerate(stacks) if j not in used and j not in chain and t[2] == nxt_ord
+                          and t[0] == cur[0] and (t[3] & cur[3]).sum() >= 0.5 * min(t[3].sum(), cur[3].sum())), None)
+            if match is None:
+                break
+            chain.append(match)
+            cur = stacks[match]
+        if len(chain) < 2:
+            continue
+        used.update(chain)
+        kind = s[0]
+        cost = {"elevator": 20.0, "escalator": 15.0, "stairs": 12.0, "ramp": 15.0}[kind]
+        portals.append(PortalSpec(id=f"{kind}-{len(portals) + 1}", kind=kind, name=f"{kind.capitalize()} {len(portals) + 1}",
+                                  cells=tuple((stacks[j][1], *stacks[j][4]) for j in chain), cost_m=cost))
+    return portals
+
+
+def build_grid(spec: VenueSpec, floor: FloorSpec) -> Grid:
+    features, levels, by_level, frame = _load(Path(spec.imdf), spec.cell_size_m)
+    level = next(lv for lv, f in zip(levels, spec.floors) if f.id == floor.id)
+    free = level_grid(spec.imdf, spec.cell_size_m, level["id"])
+    return Grid(floor=floor.id, free=free, crop=(0, 0, frame.cols, frame.rows), cell_px=(1.0, 1.0))

@@ -1,0 +1,124 @@
+"""Operator-grade builds: incremental, crash-safe, locked, clear on bad input."""
+
+import fcntl
+import hashlib
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import pytest
+
+from g2g_build import pipeline
+from g2g_build.errors import BuildError, VenueError
+from tests.conftest import ROOT
+
+
+def tree_digest(site: Path) -> dict:
+    return {str(p.relative_to(site)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(site.rglob("*")) if p.is_file()}
+
+
+def test_noop_rebuild_reuses_everything(tmp_path, mini):
+    first = pipeline.build_venue(mini, tmp_path / "b", render="template")
+    before = tree_digest(tmp_path / "b" / "mini" / "site")
+    again = pipeline.build_venue(mini, tmp_path / "b", render="template")
+    assert {s for s, v in again["stages"].items() if v == "run"} == {"venue"}
+    assert again["routes_changed"] == 0 and again["lines"]["rendered"] == 0
+    assert tree_digest(tmp_path / "b" / "mini" / "site") == before
+    assert first["routes_changed"] == 2 * 4 * 3
+
+
+def test_blocking_a_door_regrids_one_floor_and_reports(tmp_path, mini):
+    pipeline.build_venue(mini, tmp_path / "b", render="template")
+    img = cv2.imread(str(mini / "a.png"), cv2.IMREAD_GRAYSCALE)
+    img[10, 15:18] = 0                               # the corridor door on floor A closes
+    cv2.imwrite(str(mini / "a.png"), img)
+    r = pipeline.build_venue(mini, tmp_path / "b", render="template")
+    assert r["stages"]["grid:A"] == "run" and r["stages"]["grid:B"] == "reused"
+    assert r["stages"]["routes"] == "run" and r["routes_changed"] > 0
+    # desk (above the wall) now reaches the café only by stairs and lift; step-free it cannot
+    assert r["unreachable"]["default"] == 0 and r["unreachable"]["step_free"] > 0
+    lost = {tuple(p) for p in r["newly_unreachable"]["step_free"]}
+    assert ("desk", "cafe") in lost and ("cafe", "desk") in lost
+
+
+def test_concurrent_build_is_refused(tmp_path, mini):
+    lock = tmp_path / "b" / "mini" / ".lock"
+    lock.parent.mkdir(parents=True)
+    with open(lock, "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        with pytest.raises(BuildError, match="another build of this venue is running"):
+            pipeline.build_venue(mini, tmp_path / "b", render="template")
+
+
+def _edit(mini, old, new):
+    toml = mini / "venue.toml"
+    text = toml.read_text()
+    assert old in text
+    toml.write_text(text.replace(old, new))
+
+
+BAD = [
+    ("toml", lambda m: _edit(m, 'cell_size_m = 1.0', 'cell_size_m = = 1'), r"TOML syntax error: .*at line 4"),
+    ("unknown key", lambda m: _edit(m, 'kiosk = true', 'kiosks = true'), r"pois\[0\].kiosks: unknown key; did you mean 'kiosk'"),
+    ("missing image", lambda m: (m / "b.png").unlink(), r"floors\[1\].image = 'b.png': file not found"),
+    ("unreadable image", lambda m: (m / "b.png").write_bytes(b"not a png"), r"b.png: floors 'B'.image: not a readable image"),
+    ("grid too fine", lambda m: _edit(m, 'grid = [20, 20]\nordinal', 'grid = [40, 40]\nordinal'), r"grid = \[40, 40\]: more cells than pixels"),
+    ("grid zero", lambda m: _edit(m, 'grid = [20, 20]\nordinal', 'grid = [0, 20]\nordinal'), r"floors\[1\].grid = \[0, 20\]"),
+    ("poi off grid", lambda m: _edit(m, 'cell = [10, 15]', 'cell = [10, 20]'), r"pois\[2\].cell = \[10, 20\]: outside floor 'B'"),
+    ("poi in wall", lambda m: _edit(m, 'cell = [10, 15]', 'cell = [10, 9]'), r"pois\[2\].cell = \[10, 9\]: 'shop' is on a blocked cell"),
+    ("duplicate id", lambda m: _edit(m, 'id = "wc"', 'id = "desk"'), r"pois\[3\].id = 'desk': duplicate id"),
+    ("portal in wall", lambda m: _edit(m, '["B", 2, 17]', '["B", 0, 17]'), r"portals\[0\].cells\[1\] = \['B', 0, 17\]: 'stairs' is on a blocked cell"),
+    ("portal floor", lambda m: _edit(m, '["B", 17, 17]', '["C", 17, 17]'), r"portals\[1\].cells\[1\] = 'C': no such floor"),
+]
+
+
+@pytest.mark.parametrize("name, breakit, message", BAD, ids=[b[0] for b in BAD])
+def test_bad_input_is_one_clear_error_and_no_site(tmp_path, mini, name, breakit, message):
+    breakit(mini)
+    with pytest.raises(VenueError, match=message) as err:
+        pipeline.build_venue(mini, tmp_path / "b", render="template")
+    assert err.value.exit_code == 2 and "\n" not in str(err.value)
+    assert not (tmp_path / "b" / "mini" / "site").exists()
+
+
+def test_snap_moves_a_poi_out_of_a_wall(tmp_path, mini):
+    _edit(mini, 'cell = [10, 15]', 'cell = [10, 9]\nsnap = true')
+    r = pipeline.build_venue(mini, tmp_path / "b", render="template")
+    assert r["unreachable"]["default"] == 0
+
+
+def test_path_tricks_in_the_venue_name(tmp_path):
+    with pytest.raises(VenueError, match="venue name must be a folder name"):
+        pipeline.build_venue(tmp_path / "venues" / ".." / "x", tmp_path / "b")
+    r = subprocess.run(["make", "-s", "venue", "VENUE=../x", "RENDER=template"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode != 0 and "venue name" in r.stderr
+
+
+def test_sigkill_mid_build_then_rebuild_equals_clean(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "g2g_build", "build", str(ROOT / "venues" / "orio"), "--render", "template"]
+    clean = subprocess.run(cmd + ["--out", str(tmp_path / "clean")], env=env, capture_output=True, text=True)
+    assert clean.returncode == 0, clean.stderr
+    want = tree_digest(tmp_path / "clean" / "orio" / "site")
+    start = time.perf_counter()
+    subprocess.run(cmd + ["--out", str(tmp_path / "probe")], env=env, capture_output=True)
+    full = time.perf_counter() - start
+    for frac in (0.15, 0.45, 0.8, 0.95):
+        shutil.rmtree(tmp_path / "killed", ignore_errors=True)
+        p = subprocess.Popen(cmd + ["--out", str(tmp_path / "killed")], env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(full * frac)
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+        site = tmp_path / "killed" / "orio" / "site"
+        if site.exists():                             # a site, if any, is a whole one
+            assert tree_digest(site) == want
+        r = subprocess.run(cmd + ["--out", str(tmp_path / "killed")], env=env, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        assert tree_digest(site) == want, frac
