@@ -29,25 +29,41 @@ from g2g_build.verify import check_line
 
 log = logging.getLogger(__name__)
 PROMPT_VERSION = 3
-DECODING = {"greedy": True, "max_new_tokens": 40, "batch": 48}
+DECODING = {"greedy": True, "max_new_tokens": 40, "batch": 96, "opening_words": [3, 5]}
 DEFAULT_GGUF = "SmolLM2-135M-Instruct.Q4_1.gguf"
-SYSTEM = ("Rewrite one step of indoor walking directions in plain, friendly English. Keep every "
-          "number, direction, floor and place name exactly. Answer with one sentence.")
-SHOTS = [("Start by walking north-east for about 15 m.", "Start by heading north-east for about 15 m."),
-         ("Then turn left at Zara and walk about 20 m.", "Then turn left at Zara and keep going for about 20 m."),
-         ("Take the escalator up to First Floor.", "Take the escalator up to reach First Floor."),
-         ("On First Floor, walk south for about 25 m.", "On First Floor, go south for about 25 m."),
-         ("Finally, you will reach your destination, Caffè Centrale, on your right.",
-          "Finally, Caffè Centrale will be on your right.")]
+SYSTEM = ""
+# Measured on this machine (192 orio lines, batch 96, bf16): a system prompt and five examples
+# (226 prefix tokens) verified 95 % at ~110 tok/s; two short examples and no system prompt
+# (70 tokens) verified 100 % at ~260 tok/s: every prefix token is attended by every new token.
+SHOTS = [("Then turn left at Zara and walk about 20 m.", "Then turn left at Zara and keep going for about 20 m."),
+         ("Take the escalator up to First Floor.", "Take the escalator up to First Floor.")]
 _EARLY_END = re.compile(r",? and (then )?you will (reach|arrive at) your destination", re.I)
 
 
 def free_cores() -> int:
-    """Threads for torch: the cores not already busy (load average), at least one."""
+    """Threads for torch: the cores idle right now (two /proc/stat readings 0.2 s apart).
+
+    On this machine two threads ran ~35x slower per token than one when another process
+    held a core, so the count follows what is free, not how many cores there are.
+    """
     if os.environ.get("G2G_TORCH_THREADS"):
         return max(1, int(os.environ["G2G_TORCH_THREADS"]))
     cores = len(os.sched_getaffinity(0))
-    return max(1, min(cores, cores - int(os.getloadavg()[0] + 0.5) + 1))
+
+    def sample():
+        with open("/proc/stat") as fh:
+            vals = [int(v) for v in fh.readline().split()[1:]]
+        return vals[3] + vals[4], sum(vals)          # idle + iowait, total (all cores)
+
+    try:
+        i0, t0 = sample()
+        time.sleep(0.2)
+        i1, t1 = sample()
+        total_cores = os.cpu_count() or cores
+        idle = (i1 - i0) / max(t1 - t0, 1) * total_cores
+    except OSError:
+        return cores
+    return max(1, min(cores, int(idle + 0.3)))
 
 
 def bundled_gguf() -> Path:
@@ -108,7 +124,8 @@ class Model:
 
     def prompt_prefix(self) -> str:
         turns = "".join(f"<|im_start|>user\n{u}<|im_end|>\n<|im_start|>assistant\n{a}<|im_end|>\n" for u, a in SHOTS)
-        return f"<|im_start|>system\n{SYSTEM}<|im_end|>\n{turns}"
+        system = f"<|im_start|>system\n{SYSTEM}<|im_end|>\n" if SYSTEM else ""
+        return system + turns
 
     def complete(self, items: list[tuple[str, str]], max_new_tokens: int) -> tuple[list[str], int]:
         """Greedy completions of (template line, opening words) pairs in one batch.
@@ -121,7 +138,7 @@ class Model:
         with torch.inference_mode():
             if self._prefix is None:
                 ids = self.tok(self.prompt_prefix(), return_tensors="pt").input_ids
-                self._prefix = (ids.shape[1], self.lm(ids, use_cache=True).past_key_values)
+                self._prefix = (ids.shape[1], self.lm(ids, use_cache=True).cache)
             p_len, p_cache = self._prefix
             suffixes = [self.tok(f"<|im_start|>user\n{line}<|im_end|>\n<|im_start|>assistant\n{opening}",
                                  add_special_tokens=False).input_ids for line, opening in items]
@@ -137,25 +154,30 @@ class Model:
             cache = copy.deepcopy(p_cache)
             cache.batch_repeat_interleave(b)
             nxt = torch.tensor([p_len + len(s) for s in suffixes])
-            out = self.lm(input_ids=ids, attention_mask=mask, position_ids=pos, past_key_values=cache, use_cache=True)
+            out = self.lm(input_ids=ids, attention_mask=mask, position_ids=pos, cache=cache, use_cache=True)
             gen = [[] for _ in range(b)]
-            alive = [True] * b
+            rows = list(range(b))                  # original row of each live batch row
             produced = 0
             for _ in range(max_new_tokens):
                 tokens = out.logits[:, -1, :].argmax(-1)
-                for i, t in enumerate(tokens.tolist()):
-                    if alive[i]:
-                        piece = self.tok.decode([t])
-                        if t in self.end_ids or "\n" in piece:
-                            alive[i] = False
-                        else:
-                            gen[i].append(t)
-                            produced += 1
-                if not any(alive):
+                keep = []
+                for k, t in enumerate(tokens.tolist()):
+                    if t in self.end_ids or "\n" in self.tok.decode([t]):
+                        continue
+                    gen[rows[k]].append(t)
+                    produced += 1
+                    keep.append(k)
+                if not keep:
                     break
-                mask = torch.cat([mask, torch.ones((b, 1), dtype=torch.long)], dim=1)
+                cache = out.cache
+                if len(keep) < len(rows):          # finished rows leave the batch
+                    idx = torch.tensor(keep)
+                    cache.batch_select_indices(idx)
+                    tokens, mask, nxt = tokens[idx], mask[idx], nxt[idx]
+                    rows = [rows[k] for k in keep]
+                mask = torch.cat([mask, torch.ones((len(rows), 1), dtype=torch.long)], dim=1)
                 out = self.lm(input_ids=tokens[:, None], attention_mask=mask, position_ids=nxt[:, None],
-                              past_key_values=out.past_key_values, use_cache=True)
+                              cache=cache, use_cache=True)
                 nxt = nxt + 1
         return [opening + self.tok.decode(g) for (_, opening), g in zip(items, gen)], produced
 
@@ -168,9 +190,9 @@ def _file_id(path: Path) -> str:
 
 
 def opening(template: str, words: int) -> str:
-    """The first ``words`` words of a template line, which the model then completes."""
-    parts = template.split(" ")
-    return " ".join(parts[:words]) + " "
+    """The first ``words`` words of a template line, which the model then completes (no
+    trailing space: the model's next token carries its own)."""
+    return " ".join(template.split(" ")[:words])
 
 
 def repair(text: str, is_last: bool) -> str:
@@ -234,7 +256,7 @@ def _generate(todo, requests, known, names, floor_names, all_pois, model_path, c
     for start in range(0, len(todo), size):
         keys = todo[start:start + size]
         pending = keys
-        for words in (2, 4):                                         # try, then retry once
+        for words in DECODING["opening_words"]:                     # try, then retry once
             if not pending:
                 break
             texts, produced = model.complete([(requests[k][0], opening(requests[k][0], words)) for k in pending],

@@ -25,7 +25,7 @@ class StubModel:
         out = []
         for template, opening in items:
             text = template
-            if "turn left" in template and opening.count(" ") <= 2:
+            if "turn left" in template and len(opening.split()) == 3:
                 text = template.replace("left", "right")          # wrong: must be retried
             if "Restrooms" in template:
                 text = template.replace("Restrooms", "Help Desk")    # wrong twice: falls back
@@ -67,7 +67,7 @@ def test_render_verify_retry_fallback_and_cache(tmp_path, mini, stub):
 def test_repair_and_opening():
     assert slm.repair("Start by heading north for 5 m, and you will reach your destination", False) == \
         "Start by heading north for 5 m."
-    assert slm.opening("Then turn left at Zara and walk about 20 m.", 2) == "Then turn "
+    assert slm.opening("Then turn left at Zara and walk about 20 m.", 3) == "Then turn left"
 
 
 def test_free_cores_respects_override(monkeypatch):
@@ -91,7 +91,7 @@ def test_real_bundled_model_renders_verified_lines(tmp_path):
         (Step("turn", turn="right", heading="east", distance_m=35, landmark="cafe", floor="L1"),
          "Then turn right at Caffè Centrale and walk about 35 m."),
     ]
-    texts, produced = model.complete([(t, slm.opening(t, 2)) for _, t in steps], 40)
+    texts, produced = model.complete([(t, slm.opening(t, 3)) for _, t in steps], 40)
     assert produced > 0
     names = {"zara": "Zara", "cafe": "Caffè Centrale", "x": "Bella Moda"}
     ok = 0
