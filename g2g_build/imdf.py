@@ -11,6 +11,7 @@ on consecutive ordinals become portals.
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 from functools import lru_cache
@@ -121,7 +122,7 @@ def level_grid(path: Path, cell_m: float, level_id: str) -> np.ndarray:
     if outline:
         walls |= _mask(frame, outline, thickness=1)
     doors = _mask(frame, [r for f in by_level[level_id] if f["feature_type"] == "opening"
-                          for r in _rings(f["geometry"])], thickness=2)
+                          for r in _rings(f["geometry"])], thickness=3)
     inside = _mask(frame, outline) if outline else np.ones_like(free)
     return free & ~walls | (doors & inside & ~_mask(frame, [r for u in units if cats(u) in BLOCKED
                                                           for r in _rings(u["geometry"])]))
@@ -129,7 +130,12 @@ def level_grid(path: Path, cell_m: float, level_id: str) -> np.ndarray:
 
 def _centre(feature) -> list[float]:
     dp = feature.get("properties", {}).get("display_point")
-    if dp and dp.get("coordinates"):
+    if isinstance(dp, str):                   # some exports store it as JSON text
+        try:
+            dp = json.loads(dp)
+        except ValueError:
+            dp = None
+    if isinstance(dp, dict) and dp.get("coordinates"):
         return dp["coordinates"]
     rings = _rings(feature.get("geometry"))
     return rings[0].mean(axis=0).tolist() if rings else [0.0, 0.0]
@@ -150,7 +156,7 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
     floors, pois, stacks = [], [], []
     counters: dict[str, int] = {}
     anchors = {f["id"]: f for f in features if f["feature_type"] == "anchor"}
-    ids = set()
+    closed = []
     for i, lv in enumerate(levels):
         fid = _text(lv["properties"].get("short_name")) or f"L{lv['properties'].get('ordinal', i)}"
         fid = "".join(ch if ch.isalnum() or ch in "_.:-" else "_" for ch in fid)
@@ -158,7 +164,8 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
                                 grid=(frame.rows, frame.cols), rule="imdf", threshold=0.0,
                                 ordinal=int(lv["properties"].get("ordinal", i))))
         free = level_grid(path, cell_m, lv["id"])
-        n, comp = cv2.connectedComponents(free.astype(np.uint8), connectivity=8)
+        # 4-connected: without corner cutting, a diagonal squeeze between two walls is no way through
+        n, comp = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
         sizes = np.bincount(comp.ravel(), minlength=n)
         sizes[0] = 0
         main = int(np.argmax(sizes)) if n > 1 else -1
@@ -181,15 +188,20 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
             if not name:
                 counters[cat] = counters.get(cat, 0) + 1
                 name = f"{cat.replace('_', ' ').capitalize()} {counters[cat]}"
-                log.warning("%s: unnamed %s %s on level %s named %r", path, f["feature_type"], f.get("id"), fid, name)
+                log.debug("%s: unnamed %s %s on level %s named %r", path, f["feature_type"], f.get("id"), fid, name)
             mask = _mask(frame, _rings(f["geometry"])) if f["feature_type"] == "unit" else np.zeros_like(free)
             cell = _nearest_free(free, mask, frame.cell(where))
             if comp[cell] != main:
-                log.warning("%s: %r on level %s has no opening to the concourse; left out", path, name, fid)
+                closed.append(f"{name} ({fid})")
                 continue
             pid = f"{fid}-{len(pois)}"
-            ids.add(pid)
             pois.append(PoiSpec(id=pid, name=name, category=cat, floor=fid, cell=cell))
+    for cat, n in counters.items():
+        log.warning("%s: %d unnamed %s features named '%s 1' to '%s %d'", path, n, cat,
+                    cat.capitalize(), cat.capitalize(), n)
+    if closed:
+        log.warning("%s: %d units have no opening to their level's concourse and are left out: %s",
+                    path, len(closed), ", ".join(closed[:8]) + (" ..." if len(closed) > 8 else ""))
     portals = _stack_portals(stacks, cell_m)
     if not pois:
         raise VenueError(f"{path}: no POI could be placed on a walkable cell")

@@ -105,7 +105,7 @@ def build_site(spec: VenueSpec, grids: dict, images: dict, routes: dict) -> dict
             if base and origin in kiosks:
                 doc["qr"] = {t: qr_path(f"{base}/index.html?from={origin}&to={t}") for t in table}
             stem = f"data/routes/{profile}/{origin}"
-            files[f"{stem}.json"] = json.dumps(doc, ensure_ascii=False, sort_keys=True).encode()
+            files[f"{stem}.json"] = json.dumps(doc, ensure_ascii=False, sort_keys=True, separators=(",", ":")).encode()
             key = _js_literal(f"{profile}/{origin}")
             files[f"{stem}.js"] = (f"(window.G2G_DATA = window.G2G_DATA || {{}})[{key}] = "
                                    f"{_js_literal(doc)};\n").encode()

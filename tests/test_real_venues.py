@@ -1,0 +1,97 @@
+"""Real buildings nobody on the team drew: the IMDF mall and the hospital line drawing."""
+
+import json
+import math
+from pathlib import Path
+
+import cv2
+import h5py
+import numpy as np
+import pytest
+
+from g2g_build import imdf, pipeline, routing, store
+from tests.conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    out = tmp_path_factory.mktemp("real")
+    reports = {v: pipeline.build_venue(ROOT / "venues" / v, out, render="template") for v in ("hospital", "vegalsa")}
+    return out, reports
+
+
+def test_vegalsa_from_imdf(built):
+    out, reports = built
+    venue = json.loads((out / "vegalsa" / "site" / "data" / "venue.json").read_text())
+    assert [f["ordinal"] for f in venue["floors"]] == [-1, 0, 1, 2]
+    assert [f["name"] for f in venue["floors"]] == ["Level_4", "Level_1", "Level_3", "Level_2"]
+    assert len(venue["pois"]) >= 20
+    hops = sum(len(p["cells"]) - 1 for p in venue["portals"])
+    assert len(venue["portals"]) >= 8 and hops >= 8 and {p["kind"] for p in venue["portals"]} == {"escalator"}
+    assert reports["vegalsa"]["unreachable"]["default"] == 0
+    with h5py.File(out / "vegalsa" / "vegalsa.h5") as f:
+        d = f["routes/default/dist_m"][()]
+        assert np.isfinite(d).all()
+        shapes = {f[f"floors/{k}/free"].shape for k in f["floors"]}
+    assert len(shapes) == 1                          # one frame for every level: portals line up
+    # escalator cells are walkable on every level they join
+    with h5py.File(out / "vegalsa" / "vegalsa.h5") as f:
+        for p in venue["portals"]:
+            for fl, r, c in p["cells"]:
+                assert f[f"floors/{fl}/free"][r, c] == 1
+
+
+def test_imdf_rooms_are_walled_except_at_doors():
+    path = ROOT / "venues" / "vegalsa" / "mall.geojson"
+    features, levels, by_level, frame = imdf._load(path, 0.5)
+    level = next(lv for lv in levels if lv["properties"]["ordinal"] == 0)
+    free = imdf.level_grid(path, 0.5, level["id"])
+    room = next(u for u in by_level[level["id"]] if u["feature_type"] == "unit" and u["properties"]["category"] == "room")
+    inside = imdf._mask(frame, imdf._rings(room["geometry"]))
+    ring = imdf._mask(frame, imdf._rings(room["geometry"]), thickness=1)
+    doors = imdf._mask(frame, [r for f in by_level[level["id"]] if f["feature_type"] == "opening"
+                               for r in imdf._rings(f["geometry"])], thickness=3)
+    assert free[inside & ~ring].mean() > 0.9         # the room is walkable
+    assert not free[ring & ~doors].any()             # its outline is wall but where a door is
+
+
+def test_imdf_zip_reads_like_the_geojson(tmp_path):
+    import zipfile
+    src = json.loads((ROOT / "venues" / "vegalsa" / "mall.geojson").read_text())
+    with zipfile.ZipFile(tmp_path / "v.zip", "w") as z:
+        for kind in ("level", "unit", "opening"):
+            feats = [{k: v for k, v in f.items() if k != "feature_type"} for f in src["features"] if f.get("feature_type") == kind]
+            z.writestr(f"{kind}.geojson", json.dumps({"type": "FeatureCollection", "features": feats}))
+    got = store.read_imdf(tmp_path / "v.zip")
+    assert sum(f["feature_type"] == "unit" for f in got) == 227
+
+
+def test_hospital_routes_never_cover_ink(built):
+    out, reports = built
+    assert reports["hospital"]["unreachable"]["default"] == 0
+    ink = cv2.imread(str(ROOT / "venues" / "hospital" / "hospital.png"), cv2.IMREAD_GRAYSCALE) < 128
+    with h5py.File(out / "hospital" / "hospital.h5") as f:
+        ds = f["floors/F4/free"]
+        x0, y0, x1, y1 = (int(v) for v in ds.attrs["crop"])
+        cpx, cpy = (float(v) for v in ds.attrs["cell_px"])
+        offsets = f["routes/default/paths/offsets"][()]
+        corners = f["routes/default/paths/corners"][()]
+    n = int(math.isqrt(len(offsets) - 1))
+    cells = set()
+    for k in range(n * n):
+        path = corners[offsets[k]:offsets[k + 1]]
+        if len(path):
+            cells.update(map(tuple, routing.expand_corners(path[:, 1:])))
+    site = out / "hospital" / "site" / "data" / "routes" / "default"
+    for fjs in site.glob("*.json"):                  # the drawn (smoothed) polylines too
+        for r in json.loads(fjs.read_text())["routes"].values():
+            for leg in r["legs"]:
+                for a, b in zip(leg["polyline"][:-1], leg["polyline"][1:]):
+                    steps = max(abs(b[0] - a[0]), abs(b[1] - a[1])) * 4 + 1
+                    for t in np.linspace(0, 1, steps):
+                        cells.add((int(a[0] + (b[0] - a[0]) * t + 0.5), int(a[1] + (b[1] - a[1]) * t + 0.5)))
+    assert len(cells) > 1000
+    for r, c in cells:
+        px0, px1 = x0 + int(math.floor(c * cpx)), x0 + int(math.ceil((c + 1) * cpx))
+        py0, py1 = y0 + int(math.floor(r * cpy)), y0 + int(math.ceil((r + 1) * cpy))
+        assert not ink[py0:py1, px0:px1].any(), (r, c)
