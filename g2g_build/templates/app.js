@@ -86,38 +86,50 @@
     return n;
   }
 
-  function drawPanels(route) {
+  var overlays = {};
+
+  function buildPanels() {
+    /* Floor panels and their images are made once; a route only redraws the overlays. */
     var panels = $("panels"), tabs = $("tabs");
-    panels.textContent = ""; tabs.textContent = "";
-    var legsByFloor = {};
-    (route ? route.legs : []).forEach(function (leg) { (legsByFloor[leg.floor] = legsByFloor[leg.floor] || []).push(leg.polyline); });
     V.floors.forEach(function (f) {
       var tab = el("button", { type: "button", role: "tab", id: "tab-" + f.id, "aria-controls": "panel-" + f.id });
-      tab.textContent = f.name + (legsByFloor[f.id] ? " •" : "");
+      tab.textContent = f.name;
       tab.addEventListener("click", function () { showFloor(f.id); });
       tabs.appendChild(tab);
       var panel = el("div", { "class": "panel", id: "panel-" + f.id, role: "tabpanel", "aria-labelledby": "tab-" + f.id });
       var h = el("h2"); h.textContent = f.name; panel.appendChild(h);
       var svg = el("svg", { viewBox: "0 0 " + f.cols + " " + f.rows, role: "img", "aria-label": "Map of " + f.name }, true);
       svg.appendChild(el("image", { href: f.image, x: 0, y: 0, width: f.cols, height: f.rows, preserveAspectRatio: "none" }, true));
+      overlays[f.id] = el("g", { "class": "overlay" }, true);
+      svg.appendChild(overlays[f.id]);
+      panel.appendChild(svg);
+      panels.appendChild(panel);
+    });
+  }
+
+  function drawPanels(route) {
+    var legsByFloor = {};
+    (route ? route.legs : []).forEach(function (leg) { (legsByFloor[leg.floor] = legsByFloor[leg.floor] || []).push(leg.polyline); });
+    V.floors.forEach(function (f) {
+      var g = overlays[f.id];
+      g.textContent = "";
+      $("tab-" + f.id).textContent = f.name + (legsByFloor[f.id] ? " •" : "");
       var sw = Math.max(f.cols, f.rows) / 160;
       (legsByFloor[f.id] || []).forEach(function (poly) {
         var pts = poly.map(function (rc) { return (rc[1] + 0.5) + "," + (rc[0] + 0.5); }).join(" ");
-        svg.appendChild(el("polyline", { "class": "route", points: pts, "stroke-width": sw }, true));
+        g.appendChild(el("polyline", { "class": "route", points: pts, "stroke-width": sw }, true));
       });
       if (route) {
         var a = byId[route.origin], b = byId[route.target];
         route.legs.forEach(function (leg, i) {
           if (leg.floor !== f.id) return;
           var first = leg.polyline[0], last = leg.polyline[leg.polyline.length - 1];
-          if (i > 0) marker(svg, first, "#6a1b9a", sw * 2.2, "portal-marker");
-          if (i < route.legs.length - 1) marker(svg, last, "#6a1b9a", sw * 2.2, "portal-marker");
+          if (i > 0) marker(g, first, "#6a1b9a", sw * 2.2, "portal-marker");
+          if (i < route.legs.length - 1) marker(g, last, "#6a1b9a", sw * 2.2, "portal-marker");
         });
-        if (a.floor === f.id) marker(svg, [a.cell[0], a.cell[1]], "#1b7f3b", sw * 2.6, "start-marker");
-        if (b.floor === f.id) marker(svg, [b.cell[0], b.cell[1]], "#d1341f", sw * 2.6, "end-marker");
+        if (a.floor === f.id) marker(g, [a.cell[0], a.cell[1]], "#1b7f3b", sw * 2.6, "start-marker");
+        if (b.floor === f.id) marker(g, [b.cell[0], b.cell[1]], "#d1341f", sw * 2.6, "end-marker");
       }
-      panel.appendChild(svg);
-      panels.appendChild(panel);
     });
   }
 
@@ -199,6 +211,7 @@
 
   function init() {
     document.title = V.title + " — wayfinding";
+    buildPanels();
     var langSel = $("lang");
     langSel.addEventListener("change", function () { state.lang = langSel.value; showRoute(); });
     var sf = $("stepfree");
