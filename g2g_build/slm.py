@@ -29,10 +29,10 @@ from g2g_build.verify import check_line
 
 log = logging.getLogger(__name__)
 PROMPT_VERSION = 3
-DECODING = {"greedy": True, "max_new_tokens": 40, "batch": 96, "opening_words": [3, 5]}
+DECODING = {"greedy": True, "max_new_tokens": 40, "batch": 128, "opening_words": [3, 5]}
 DEFAULT_GGUF = "SmolLM2-135M-Instruct.Q4_1.gguf"
 SYSTEM = ""
-# Measured on this machine (192 orio lines, batch 96, bf16): a system prompt and five examples
+# Measured on this machine (192 orio lines, batch 96-128, bf16): a system prompt and five examples
 # (226 prefix tokens) verified 95 % at ~110 tok/s; two short examples and no system prompt
 # (70 tokens) verified 100 % at ~260 tok/s: every prefix token is attended by every new token.
 SHOTS = [("Then turn left at Zara and walk about 20 m.", "Then turn left at Zara and keep going for about 20 m."),
@@ -77,6 +77,8 @@ class Model:
     """A local causal LM on the CPU (bf16), loaded from a folder or a GGUF file."""
 
     def __init__(self, path: Path | None, cache_dir: Path, dtype: str = "bfloat16"):
+        """``dtype``: bfloat16 (fastest here, the CPU has AMX), float32, or int8 (float32
+        weights quantised dynamically)."""
         os.environ.setdefault("HF_HUB_OFFLINE", "1")
         import torch
         from transformers import AutoModelForCausalLM, AutoTokenizer
@@ -86,18 +88,30 @@ class Model:
         if not src.exists():
             raise VenueError(f"--model {src}: no such file or folder")
         self.id = f"{src.name}@{_file_id(src)}"
-        tdtype = getattr(torch, dtype)
+        quantize = dtype == "int8"
+        tdtype = torch.float32 if quantize else getattr(torch, dtype)
         t = time.perf_counter()
+        cache_dir = Path(os.environ.get("G2G_MODEL_CACHE") or cache_dir)
         if src.is_file():                      # GGUF: convert once to safetensors, load that after
-            local = cache_dir / hashlib.sha256(f"{self.id}/{dtype}".encode()).hexdigest()[:16]
+            local = cache_dir / hashlib.sha256(f"{self.id}/{tdtype}".encode()).hexdigest()[:16]
             if not (local / "model.safetensors").is_file():
                 self._convert(src, local, tdtype)
             src = local
         self.tok = AutoTokenizer.from_pretrained(str(src))
         self.lm = AutoModelForCausalLM.from_pretrained(str(src), dtype=tdtype).eval()
+        if quantize:                           # dynamic int8 weights for the Linear layers
+            self.lm = torch.ao.quantization.quantize_dynamic(self.lm, {torch.nn.Linear}, dtype=torch.qint8)
         self.load_s = time.perf_counter() - t
-        self.end_ids = {i for i in (self.tok.eos_token_id, self.tok.convert_tokens_to_ids("<|im_end|>"))
-                        if isinstance(i, int) and i >= 0}
+        # tokens that end a line: end of turn, end of text, or any piece with a newline
+        vocab = len(self.tok)
+        stop = torch.zeros(max(vocab, self.lm.config.vocab_size), dtype=torch.bool)
+        for tok_text, i in self.tok.get_vocab().items():
+            if "\n" in self.tok.convert_tokens_to_string([tok_text]):
+                stop[i] = True
+        for i in (self.tok.eos_token_id, self.tok.convert_tokens_to_ids("<|im_end|>")):
+            if isinstance(i, int) and i >= 0:
+                stop[i] = True
+        self.stop = stop
         self.pad = self.tok.pad_token_id if self.tok.pad_token_id is not None else 0
         self._prefix = None
 
@@ -138,7 +152,7 @@ class Model:
         with torch.inference_mode():
             if self._prefix is None:
                 ids = self.tok(self.prompt_prefix(), return_tensors="pt").input_ids
-                self._prefix = (ids.shape[1], self.lm(ids, use_cache=True).cache)
+                self._prefix = (ids.shape[1], self.lm(ids, use_cache=True, logits_to_keep=1).cache)
             p_len, p_cache = self._prefix
             suffixes = [self.tok(f"<|im_start|>user\n{line}<|im_end|>\n<|im_start|>assistant\n{opening}",
                                  add_special_tokens=False).input_ids for line, opening in items]
@@ -154,29 +168,30 @@ class Model:
             cache = copy.deepcopy(p_cache)
             cache.batch_repeat_interleave(b)
             nxt = torch.tensor([p_len + len(s) for s in suffixes])
-            out = self.lm(input_ids=ids, attention_mask=mask, position_ids=pos, cache=cache, use_cache=True)
+            # logits only for the last position: the vocabulary projection of every prompt
+            # token was most of the prompt's cost
+            out = self.lm(input_ids=ids, attention_mask=mask, position_ids=pos, cache=cache, use_cache=True,
+                          logits_to_keep=1)
             gen = [[] for _ in range(b)]
-            rows = list(range(b))                  # original row of each live batch row
+            rows = torch.arange(b)                 # original row of each live batch row
             produced = 0
+            full = torch.cat([mask, torch.ones((b, max_new_tokens), dtype=torch.long)], dim=1)
+            used = mask.shape[1]
             for _ in range(max_new_tokens):
                 tokens = out.logits[:, -1, :].argmax(-1)
-                keep = []
-                for k, t in enumerate(tokens.tolist()):
-                    if t in self.end_ids or "\n" in self.tok.decode([t]):
-                        continue
-                    gen[rows[k]].append(t)
-                    produced += 1
-                    keep.append(k)
-                if not keep:
+                live = ~self.stop[tokens]
+                for r, t in zip(rows[live].tolist(), tokens[live].tolist()):
+                    gen[r].append(t)
+                produced += int(live.sum())
+                if not live.any():
                     break
                 cache = out.cache
-                if len(keep) < len(rows):          # finished rows leave the batch
-                    idx = torch.tensor(keep)
+                if not live.all():                 # finished rows leave the batch
+                    idx = live.nonzero().squeeze(1)
                     cache.batch_select_indices(idx)
-                    tokens, mask, nxt = tokens[idx], mask[idx], nxt[idx]
-                    rows = [rows[k] for k in keep]
-                mask = torch.cat([mask, torch.ones((len(rows), 1), dtype=torch.long)], dim=1)
-                out = self.lm(input_ids=tokens[:, None], attention_mask=mask, position_ids=nxt[:, None],
+                    tokens, full, nxt, rows = tokens[idx], full[idx], nxt[idx], rows[idx]
+                used += 1
+                out = self.lm(input_ids=tokens[:, None], attention_mask=full[:, :used], position_ids=nxt[:, None],
                               cache=cache, use_cache=True)
                 nxt = nxt + 1
         return [opening + self.tok.decode(g) for (_, opening), g in zip(items, gen)], produced
@@ -247,7 +262,7 @@ def render_routes(jobs, spec, names, floor_names, model_path, cache, counts, tim
 
 
 def _generate(todo, requests, known, names, floor_names, all_pois, model_path, cache, store_path, counts):
-    model = Model(model_path, cache.root.parent.parent / ".models")
+    model = Model(model_path, Path.home() / ".cache" / "g2g_build" / "models")
     log.info("model %s loaded in %.1f s", model.id, model.load_s)
     todo = sorted(todo, key=lambda k: len(requests[k][0]))          # length-bucketed batches
     size = DECODING["batch"]
