@@ -1,7 +1,6 @@
 """`python -m bench [router] [slm] [kiosk] [scale]`: run benchmarks, print and save tables."""
 
 import sys
-from pathlib import Path
 
 from bench.common import ROOT
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -176,9 +176,3 @@ class Route:
     legs: tuple[tuple[str, tuple[tuple[int, int], ...]], ...]   # (floor, polyline corners)
     terse: tuple[str, ...]
     steps: tuple[Step, ...]
-
-
-@dataclass(frozen=True, slots=True)
-class BuildReport:
-    stages: dict = field(default_factory=dict)
-    seconds: dict = field(default_factory=dict)

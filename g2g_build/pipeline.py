@@ -17,13 +17,14 @@ from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 
+import h5py
 import numpy as np
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
 from g2g_build import commands, graph, phrasing, raster, routing, site, store, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
-from g2g_build.model import PROFILES, Grid
+from g2g_build.model import PROFILES, Grid, Step
 
 log = logging.getLogger(__name__)
 VERSIONS = {"grid": 1, "routes": 1, "steps": 1}
@@ -114,51 +115,9 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
             store.write_json(vout / "report.json", report)
             hashes.save()
             return report
-        grids, images, grid_keys = {}, {}, {}
-        for f in spec.floors:
-            with timer("grid"):
-                if f.image is not None:
-                    images[f.id] = store.read_gray(f.image, f"floors '{f.id}'.image")
-                    src = hashes(f.image)
-                else:
-                    images[f.id] = None
-                    src = hashes(spec.imdf)
-                params = {k: v for k, v in asdict(f).items() if k not in ("image", "name")}
-                k = cachemod.key("grid", VERSIONS["grid"], params, [src, _code_key("grid")])
-                hit = cache.get_arrays("grid", k)
-                if hit is None:
-                    g = _make_grid(spec, f, images[f.id])
-                    cache.put_arrays("grid", k, {"free": g.free, "crop": np.array(g.crop), "cell_px": np.array(g.cell_px)})
-                else:
-                    g = Grid(f.id, hit["free"].astype(bool), tuple(int(v) for v in hit["crop"]),
-                             tuple(float(v) for v in hit["cell_px"]))
-                timer.mark("grid", hit is None)
-                timer.mark(f"grid:{f.id}", hit is None)
-                grids[f.id], grid_keys[f.id] = g, k
+        grids, images, grid_keys = _grids(spec, cache, hashes, timer)
         spec = venue.place_pois(spec, grids, toml_path)
-        poi_params = [[p.id, p.floor, list(p.cell)] for p in spec.pois]
-        portal_params = [asdict(p) for p in spec.portals]
-        tables, table_keys = {}, {}
-        for profile in PROFILES:
-            with timer("routes"):
-                k = cachemod.key("routes", VERSIONS["routes"],
-                                 {"profile": profile, "pois": poi_params, "portals": portal_params,
-                                  "cell_size_m": spec.cell_size_m, "floors": [f.id for f in spec.floors]},
-                                 [grid_keys[f.id] for f in spec.floors] + [_code_key("routes")])
-                hit = cache.get_arrays("routes", k)
-                if hit is None:
-                    gr = graph.build_graph([grids[f.id] for f in spec.floors], spec.portals, profile,
-                                           spec.cell_size_m)
-                    nodes = [gr.node(p.floor, *p.cell) for p in spec.pois]
-                    with tqdm(total=len(nodes), desc=f"routes {profile}", unit="src", leave=False,
-                              disable=None) as bar:
-                        t = routing.all_pairs(gr, nodes, profile, progress=bar.update)
-                    hit = {"dist": t.dist, "offsets": t.offsets, "corners": t.corners, "turns": t.turns}
-                    cache.put_arrays("routes", k, hit)
-                    timer.mark("routes", True)
-                else:
-                    timer.mark("routes", False)
-                tables[profile], table_keys[profile] = hit, k
+        tables, table_keys = _tables(spec, grids, grid_keys, cache, timer)
         with timer("steps"):
             routes, changed, lost = _routes(spec, grids, tables, table_keys, cache, timer)
         with timer("phrases"):
@@ -166,8 +125,7 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
         with timer("site"):
             files = site.build_site(spec, grids, images, routes)
         timer.mark("site", True)
-        unreachable = {p: int(sum(1 for i in range(len(spec.pois)) for j in range(len(spec.pois))
-                                  if i != j and not np.isfinite(tables[p]["dist"][i, j]))) for p in tables}
+        unreachable = {p: int((~np.isfinite(t["dist"])).sum()) for p, t in tables.items()}
         report = {"venue": name, "bundle_key": bundle, "stages": timer.stages, "routes_changed": changed,
                   "newly_unreachable": lost,
                   "unreachable": unreachable, "lines": lines["counts"], "model": lines["model"],
@@ -178,6 +136,60 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
             store.write_json(vout / "report.json", report)
             hashes.save()
         return report
+
+
+def _grids(spec, cache, hashes, timer):
+    """Grid per floor, reused when the floor's image (or IMDF file) and parameters are the same."""
+    grids, images, grid_keys = {}, {}, {}
+    for f in spec.floors:
+        with timer("grid"):
+            if f.image is not None:
+                images[f.id] = store.read_gray(f.image, f"floors '{f.id}'.image")
+                src = hashes(f.image)
+            else:
+                images[f.id] = None
+                src = hashes(spec.imdf)
+            params = {k: v for k, v in asdict(f).items() if k not in ("image", "name")}
+            k = cachemod.key("grid", VERSIONS["grid"], params, [src, _code_key("grid")])
+            hit = cache.get_arrays("grid", k)
+            if hit is None:
+                g = _make_grid(spec, f, images[f.id])
+                cache.put_arrays("grid", k, {"free": g.free, "crop": np.array(g.crop), "cell_px": np.array(g.cell_px)})
+            else:
+                g = Grid(f.id, hit["free"].astype(bool), tuple(int(v) for v in hit["crop"]),
+                         tuple(float(v) for v in hit["cell_px"]))
+            timer.mark("grid", hit is None)
+            timer.mark(f"grid:{f.id}", hit is None)
+            grids[f.id], grid_keys[f.id] = g, k
+    return grids, images, grid_keys
+
+
+def _tables(spec, grids, grid_keys, cache, timer):
+    """All-pairs route table per profile."""
+    poi_params = [[p.id, p.floor, list(p.cell)] for p in spec.pois]
+    tables, table_keys = {}, {}
+    for profile in PROFILES:
+        with timer("routes"):
+            # keyed by the portals the profile may use, not its name: a venue without stairs
+            # or escalators computes its step-free table once
+            usable = [asdict(p) for p in spec.portals if p.kind in PROFILES[profile]]
+            k = cachemod.key("routes", VERSIONS["routes"],
+                             {"pois": poi_params, "portals": usable, "cell_size_m": spec.cell_size_m,
+                              "floors": [f.id for f in spec.floors]},
+                             [grid_keys[f.id] for f in spec.floors] + [_code_key("routes")])
+            hit = cache.get_arrays("routes", k)
+            timer.mark("routes", hit is None)
+            if hit is None:
+                gr = graph.build_graph([grids[f.id] for f in spec.floors], spec.portals, profile,
+                                       spec.cell_size_m)
+                nodes = [gr.node(p.floor, *p.cell) for p in spec.pois]
+                with tqdm(total=len(nodes), desc=f"routes {profile}", unit="src", leave=False,
+                          disable=None) as bar:
+                    t = routing.all_pairs(gr, nodes, profile, progress=bar.update)
+                hit = {"dist": t.dist, "offsets": t.offsets, "corners": t.corners, "turns": t.turns}
+                cache.put_arrays("routes", k, hit)
+            tables[profile], table_keys[profile] = hit, k
+    return tables, table_keys
 
 
 def _previous_report(vout: Path, name: str) -> dict | None:
@@ -235,7 +247,8 @@ def _routes(spec, grids, tables, table_keys, cache, timer):
                             [(p.id, p.floor, list(p.cell)) for p in spec.pois],
                             [(f.id, f.ordinal) for f in spec.floors]]}
     for profile, t in tables.items():
-        k = cachemod.key("steps", VERSIONS["steps"], step_params, [table_keys[profile], _code_key("steps")] +
+        k = cachemod.key("steps", VERSIONS["steps"], {**step_params, "profile": profile},
+                         [table_keys[profile], _code_key("steps")] +
                          [cachemod.key("grid-free", 1, {}, [hashlib.sha256(free[f].tobytes()).hexdigest()]) for f in floors])
         hit = cache.get_json("steps", k)
         timer.mark("steps", hit is None)
@@ -276,7 +289,6 @@ def _phrase(spec, routes, render, model, cache, timer):
     """Text lines for every route and language: templates, or the SLM with verification."""
     names = {p.id: p.name for p in spec.pois}
     floor_names = {f.id: f.name for f in spec.floors}
-    from g2g_build.model import Step
     counts = {"requested": 0, "cached": 0, "rendered": 0, "slm_verified": 0, "fallback": 0}
     jobs = []
     for profile, by_origin in routes.items():
@@ -304,7 +316,7 @@ def _fill_h5(f, spec, grids, tables, routes):
         ds.attrs["cell_px"] = np.array(g.cell_px, np.float64)
         f[f"floors/{fl.id}"].attrs.update({"name": fl.name, "image": ds.attrs["image"],
                                           "crop": ds.attrs["crop"], "cell_px": ds.attrs["cell_px"]})
-    dt = np.dtype([("id", "S64"), ("name", h5_str()), ("category", "S32"), ("floor", "S64"),
+    dt = np.dtype([("id", "S64"), ("name", h5py.string_dtype("utf-8")), ("category", "S32"), ("floor", "S64"),
                    ("row", "i4"), ("col", "i4")])
     pois = np.array([(p.id.encode(), p.name, p.category.encode()[:32], p.floor.encode(), p.cell[0], p.cell[1])
                      for p in spec.pois], dtype=dt)
@@ -317,9 +329,5 @@ def _fill_h5(f, spec, grids, tables, routes):
         grp.create_dataset("paths/corners", data=t["corners"], compression="gzip")
         texts = [json.dumps({"origin": o, "target": tg, "text": r["text"], "source": r["source"]},
                             ensure_ascii=False) for o, row in routes[profile].items() for tg, r in row.items()]
-        grp.create_dataset("instructions", data=np.array(texts, dtype=h5_str()), compression="gzip")
-
-
-def h5_str():
-    import h5py
-    return h5py.string_dtype("utf-8")
+        grp.create_dataset("instructions", data=np.array(texts, dtype=h5py.string_dtype("utf-8")),
+                           compression="gzip")

@@ -24,7 +24,6 @@ from tqdm import tqdm
 
 from g2g_build import store
 from g2g_build.errors import BuildError, VenueError
-from g2g_build.model import Step
 from g2g_build.verify import check_line
 
 log = logging.getLogger(__name__)

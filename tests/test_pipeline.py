@@ -1,7 +1,6 @@
 import json
 import math
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -11,7 +10,6 @@ import numpy as np
 import pytest
 
 from g2g_build import commands, pipeline
-from g2g_build.phrasing import load_phrases
 from tests.conftest import ROOT
 from tests.test_commands import exact_segment_clear
 

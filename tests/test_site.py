@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from g2g_build import pipeline, site
+from g2g_build import pipeline
 from tests.conftest import MINI
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"

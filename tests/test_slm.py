@@ -1,14 +1,12 @@
 """SLM rendering: a stub model for the bookkeeping, the real bundled model for the real thing."""
 
 import json
-import shutil
 
 import pytest
 
 from g2g_build import pipeline, slm
 from g2g_build.model import Step
 from g2g_build.verify import check_line
-from tests.conftest import MINI
 
 
 class StubModel:
@@ -105,3 +103,34 @@ def test_real_bundled_model_renders_verified_lines(tmp_path):
     # the converted copy is reused: a second load does not convert again
     again = slm.Model(None, tmp_path / "models")
     assert again.load_s < model.load_s
+
+
+@pytest.mark.slow
+def test_orio_slm_build_every_line_checks_out(tmp_path):
+    """The default build (SLM) of orio: the report names the model, few lines fall back, and an
+    independent check of every model-written line in the bundle finds its distance and no POI
+    that is not on its route."""
+    from tests.conftest import ROOT
+    report = pipeline.build_venue(ROOT / "venues" / "orio", tmp_path, render="slm")
+    lines = report["lines"]
+    assert report["model"].startswith("SmolLM2-135M-Instruct")
+    assert lines["fallback"] <= 0.05 * lines["requested"]
+    assert lines["slm_verified"] + lines["fallback"] == lines["requested"] > 8000
+    site = tmp_path / "orio" / "site"
+    venue = json.loads((site / "data" / "venue.json").read_text())
+    names = {p["id"]: p["name"] for p in venue["pois"]}
+    checked = 0
+    for f in (site / "data" / "routes").glob("*/*.json"):
+        for target, r in json.loads(f.read_text())["routes"].items():
+            on_route = {r["origin"], target} | {s["landmark"] for s in r["steps"] if s["landmark"]}
+            for line, src, step in zip(r["text"]["en"], r["source"], r["steps"]):
+                if src != "slm":
+                    continue
+                checked += 1
+                body = line.split(". ", 1)[1]
+                if step["distance_m"] is not None:
+                    assert f"{step['distance_m']} m" in body, line
+                for pid, name in names.items():
+                    if pid not in on_route and not any(name in names[o] for o in on_route):
+                        assert name not in body, (line, name)
+    assert checked == lines["slm_verified"]
