@@ -152,9 +152,8 @@ def landmark_at(free, cell, pois: list[PoiSpec], cells: np.ndarray, exclude: set
     if not len(pois):
         return None
     d = np.hypot(cells[:, 0] - cell[0], cells[:, 1] - cell[1])
-    for k in np.argsort(d, kind="stable"):
-        if d[k] > radius_cells:
-            break
+    near = np.flatnonzero(d <= radius_cells)
+    for k in near[np.argsort(d[near], kind="stable")]:
         p = pois[k]
         if p.id not in exclude and _kernels.line_of_sight(free, int(cell[0]), int(cell[1]), p.cell[0], p.cell[1]):
             return p.id

@@ -112,7 +112,7 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
             report = {**previous, "stages": timer.stages, "routes_changed": 0, "newly_unreachable": {},
                       "lines": {**previous["lines"], "cached": n, "rendered": 0},
                       "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)}}
-            store.write_json(vout / "report.json", report)
+            store.write_json(vout / "report.json", report, pretty=True)
             hashes.save()
             return report
         grids, images, grid_keys = _grids(spec, cache, hashes, timer)
@@ -133,7 +133,7 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
         with timer("write"):
             store.write_h5(vout / f"{name}.h5", lambda f: _fill_h5(f, spec, grids, tables, routes))
             store.write_site(vout / "site", files)
-            store.write_json(vout / "report.json", report)
+            store.write_json(vout / "report.json", report, pretty=True)
             hashes.save()
         return report
 

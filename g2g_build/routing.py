@@ -149,15 +149,14 @@ def expand_corners(corners: np.ndarray) -> np.ndarray:
     >>> expand_corners(np.array([[0, 0], [0, 2], [2, 4]])).tolist()
     [[0, 0], [0, 1], [0, 2], [1, 3], [2, 4]]
     """
-    corners = np.asarray(corners, np.int64)
+    corners = np.asarray(corners, np.int64).reshape(-1, 2)
     if len(corners) < 2:
-        return corners.reshape(-1, 2).copy()
-    out = [corners[:1]]
-    for a, b in zip(corners[:-1], corners[1:]):
-        n = int(np.abs(b - a).max())
-        steps = np.arange(1, n + 1)[:, None]
-        out.append(a + np.sign(b - a) * steps)
-    return np.concatenate(out)
+        return corners.copy()
+    d = np.diff(corners, axis=0)
+    n = np.abs(d).max(axis=1)
+    seg = np.repeat(np.arange(len(n)), n)                 # segment of each output cell
+    k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n) + 1
+    return np.concatenate([corners[:1], corners[:-1][seg] + np.sign(d)[seg] * k[:, None]])
 
 
 def pairwise_lengths(free, cells, *, corner_cutting=False, stats: dict | None = None) -> np.ndarray:

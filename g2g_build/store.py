@@ -57,8 +57,12 @@ def atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
-def write_json(path: Path, obj) -> None:
-    atomic_write(path, json.dumps(obj, indent=1, sort_keys=True, allow_nan=False).encode())
+def write_json(path: Path, obj, pretty: bool = False) -> None:
+    """Atomic JSON; ``pretty`` for files people read (an indent makes json use its slow
+    pure-Python encoder, so caches are written compact)."""
+    text = json.dumps(obj, indent=1 if pretty else None, sort_keys=True, allow_nan=False,
+                      separators=None if pretty else (",", ":"))
+    atomic_write(path, text.encode())
 
 
 def read_json(path: Path):
