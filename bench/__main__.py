@@ -1,4 +1,5 @@
-"""`python -m bench [router] [slm] [kiosk] [scale]`: run benchmarks, print and save tables."""
+"""`python -m bench [router[:scenarios,pairs,query,compile]] [slm] [kiosk] [scale] [--quick]`:
+run benchmarks, print the tables and save them to build/bench.md."""
 
 import sys
 
@@ -11,9 +12,10 @@ def main(argv):
     parts = [p for p in parts if not p.startswith("--")]
     out = ["# Benchmark results (`make bench`)", "",
            "Medians of repeated runs on this 2-core machine; peers measured in the same run.", ""]
-    for name in parts:
+    for name in parts:                    # "router" or "router:query,compile" for some parts
+        name, _, sub = name.partition(":")
         mod = __import__(f"bench.{name}", fromlist=["run"])
-        for t in mod.run(quick=quick):
+        for t in mod.run(quick=quick, **({"parts": tuple(sub.split(","))} if sub else {})):
             print(t, flush=True)
             out.append(t)
     dest = ROOT / "build" / "bench.md"

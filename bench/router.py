@@ -102,20 +102,21 @@ def compile_time():
     return cold, warm
 
 
-def run(quick=False):
+def run(quick=False, parts=("scenarios", "pairs", "query", "compile")):
     import pyastar2d
     from skimage.graph import MCP_Geometric
     out = []
-    count, bad, worst, secs = check_all_scenarios()
-    out.append(table("Moving AI ground truth (every scenario of all 13 maps)",
-                     ["scenarios", "wrong", "worst error", "time"],
-                     [[count, bad, f"{worst:.2e}", fmt_s(secs)]]))
+    if "scenarios" in parts:
+        count, bad, worst, secs = check_all_scenarios()
+        out.append(table("Moving AI ground truth (every scenario of all 13 maps)",
+                         ["scenarios", "wrong", "worst error", "time"],
+                         [[count, bad, f"{worst:.2e}", fmt_s(secs)]]))
     rng = np.random.default_rng(2026)
     rows, qrows = [], []
     for name, free in grids().items():
         rr, cc = np.nonzero(free)
         cells_free = len(rr)
-        for n in (50, 200):
+        for n in (50, 200) if "pairs" in parts else ():
             pick = rng.choice(len(rr), min(n, len(rr)), replace=False)
             pts = np.stack([rr[pick], cc[pick]], 1)
             big = cells_free > 300_000
@@ -138,7 +139,8 @@ def run(quick=False):
                          f"**{sp_t / ours_t:.1f}x**", fmt_s(mcp_t), f"{mcp_t / ours_t:.1f}x",
                          f"{stats['settled'] / ours_t / 1e6:.1f}",
                          f"{ours_t / (n * cells_free) * 1e9:.1f}", f"{diff:.0e}{'' if same_inf else ' INF MISMATCH'}"])
-        # per query
+        if "query" not in parts:
+            continue
         scen_path = SHARED / "movingai-grid-benchmarks" / f"{name}.map.scen"
         if scen_path.is_file():
             scen = movingai.read_scen(scen_path)
@@ -153,13 +155,16 @@ def run(quick=False):
         w = np.where(free, 1.0, np.inf).astype(np.float32)
         pa_q = timed(lambda: [pyastar2d.astar_path(w, a, b, allow_diagonal=True) for a, b in pairs], 3)[0] / len(pairs)
         qrows.append([name, fmt_s(ours_q), fmt_s(py_q), f"**{py_q / ours_q:.0f}x**", fmt_s(pa_q), f"{pa_q / ours_q:.2f}x"])
-    out.append(table("All-pairs lengths (pairwise_lengths, 2 threads) vs scipy dijkstra(indices=…) and skimage MCP_Geometric",
+    if rows:
+        out.append(table("All-pairs lengths (pairwise_lengths, 2 threads) vs scipy dijkstra(indices=…) and skimage MCP_Geometric",
                      ["grid", "H x W", "points", "ours", "scipy", "scipy / ours", "MCP (scaled from 10 sources)",
                       "MCP / ours", "M cells settled/s", "ns per point x free cell", "max |ours - scipy|"], rows))
-    out.append(table("Per query: A* (octile, numba) vs the paper's pure-Python heapq A* (Chebyshev) and pyastar2d",
+    if qrows:
+        out.append(table("Per query: A* (octile, numba) vs the paper's pure-Python heapq A* (Chebyshev) and pyastar2d",
                      ["grid", "ours", "paper's Python A*", "Python / ours", "pyastar2d (diagonal cost 1: speed only)",
                       "pyastar2d / ours"], qrows))
-    cold, warm = compile_time()
-    out.append(table("numba compile (cache=True)", ["first run, empty cache", "next run, cached", "compile share"],
-                     [[fmt_s(cold), fmt_s(warm), fmt_s(cold - warm)]]))
+    if "compile" in parts:
+        cold, warm = compile_time()
+        out.append(table("numba compile (cache=True)", ["first run, empty cache", "next run, cached", "compile share"],
+                         [[fmt_s(cold), fmt_s(warm), fmt_s(cold - warm)]]))
     return out

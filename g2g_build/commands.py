@@ -260,9 +260,9 @@ def build_route(ctx: RouteContext, corners: np.ndarray, origin: PoiSpec, target:
         steps.insert(0, Step(kind="depart", heading="north", distance_m=0, exact_m=0.0,
                              floor=origin.floor, turn="straight"))
     speed = spec.step_free_speed_mps if profile == "step_free" else spec.walking_speed_mps
-    metres = cost_cells * cell_m
+    metres = round(cost_cells * cell_m, 1)
     return Route(origin=origin.id, target=target.id, profile=profile,
-                 distance_m=round(metres, 1), time_s=round(metres / speed, 1),
+                 distance_m=metres, time_s=round(metres / speed, 1),
                  legs=tuple((floors[k], tuple((int(r), int(c)) for r, c in poly)) for k, poly in legs),
                  terse=tuple(terse), steps=tuple(steps))
 

@@ -251,6 +251,13 @@ def _routes(spec, grids, tables, table_keys, cache, timer):
                          [table_keys[profile], _code_key("steps")] +
                          [cachemod.key("grid-free", 1, {}, [hashlib.sha256(free[f].tobytes()).hexdigest()]) for f in floors])
         hit = cache.get_json("steps", k)
+        twin = next((p for p in routes if table_keys[p] == table_keys[profile]), None)
+        if hit is None and twin is not None:
+            # the same table as an earlier profile (no portal it may not use): the same
+            # routes, walked at this profile's speed
+            speed = spec.step_free_speed_mps if profile == "step_free" else spec.walking_speed_mps
+            hit = {o: {t: {**r, "time_s": round(r["distance_m"] / speed, 1)} for t, r in row.items()}
+                   for o, row in routes[twin].items()}
         timer.mark("steps", hit is None)
         if hit is None:
             hit = {}
