@@ -52,7 +52,8 @@ def run(quick=False):
                 page.screenshot(path=str(ROOT / "docs" / "kiosk.png"))
             browser.close()
         rows.append([name, len(times), f"{times[0]:.1f} ms", f"{statistics.median(times[1:]):.1f} ms",
-                     f"{sorted(times)[int(len(times) * 0.95) - 1]:.1f} ms", "yes" if max(times[1:]) < 50 else "no"])
+                     f"{sorted(times)[int(len(times) * 0.95) - 1]:.1f} ms", f"{max(times[1:]):.1f} ms",
+                     f"{sum(t < 50 for t in times[1:])} / {len(times) - 1}"])
     return [table("Kiosk: destination chosen -> instructions and route painted (headless Chromium, file://)",
-                  ["venue", "taps", "first (loads the origin's data)", "median", "p95", "all < 50 ms"], rows),
+                  ["venue", "taps", "first (loads the origin's data)", "median", "p95", "max", "under 50 ms"], rows),
             table("Bundle size", ["venue", "POIs", "site", "per POI", "per origin data file (median)"], size_rows)]

@@ -315,15 +315,16 @@ sssp_lengths = _make_sssp(False)
 
 
 def _make_astar(WITH_PATHS):
-    """A* with the turn bookkeeping and the path (shortest_path), or lengths only. Ties on f
-    go to the larger h when turns are counted (see below), else to the smaller h, which
-    reaches the goal sooner."""
+    """A* with the turn bookkeeping and the path (shortest_path), or lengths only.
+
+    Ties on f go to the larger h when turns are counted: then every tight predecessor of a
+    node is settled before it and the fewest-turn count is exact. Lengths alone take the
+    smaller h, which reaches the goal sooner."""
     TIE = 1.0 if WITH_PATHS else -1.0
 
     @numba.njit(cache=True, nogil=True)
     def astar(free, offs, width, source, goal, corner_cut, g, m, mask, stamp, sid):
-        """A* with the octile heuristic on one padded grid; ties on f go to the larger h, so
-        every tight predecessor of a node is settled before it and turn counts stay exact.
+        """A* with the octile heuristic on one padded grid.
         ``g``, ``m``, ``mask`` are reused work arrays: g[u] counts only where stamp[u] == sid,
         so a query costs what it explores, not the grid's size.
         Returns (length, corner nodes, nodes settled)."""
@@ -333,7 +334,7 @@ def _make_astar(WITH_PATHS):
         gr, gc = goal // width, goal % width
         cap = 1024
         hk = np.empty(cap)       # f
-        hh = np.empty(cap)       # h (tie-break: larger first)
+        hh = np.empty(cap)       # h (the tie-break)
         hn = np.empty(cap, np.int64)
         size = 0
         g[source] = 0.0
