@@ -236,7 +236,9 @@ def render_routes(jobs, spec, names, floor_names, model_path, cache, counts, tim
             requests.setdefault(k, (template, is_last, step))
             uses.append((route, i, k))
     counts["requested"] = len(uses)
-    model_key = hashlib.sha256(json.dumps([str(model_path or DEFAULT_GGUF), PROMPT_VERSION, DECODING]).encode()).hexdigest()[:16]
+    src = Path(model_path) if model_path else bundled_gguf()
+    revision = _file_id(src) if src.exists() else "missing"
+    model_key = hashlib.sha256(json.dumps([str(src), revision, PROMPT_VERSION, DECODING]).encode()).hexdigest()[:16]
     store_path = cache.root / "lines" / f"{model_key}.json"
     known = store.read_json(store_path) if store_path.is_file() else {}
     todo = [k for k in requests if k not in known]
@@ -246,7 +248,7 @@ def render_routes(jobs, spec, names, floor_names, model_path, cache, counts, tim
     if todo:
         with timer("slm"):
             model_id = _generate(todo, requests, known, names, floor_names, all_pois, model_path,
-                                 cache, store_path, counts)
+                                 store_path, counts)
             known["__model__"] = {"text": model_id, "source": "meta"}
             store.write_json(store_path, known)
     for route, i, k in uses:
@@ -260,7 +262,7 @@ def render_routes(jobs, spec, names, floor_names, model_path, cache, counts, tim
     return {"counts": counts, "model": model_id or str(model_path or DEFAULT_GGUF)}
 
 
-def _generate(todo, requests, known, names, floor_names, all_pois, model_path, cache, store_path, counts):
+def _generate(todo, requests, known, names, floor_names, all_pois, model_path, store_path, counts):
     model = Model(model_path, Path.home() / ".cache" / "g2g_build" / "models")
     log.info("model %s loaded in %.1f s", model.id, model.load_s)
     todo = sorted(todo, key=lambda k: len(requests[k][0]))          # length-bucketed batches
