@@ -12,7 +12,7 @@ from typing import Callable
 
 import numpy as np
 
-from g2g_build import _kernels
+from g2g_build import _sight
 from g2g_build.model import PoiSpec, Route, Step, VenueSpec
 from g2g_build.routing import expand_corners
 
@@ -112,7 +112,7 @@ def smooth_leg(free: np.ndarray, corners: np.ndarray) -> np.ndarray:
     cells = expand_corners(corners)
     if len(cells) <= 2:
         return cells
-    keep = _kernels.string_pull(np.ascontiguousarray(free, np.uint8), np.ascontiguousarray(cells, np.int64))
+    keep = _sight.string_pull(np.ascontiguousarray(free, np.uint8), np.ascontiguousarray(cells, np.int64))
     return cells[keep]
 
 
@@ -155,7 +155,7 @@ def landmark_at(free, cell, pois: list[PoiSpec], cells: np.ndarray, exclude: set
     near = np.flatnonzero(d <= radius_cells)
     for k in near[np.argsort(d[near], kind="stable")]:
         p = pois[k]
-        if p.id not in exclude and _kernels.line_of_sight(free, int(cell[0]), int(cell[1]), p.cell[0], p.cell[1]):
+        if p.id not in exclude and _sight.line_of_sight(free, int(cell[0]), int(cell[1]), p.cell[0], p.cell[1]):
             return p.id
     return None
 

@@ -31,7 +31,7 @@ VERSIONS = {"grid": 1, "routes": 1, "steps": 1}
 # Each stage's key also covers the source of the modules it runs, so an upgrade of the tool
 # never reuses an artefact made by older code.
 CODE = {"grid": ("raster", "imdf", "model"), "routes": ("graph", "routing", "_kernels", "model"),
-        "steps": ("commands", "_kernels", "model")}
+        "steps": ("commands", "_sight", "model")}
 
 
 def _code_key(stage: str) -> str:
