@@ -134,3 +134,15 @@ def test_orio_slm_build_every_line_checks_out(tmp_path):
                     if pid not in on_route and not any(name in names[o] for o in on_route):
                         assert name not in body, (line, name)
     assert checked == lines["slm_verified"]
+
+
+def test_blocked_corridor_rerenders_only_new_lines(tmp_path, mini, stub):
+    import cv2
+    pipeline.build_venue(mini, tmp_path / "out", render="slm")
+    img = cv2.imread(str(mini / "a.png"), cv2.IMREAD_GRAYSCALE)
+    img[10, 15:18] = 0                               # the corridor door on floor A closes
+    cv2.imwrite(str(mini / "a.png"), img)
+    r = pipeline.build_venue(mini, tmp_path / "out", render="slm")
+    assert r["routes_changed"] > 0 and r["stages"]["grid:A"] == "run"
+    assert 0 < r["lines"]["rendered"] < r["lines"]["requested"]
+    assert r["lines"]["cached"] > 0
