@@ -254,7 +254,7 @@ def build_route(ctx: RouteContext, corners: np.ndarray, origin: PoiSpec, target:
                                       distance_m=spoken_metres(length), exact_m=round(length, 2),
                                       landmark=lm))
             heading = h
-    steps.append(Step(kind="arrive", landmark=target.id, side=_arrive_side(legs, target),
+    steps.append(Step(kind="arrive", landmark=target.id, side=_arrive_side(legs),
                       floor=target.floor))
     if len(steps) == 1:                      # origin and target share a cell
         steps.insert(0, Step(kind="depart", heading="north", distance_m=0, exact_m=0.0,
@@ -272,7 +272,7 @@ def _longer(step: Step, metres: float) -> Step:
     return Step(**{**step.as_json(), "exact_m": round(merged, 2), "distance_m": spoken_metres(merged)})
 
 
-def _arrive_side(legs, target: PoiSpec) -> str:
+def _arrive_side(legs) -> str:
     """Which side the destination is on, from the last segment long enough to give a heading."""
     poly = legs[-1][1]
     if len(poly) < 3:

@@ -15,6 +15,7 @@ import re
 import time
 from contextlib import contextmanager
 from dataclasses import asdict
+from functools import lru_cache
 from pathlib import Path
 
 import h5py
@@ -34,10 +35,14 @@ CODE = {"grid": ("raster", "imdf", "model"), "routes": ("graph", "routing", "_ke
         "steps": ("commands", "_sight", "model")}
 
 
+@lru_cache(maxsize=None)
 def _code_key(stage: str) -> str:
+    """Hash of the source a stage runs (read once per process)."""
     here = Path(__file__).parent
     blob = b"".join((here / f"{m}.py").read_bytes() for m in CODE[stage] if (here / f"{m}.py").is_file())
     return hashlib.sha256(blob).hexdigest()[:16]
+
+
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
 
 
@@ -248,8 +253,7 @@ def _routes(spec, grids, tables, table_keys, cache, timer):
                             [(f.id, f.ordinal) for f in spec.floors]]}
     for profile, t in tables.items():
         k = cachemod.key("steps", VERSIONS["steps"], {**step_params, "profile": profile},
-                         [table_keys[profile], _code_key("steps")] +
-                         [cachemod.key("grid-free", 1, {}, [hashlib.sha256(free[f].tobytes()).hexdigest()]) for f in floors])
+                         [table_keys[profile], _code_key("steps")])   # the table key covers the grids
         hit = cache.get_json("steps", k)
         twin = next((p for p in routes if table_keys[p] == table_keys[profile]), None)
         if hit is None and twin is not None:

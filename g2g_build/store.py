@@ -38,10 +38,6 @@ def read_gray(path: Path, field: str) -> np.ndarray:
     return img
 
 
-def read_color(path: Path) -> np.ndarray:
-    return cv2.imread(str(path), cv2.IMREAD_COLOR)
-
-
 def atomic_write(path: Path, data: bytes) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
