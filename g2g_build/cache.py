@@ -70,3 +70,16 @@ class Cache:
             for name, arr in arrays.items():
                 f.create_dataset(name, data=np.asarray(arr), compression="gzip" if np.asarray(arr).size > 64 else None)
         store.write_h5(self._path(stage, k, "h5"), fill)
+
+    def get_npz(self, stage, k) -> dict | None:
+        p = self._path(stage, k, "npz")
+        if not p.is_file():
+            return None
+        with np.load(p) as z:
+            return {name: z[name] for name in z.files}
+
+    def put_npz(self, stage, k, arrays: dict):
+        import io
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        store.atomic_write(self._path(stage, k, "npz"), buf.getvalue())

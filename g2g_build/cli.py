@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import logging
 import sys
 from pathlib import Path
 
 import click
 
-from g2g_build import pipeline
-from g2g_build.errors import G2GError
+from g2g_build import export, pipeline
+from g2g_build.errors import BuildError, G2GError, VenueError
 
 
 @click.group()
@@ -32,6 +33,44 @@ def build(venue_dir, out, render, model):
     click.echo(summary(report))
 
 
+@cli.command()
+@click.argument("build_dir", type=click.Path(path_type=Path))
+@click.argument("origin")
+@click.argument("target")
+@click.option("--profile", default="default", show_default=True)
+@click.option("--lang", default=None, help="Language of the text (default: the venue's first).")
+@click.option("--json", "as_json", is_flag=True, help="Print the full route object.")
+def route(build_dir, origin, target, profile, lang, as_json):
+    """Print one route of a built venue (build/<venue>)."""
+    with export.Routes(build_dir) as routes:
+        r = routes.route(profile, origin, target)
+        lang = lang or routes.languages[0]
+        if lang not in routes.languages:
+            raise VenueError(f"--lang {lang!r}: not built (have {', '.join(routes.languages)})")
+    if r is None:
+        raise BuildError(f"no {profile} route from {origin!r} to {target!r}: unreachable")
+    if as_json:
+        click.echo(json.dumps(r, ensure_ascii=False, sort_keys=True))
+    else:
+        click.echo(f"{origin} -> {target} ({profile}): about {round(r['distance_m'])} m, "
+                   f"{max(1, round(r['time_s'] / 60))} min")
+        click.echo(export.as_text(r, lang))
+
+
+@cli.command("export")
+@click.argument("build_dir", type=click.Path(path_type=Path))
+@click.option("--profile", default=None, help="Only this profile (default: every profile).")
+def export_cmd(build_dir, profile):
+    """Write every route of a built venue as JSON lines to stdout."""
+    out = click.get_text_stream("stdout")
+    with export.Routes(build_dir) as routes:
+        for p in [profile] if profile else routes.profiles:
+            for i, origin in enumerate(routes.ids):
+                for target, r in routes.origin_routes(p, i):
+                    out.write(json.dumps({"origin": origin, "target": target, "profile": p, **r},
+                                         ensure_ascii=False, sort_keys=True) + "\n")
+
+
 def summary(r: dict) -> str:
     ran = [s for s, v in r["stages"].items() if v == "run"]
     reused = [s for s, v in r["stages"].items() if v == "reused"]
@@ -39,7 +78,8 @@ def summary(r: dict) -> str:
     unreach = ", ".join(f"{p}: {n}" for p, n in r["unreachable"].items())
     return (f"{r['venue']}: built in {r['seconds']['total']:.1f} s; ran {', '.join(ran) or 'nothing'}"
             f"{'; reused ' + ', '.join(reused) if reused else ''}\n"
-            f"  {r['routes_changed']} routes changed; unreachable pairs {unreach}\n"
+            f"  {r['routes_changed']} routes changed ({r['origin_files']['written']} origin files written, "
+            f"{r['origin_files']['kept']} kept); unreachable pairs {unreach}\n"
             f"  lines: {ln['requested']} requested, {ln['cached']} cached, {ln['rendered']} rendered, "
             f"{ln['slm_verified']} verified, {ln['fallback']} fell back (model: {r['model']})")
 

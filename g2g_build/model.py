@@ -176,3 +176,55 @@ class Route:
     legs: tuple[tuple[str, tuple[tuple[int, int], ...]], ...]   # (floor, polyline corners)
     terse: tuple[str, ...]
     steps: tuple[Step, ...]
+
+
+# A step as one row of small integers (the per-origin arrays, the HDF5 file): the enum
+# columns index the tuples below, ids index the venue's POIs, floors and portals, -1 is None.
+STEP_COLUMNS = ("kind", "turn", "heading", "distance_m", "exact_cm", "landmark", "from_floor",
+                "to_floor", "portal", "portal_kind", "updown", "side", "floor")
+STEP_ENUMS = {
+    "kind": ("depart", "turn", "continue", "portal", "arrive"),
+    "turn": ("straight", "slight_left", "left", "sharp_left", "slight_right", "right", "sharp_right", "uturn"),
+    "heading": ("east", "north-east", "north", "north-west", "west", "south-west", "south", "south-east"),
+    "portal_kind": PORTAL_KINDS,
+    "updown": ("up", "down"),
+    "side": ("left", "right", "ahead"),
+}
+STEP_IDS = {"landmark": "poi", "from_floor": "floor", "to_floor": "floor", "floor": "floor", "portal": "portal"}
+
+
+def step_row(step: Step, index: dict) -> list[int]:
+    """A Step as its integer row; ``index`` maps {"poi"|"floor"|"portal": {id: i}}."""
+    row = []
+    for col in STEP_COLUMNS:
+        if col == "exact_cm":
+            v = step.exact_m
+            row.append(-1 if v is None else int(round(v * 100)))
+            continue
+        v = getattr(step, col)
+        if v is None:
+            row.append(-1)
+        elif col in STEP_ENUMS:
+            row.append(STEP_ENUMS[col].index(v))
+        elif col in STEP_IDS:
+            row.append(index[STEP_IDS[col]][v])
+        else:
+            row.append(int(v))
+    return row
+
+
+def step_from_row(row, names: dict) -> Step:
+    """The inverse of ``step_row``; ``names`` maps {"poi"|"floor"|"portal": [id, ...]}."""
+    out = {}
+    for col, v in zip(STEP_COLUMNS, (int(x) for x in row)):
+        if col == "exact_cm":
+            out["exact_m"] = None if v < 0 else v / 100
+        elif v < 0:
+            out[col] = None
+        elif col in STEP_ENUMS:
+            out[col] = STEP_ENUMS[col][v]
+        elif col in STEP_IDS:
+            out[col] = names[STEP_IDS[col]][v]
+        else:
+            out[col] = v
+    return Step(**out)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import fcntl
 import hashlib
-import json
 import logging
 import re
 import time
@@ -23,9 +22,9 @@ import numpy as np
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
-from g2g_build import commands, graph, phrasing, raster, routing, site, store, venue
+from g2g_build import commands, graph, origin, phrasebook, raster, site, store, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
-from g2g_build.model import PROFILES, Grid, Step
+from g2g_build.model import PROFILES, STEP_COLUMNS, Grid
 
 log = logging.getLogger(__name__)
 VERSIONS = {"grid": 1, "routes": 1, "steps": 1}
@@ -92,7 +91,12 @@ def venue_name(venue_dir: Path) -> str:
 
 def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "template",
                 model: str | None = None) -> dict:
-    """Build one venue's HDF5 file and kiosk site; returns the report (also report.json)."""
+    """Build one venue's HDF5 file and kiosk site; returns the report (also report.json).
+
+    The site, the HDF5 file and the report are staged as one generation and committed
+    together (``store.Generation``); routes are computed, written and dropped one
+    (profile, origin) at a time.
+    """
     venue_dir = Path(venue_dir)
     name = venue_name(venue_dir)
     vout = Path(out) / name
@@ -106,41 +110,68 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
         cache = cachemod.Cache(vout / "cache")
         hashes = cachemod.FileHashes(vout / "cache" / "files.json")
         bundle = _bundle_key(toml_path, spec, hashes, render, model)
-        previous = _previous_report(vout, name)
-        if previous and previous.get("bundle_key") == bundle:
-            # nothing the bundle depends on changed: keep it, say so, render nothing
+        current = store.committed(vout)
+        previous = store.read_json(current / "report.json") if current else None
+        if previous and previous.get("bundle_key") == bundle and store.verify(current):
+            # nothing the bundle depends on changed and it is whole: keep it, render nothing
             for stage in ("grid", "routes", "steps", "phrases", "site"):
                 timer.mark(stage, False)
             if render == "slm":
                 timer.mark("slm", False)
+            store.link_current(vout, name)
             n = previous["lines"]["requested"]
             report = {**previous, "stages": timer.stages, "routes_changed": 0, "newly_unreachable": {},
+                      "origin_files": {"written": 0, "kept": previous["origin_files"]["written"]
+                                       + previous["origin_files"]["kept"]},
                       "lines": {**previous["lines"], "cached": n, "rendered": 0},
                       "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)}}
-            store.write_json(vout / "report.json", report, pretty=True)
+            store.write_json(current / "report.json", report, pretty=True)
             hashes.save()
             return report
         grids, images, grid_keys = _grids(spec, cache, hashes, timer)
         spec = venue.place_pois(spec, grids, toml_path)
-        tables, table_keys = _tables(spec, grids, grid_keys, cache, timer)
-        with timer("steps"):
-            routes, changed, lost = _routes(spec, grids, tables, table_keys, cache, timer)
-        with timer("phrases"):
-            lines = _phrase(spec, routes, render, model, cache, timer)
-        with timer("site"):
-            files = site.build_site(spec, grids, images, routes)
-        timer.mark("site", True)
-        unreachable = {p: int((~np.isfinite(t["dist"])).sum()) for p, t in tables.items()}
-        report = {"venue": name, "bundle_key": bundle, "stages": timer.stages, "routes_changed": changed,
-                  "newly_unreachable": lost,
-                  "unreachable": unreachable, "lines": lines["counts"], "model": lines["model"],
-                  "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)}}
-        with timer("write"):
-            store.write_h5(vout / f"{name}.h5", lambda f: _fill_h5(f, spec, grids, tables, routes))
-            store.write_site(vout / "site", files)
-            store.write_json(vout / "report.json", report, pretty=True)
-            hashes.save()
+        before = _previous_routes(current, name)
+        gen = store.Generation(vout, name)
+        try:
+            report = _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, before,
+                                       render, model)
+            report = {"venue": name, "bundle_key": bundle, **report, "stages": timer.stages,
+                      "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)}}
+            with timer("write"):
+                gen.commit(report)
+                hashes.save()
+        except BaseException:
+            gen.abandon()
+            raise
         return report
+
+
+def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, before, render, model):
+    """Fill one staged generation: per (profile, origin) routes into the HDF5 file and the
+    site, then the phrasebook and the static files. Returns the report's build figures."""
+    book = phrasebook.Phrasebook(before["keys"] if before else ())
+    h5 = store.RouteFile(gen.h5)
+    try:
+        store.fill_venue_h5(h5.f, spec, grids)
+        changed, lost, unreachable = 0, {}, {}
+        for profile in PROFILES:
+            c, l, u = _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, before)
+            changed += c
+            unreachable[profile] = u
+            if l:
+                lost[profile] = l
+        with timer("phrases"):
+            lines = _phrase(spec, book, render, model, cache, timer)
+        store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"])
+    finally:
+        h5.close()
+    with timer("site"):
+        for rel, data in site.static_files(spec, grids, images, list(PROFILES), lines["text"]).items():
+            gen.write(rel, data)
+    timer.mark("site", True)
+    return {"routes_changed": changed, "newly_unreachable": lost, "unreachable": unreachable,
+            "origin_files": {"written": gen.rewritten, "kept": gen.kept},
+            "lines": lines["counts"], "model": lines["model"]}
 
 
 def _grids(spec, cache, hashes, timer):
@@ -169,42 +200,19 @@ def _grids(spec, cache, hashes, timer):
     return grids, images, grid_keys
 
 
-def _tables(spec, grids, grid_keys, cache, timer):
-    """All-pairs route table per profile."""
-    poi_params = [[p.id, p.floor, list(p.cell)] for p in spec.pois]
-    tables, table_keys = {}, {}
-    for profile in PROFILES:
-        with timer("routes"):
-            # keyed by the portals the profile may use, not its name: a venue without stairs
-            # or escalators computes its step-free table once
-            usable = [asdict(p) for p in spec.portals if p.kind in PROFILES[profile]]
-            k = cachemod.key("routes", VERSIONS["routes"],
-                             {"pois": poi_params, "portals": usable, "cell_size_m": spec.cell_size_m,
-                              "floors": [f.id for f in spec.floors]},
-                             [grid_keys[f.id] for f in spec.floors] + [_code_key("routes")])
-            hit = cache.get_arrays("routes", k)
-            timer.mark("routes", hit is None)
-            if hit is None:
-                gr = graph.build_graph([grids[f.id] for f in spec.floors], spec.portals, profile,
-                                       spec.cell_size_m)
-                nodes = [gr.node(p.floor, *p.cell) for p in spec.pois]
-                with tqdm(total=len(nodes), desc=f"routes {profile}", unit="src", leave=False,
-                          disable=None) as bar:
-                    t = routing.all_pairs(gr, nodes, profile, progress=bar.update)
-                hit = {"dist": t.dist, "offsets": t.offsets, "corners": t.corners, "turns": t.turns}
-                cache.put_arrays("routes", k, hit)
-            tables[profile], table_keys[profile] = hit, k
-    return tables, table_keys
-
-
-def _previous_report(vout: Path, name: str) -> dict | None:
-    path = vout / "report.json"
-    if not (path.is_file() and (vout / "site" / "index.html").is_file() and (vout / f"{name}.h5").is_file()):
+def _previous_routes(current: Path | None, name: str) -> dict | None:
+    """What the committed generation's HDF5 file says, for change counts and stable line ids."""
+    if current is None:
         return None
     try:
-        return store.read_json(path)
-    except (OSError, ValueError):
+        with h5py.File(current / f"{name}.h5", "r") as f:
+            ids = [x.decode() for x in f["pois"]["id"]]
+            profiles = {p: {"hash": g["hash"][()], "reachable": np.isfinite(g["dist_m"][()])}
+                        for p, g in f["routes"].items()}
+            keys = f["phrasebook/keys"][()].tolist()
+    except (OSError, KeyError):
         return None
+    return {"ids": ids, "profiles": profiles, "keys": keys}
 
 
 def _bundle_key(toml_path: Path, spec, hashes, render: str, model: str | None) -> str:
@@ -229,116 +237,140 @@ def _make_grid(spec, f, image):
     return imdf.build_grid(spec, f)
 
 
-def _route_hash(route: dict) -> str:
-    return hashlib.sha256(json.dumps(route, sort_keys=True).encode()).hexdigest()[:16]
+def _origin_keys(spec, profile, grid_keys):
+    """The per-origin cache key's parts: the table key (grids, the portals the profile may
+    use, POIs) and the parameters of the steps. Keyed by the usable portals, not the
+    profile's name, so a venue without stairs or escalators computes its step-free routes once."""
+    usable = [asdict(p) for p in spec.portals if p.kind in PROFILES[profile]]
+    table = cachemod.key("routes", VERSIONS["routes"],
+                         {"pois": [[p.id, p.floor, list(p.cell)] for p in spec.pois], "portals": usable,
+                          "cell_size_m": spec.cell_size_m, "floors": [f.id for f in spec.floors]},
+                         [grid_keys[f.id] for f in spec.floors] + [_code_key("routes")])
+    steps = {"spec": [spec.cell_size_m, spec.min_segment_m, spec.landmark_radius_m,
+                      [(f.id, f.ordinal) for f in spec.floors]]}
+    return table, steps
 
 
-def _routes(spec, grids, tables, table_keys, cache, timer):
-    """Route dicts (legs, terse, steps) per profile and origin; counts routes that changed."""
+def _route_context(spec, grids):
     floors = [f.id for f in spec.floors]
-    free = {f: grids[f].free for f in floors}
     lookup = {}
     for p in spec.portals:
         for a, b in zip(p.cells, p.cells[1:]):
             ka = (floors.index(a[0]), a[1], a[2])
             kb = (floors.index(b[0]), b[1], b[2])
             lookup[(ka, kb)] = lookup[(kb, ka)] = p
-    ctx = commands.route_context(
-        spec, free, lambda a, b: lookup[(tuple(int(v) for v in a), tuple(int(v) for v in b))])
-    routes, hashes = {}, {}
+    return commands.route_context(
+        spec, {f: grids[f].free for f in floors},
+        lambda a, b: lookup[(tuple(int(v) for v in a), tuple(int(v) for v in b))])
+
+
+def _index(spec) -> dict:
+    return {"poi": {p.id: i for i, p in enumerate(spec.pois)}, "floor": {f.id: i for i, f in enumerate(spec.floors)},
+            "portal": {p.id: i for i, p in enumerate(spec.portals)}}
+
+
+def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, before):
+    """Every origin of one profile: reuse or compute its routes, write its HDF5 rows and its
+    site file, hand its lines to the phrasebook. Returns (routes changed, pairs newly
+    unreachable, unreachable pairs)."""
     n = len(spec.pois)
-    step_params = {"spec": [spec.cell_size_m, spec.min_segment_m, spec.landmark_radius_m,
-                            spec.walking_speed_mps, spec.step_free_speed_mps,
-                            [(p.id, p.floor, list(p.cell)) for p in spec.pois],
-                            [(f.id, f.ordinal) for f in spec.floors]]}
-    for profile, t in tables.items():
-        k = cachemod.key("steps", VERSIONS["steps"], {**step_params, "profile": profile},
-                         [table_keys[profile], _code_key("steps")])   # the table key covers the grids
-        hit = cache.get_json("steps", k)
-        twin = next((p for p in routes if table_keys[p] == table_keys[profile]), None)
-        if hit is None and twin is not None:
-            # the same table as an earlier profile (no portal it may not use): the same
-            # routes, walked at this profile's speed
-            speed = spec.step_free_speed_mps if profile == "step_free" else spec.walking_speed_mps
-            hit = {o: {t: {**r, "time_s": round(r["distance_m"] / speed, 1)} for t, r in row.items()}
-                   for o, row in routes[twin].items()}
-        timer.mark("steps", hit is None)
-        if hit is None:
-            hit = {}
-            dist, offsets, corners = t["dist"], t["offsets"], t["corners"]
-            for i, a in enumerate(spec.pois):
-                row = {}
-                for j, b in enumerate(spec.pois):
-                    if i == j or not np.isfinite(dist[i, j]):
-                        continue
-                    c = corners[offsets[i * n + j]:offsets[i * n + j + 1]].astype(np.int64)
-                    r = commands.build_route(ctx, c, a, b, profile, float(dist[i, j]))
-                    row[b.id] = {"distance_m": r.distance_m, "time_s": r.time_s,
-                                 "legs": [{"floor": fl, "polyline": [list(x) for x in poly]} for fl, poly in r.legs],
-                                 "terse": list(r.terse), "steps": [s.as_json() for s in r.steps],
-                                 "origin": a.id, "target": b.id}
-                hit[a.id] = row
-            cache.put_json("steps", k, hit)
-        routes[profile] = hit
-        for o, row in hit.items():
-            for tgt, r in row.items():
-                hashes[f"{profile}/{o}/{tgt}"] = _route_hash(r)
-    last_path = cache.root / "last_routes.json"
-    last = store.read_json(last_path) if last_path.is_file() else {}
-    changed = sum(1 for k, v in hashes.items() if last.get(k) != v) + sum(1 for k in last if k not in hashes)
-    ids = {p.id for p in spec.pois}
-    lost = {}
-    for k in last:
-        profile, o, t = k.split("/", 2)
-        if k not in hashes and o in ids and t in ids:
-            lost.setdefault(profile, []).append([o, t])
-    store.write_json(last_path, hashes)
-    return routes, changed, lost
+    table_key, step_params = _origin_keys(spec, profile, grid_keys)
+    h5.profile(profile, n, {"speed_mps": site.speed(spec, profile)})
+    index = _index(spec)
+    search = ctx = None
+    cell_m = spec.cell_size_m
+    changed, lost, unreachable = 0, [], 0
+    old_pos = {pid: k for k, pid in enumerate(before["ids"])} if before else {}
+    prof = before["profiles"].get(profile) if before else None
+    ids = [p.id for p in spec.pois]
+    with tqdm(total=n, desc=f"routes {profile}", unit="origin", leave=False, disable=None) as bar:
+        for i, poi in enumerate(spec.pois):
+            k = cachemod.key("origin", VERSIONS["steps"], {**step_params, "origin": poi.id},
+                             [table_key, _code_key("steps")])
+            with timer("routes"):
+                hit = cache.get_npz("origin", k)
+                if hit is None:
+                    if search is None:
+                        gr = graph.build_graph([grids[f.id] for f in spec.floors], spec.portals, profile, cell_m)
+                        search = origin.prepare(gr, [gr.node(p.floor, *p.cell) for p in spec.pois])
+                        ctx = _route_context(spec, grids)
+                    res = origin.build_origin(search, ctx, i, profile, index)
+                    cache.put_npz("origin", k, res.arrays())
+                else:
+                    res = origin.OriginRoutes(**hit)
+            timer.mark("routes", hit is None)
+            timer.mark("steps", hit is None)
+            with timer("write"):
+                c, l, u = _write_origin(spec, profile, i, res, book, gen, h5, prof, old_pos, ids)
+            changed, unreachable = changed + c, unreachable + u
+            lost += l
+            bar.update(1)
+    gone = [old_pos[pid] for pid in old_pos if pid not in set(ids)]
+    if prof is not None and gone:                 # routes from or to POIs that are gone
+        r = prof["reachable"] & ~np.eye(len(old_pos), dtype=bool)
+        changed += int(r[gone, :].sum() + r[:, gone].sum() - r[np.ix_(gone, gone)].sum())
+    return changed, lost, unreachable
 
 
-def _phrase(spec, routes, render, model, cache, timer):
-    """Text lines for every route and language: templates, or the SLM with verification."""
-    names = {p.id: p.name for p in spec.pois}
+def _write_origin(spec, profile, i, res, book, gen, h5, prof, old_pos, ids):
+    """One origin's HDF5 rows and site file; its change count against the last build."""
+    n = len(spec.pois)
+    cell_m = spec.cell_size_m
+    reach = np.isfinite(res.dist) & (np.arange(n) != i)
+    distance = np.where(reach, np.round(res.dist * cell_m, 1), np.where(np.arange(n) == i, 0.0, np.inf))
+    hashes = np.zeros(n, np.uint64)
+    encoded, lines = [], []
+    origin_cell = spec.pois[i].cell
+    for j in range(n):
+        if not reach[j]:
+            encoded.append("")
+            continue
+        steps, points = res.route_steps(j), res.route_points(j)
+        line_ids = book.ids(steps)
+        lines += line_ids
+        h = hashlib.blake2b(distance[j].tobytes(), digest_size=8)
+        h.update(points.tobytes())
+        h.update(steps.tobytes())
+        hashes[j] = int.from_bytes(h.digest(), "little")
+        encoded.append(site.encode_route(float(distance[j]), line_ids,
+                                         steps[:, STEP_COLUMNS.index("floor")].tolist(), points, origin_cell))
+    h5.origin(profile, i, dist_m=(res.dist * cell_m).astype(np.float32), distance_m=distance, turns=res.turns,
+              hashes=hashes, lines=np.array(lines, np.int32),
+              tables={"paths": (res.corner_ptr, res.corners), "legs": (res.point_ptr, res.points),
+                      "steps": (res.step_ptr, res.steps)})
+    gen.write(f"data/routes/{profile}/{spec.pois[i].id}.js", site.origin_file(profile, spec.pois[i].id, encoded),
+              reuse=True)
+    changed = int(reach.sum())
+    lost = []
+    if prof is not None and spec.pois[i].id in old_pos:
+        oi = old_pos[spec.pois[i].id]
+        js = np.array([old_pos.get(pid, -1) for pid in ids])
+        known = js >= 0
+        old_h = np.zeros(n, np.uint64)
+        old_h[known] = prof["hash"][oi, js[known]]
+        changed = int((old_h != hashes).sum())
+        was = np.zeros(n, bool)
+        was[known] = prof["reachable"][oi, js[known]] & (js[known] != oi)
+        lost = [[ids[i], ids[j]] for j in np.flatnonzero(was & ~reach)]
+    return changed, lost, int((~np.isfinite(res.dist)).sum())
+
+
+def _phrase(spec, book, render, model, cache, timer):
+    """The phrasebook's text: every line in every language from the templates, English
+    lines from the SLM where it verifies. Returns {"text", "source", "counts", "model"}."""
+    names = {"poi": [p.id for p in spec.pois], "floor": [f.id for f in spec.floors],
+             "portal": [p.id for p in spec.portals]}
+    poi_names = {p.id: p.name for p in spec.pois}
     floor_names = {f.id: f.name for f in spec.floors}
-    counts = {"requested": 0, "cached": 0, "rendered": 0, "slm_verified": 0, "fallback": 0}
-    jobs = []
-    for profile, by_origin in routes.items():
-        for o, row in by_origin.items():
-            for tgt, r in row.items():
-                steps = tuple(Step(**s) for s in r["steps"])
-                r["text"] = {lang: phrasing.template_lines(steps, lang, names, floor_names)
-                             for lang in spec.languages}
-                r["source"] = ["template"] * len(steps)
-                jobs.append((r, steps))
+    text = {lang: book.templates(lang, names, poi_names, floor_names) for lang in spec.languages}
+    template = {lang: list(lines) for lang, lines in text.items()}
+    source = ["template"] * len(book)
+    counts = {"requested": len(book), "cached": 0, "rendered": 0, "slm_verified": 0, "fallback": 0}
     timer.mark("phrases", True)
     if render == "template":
-        return {"counts": counts, "model": "template"}
+        return {"text": text, "template": template, "source": source, "counts": counts, "model": "template"}
     from g2g_build import slm
-    return slm.render_routes(jobs, spec, names, floor_names, model, cache, counts, timer)
-
-
-def _fill_h5(f, spec, grids, tables, routes):
-    for fl in spec.floors:
-        g = grids[fl.id]
-        ds = f.create_dataset(f"floors/{fl.id}/free", data=g.free.astype(np.uint8), compression="gzip")
-        ds.attrs["name"] = fl.name
-        ds.attrs["image"] = fl.image.name if fl.image else ""
-        ds.attrs["crop"] = np.array(g.crop, np.int64)
-        ds.attrs["cell_px"] = np.array(g.cell_px, np.float64)
-        f[f"floors/{fl.id}"].attrs.update({"name": fl.name, "image": ds.attrs["image"],
-                                          "crop": ds.attrs["crop"], "cell_px": ds.attrs["cell_px"]})
-    dt = np.dtype([("id", "S64"), ("name", h5py.string_dtype("utf-8")), ("category", "S32"), ("floor", "S64"),
-                   ("row", "i4"), ("col", "i4")])
-    pois = np.array([(p.id.encode(), p.name, p.category.encode()[:32], p.floor.encode(), p.cell[0], p.cell[1])
-                     for p in spec.pois], dtype=dt)
-    f.create_dataset("pois", data=pois)
-    for profile, t in tables.items():
-        grp = f.create_group(f"routes/{profile}")
-        grp.create_dataset("dist_m", data=(t["dist"] * spec.cell_size_m).astype(np.float32))
-        grp.create_dataset("turns", data=t["turns"])
-        grp.create_dataset("paths/offsets", data=t["offsets"], compression="gzip")
-        grp.create_dataset("paths/corners", data=t["corners"], compression="gzip")
-        texts = [json.dumps({"origin": o, "target": tg, "text": r["text"], "source": r["source"]},
-                            ensure_ascii=False) for o, row in routes[profile].items() for tg, r in row.items()]
-        grp.create_dataset("instructions", data=np.array(texts, dtype=h5py.string_dtype("utf-8")),
-                           compression="gzip")
+    steps = [book.step(i, names)[0] for i in range(len(book))]
+    model_id = slm.render_lines(text["en"], source, steps, spec, poi_names, floor_names, model, cache,
+                                counts, timer)
+    return {"text": text, "template": template, "source": source, "counts": counts, "model": model_id}

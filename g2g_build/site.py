@@ -1,14 +1,19 @@
-"""Routes + templates -> the static bundle as {relative path: bytes}."""
+"""Routes + templates -> the static bundle as {relative path: bytes}.
+
+The kiosk's data is compact: a phrasebook of unique lines per language, and one ``.js`` file
+per (profile, origin) whose routes are strings of variable-length integers (``encode_route``)
+that the page decodes (``app.js``: ``decodeRoute``).
+"""
 
 from __future__ import annotations
 
 import json
+from decimal import ROUND_HALF_UP, Decimal
 from importlib import resources
 
 import cv2
 import jinja2
 import numpy as np
-import segno
 
 from g2g_build.model import VenueSpec
 
@@ -19,24 +24,6 @@ def _js_literal(obj) -> str:
     """JSON safe to embed in a script: no '</script>', no U+2028/9 surprises."""
     text = json.dumps(obj, ensure_ascii=False, sort_keys=True, separators=(",", ":"))
     return text.replace("<", "\\u003c").replace("\u2028", "\\u2028").replace("\u2029", "\\u2029")
-
-
-def qr_path(url: str) -> dict:
-    """A QR code as one SVG path (``d``) over a ``size`` x ``size`` square (segno)."""
-    qr = segno.make(url, error="m")
-    rows = [list(r) for r in qr.matrix_iter(border=2)]
-    parts = []
-    for y, row in enumerate(rows):
-        x = 0
-        while x < len(row):
-            if row[x]:
-                start = x
-                while x < len(row) and row[x]:
-                    x += 1
-                parts.append(f"M{start} {y}h{x - start}v1h-{x - start}z")
-            else:
-                x += 1
-    return {"size": len(rows), "d": "".join(parts)}
 
 
 def floor_png(image: np.ndarray | None, free: np.ndarray, crop) -> bytes:
@@ -60,6 +47,7 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str]) -> dict:
     return {
         "name": spec.name, "title": spec.title, "public_url": spec.public_url,
         "languages": list(spec.languages), "profiles": profiles, "idle_reset_s": 90,
+        "speed_mps": {p: speed(spec, p) for p in profiles},
         "floors": [{"id": f.id, "name": f.name, "image": f"floors/{f.id}.png", "ordinal": f.ordinal,
                     "rows": int(grids[f.id].free.shape[0]), "cols": int(grids[f.id].free.shape[1])}
                    for f in spec.floors],
@@ -70,43 +58,81 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str]) -> dict:
     }
 
 
-def build_site(spec: VenueSpec, grids: dict, images: dict, routes: dict) -> dict[str, bytes]:
-    """The whole bundle.
+_ALPHABET = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_"
 
-    Parameters
-    ----------
-    spec : VenueSpec
-    grids : {floor id: Grid}
-    images : {floor id: (h, w) uint8 ndarray or None}
-    routes : {profile: {origin id: {target id: route dict}}}
 
-    Returns
-    -------
-    {relative path: bytes}: index.html, app.js, style.css, data/venue.json (+ .js),
-    data/routes/<profile>/<origin>.json (+ .js), floors/<id>.png
+def speed(spec: VenueSpec, profile: str) -> float:
+    return spec.step_free_speed_mps if profile == "step_free" else spec.walking_speed_mps
+
+
+def time_s(distance_m: float, speed_mps: float) -> float:
+    """Walking time to a tenth of a second, rounded as the page's ``toFixed(1)`` rounds (the
+    exact binary value, ties up), so the kiosk and the export agree to the digit.
+
+    >>> time_s(25.5, 1.2), time_s(0.5, 2.0)
+    (21.3, 0.3)
     """
+    return float(Decimal(distance_m / speed_mps).quantize(Decimal("0.1"), ROUND_HALF_UP))
+
+
+def varints(values) -> str:
+    """Signed integers as base64url characters: zigzag, then 5 bits a character, the sixth
+    bit saying another follows (small numbers take one character, |v| < 512 two).
+
+    >>> varints([0, -1, 1, 15, 16, 300])
+    'ABCegB4S'
+    """
+    out = []
+    for v in values:
+        z = (v << 1) if v >= 0 else ((-v << 1) - 1)
+        while z >= 32:
+            out.append(_ALPHABET[32 | (z & 31)])
+            z >>= 5
+        out.append(_ALPHABET[z])
+    return "".join(out)
+
+
+def encode_route(distance_m: float, line_ids, step_floors, points, origin_cell) -> str:
+    """One route for the page: distance in decimetres, the line id and floor index of each
+    step, then the drawn legs (floor index, point count, points as row/col deltas from the
+    previous point, starting at the origin's cell).
+
+    ``points`` is the (M, 4) array of leg number, floor index, row, col.
+    """
+    vals = [int(round(distance_m * 10)), len(line_ids), *line_ids, *step_floors]
+    legs = np.flatnonzero(np.diff(points[:, 0], prepend=-1)) if len(points) else []
+    vals.append(len(legs))
+    r0, c0 = origin_cell
+    bounds = list(legs) + [len(points)]
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        vals += [int(points[a, 1]), b - a]
+        for _, _, r, c in points[a:b].tolist():
+            vals += [r - r0, c - c0]
+            r0, c0 = r, c
+    return varints(vals)
+
+
+def origin_file(profile: str, origin: str, encoded: list[str]) -> bytes:
+    """``data/routes/<profile>/<origin>.js``: the routes to every POI in POI order ("" for
+    the origin itself and for unreachable targets)."""
+    key = _js_literal(f"{profile}/{origin}")
+    return f"(window.G2G_DATA=window.G2G_DATA||{{}})[{key}]={_js_literal(encoded)};\n".encode()
+
+
+def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str],
+                 phrases: dict[str, list[str]]) -> dict[str, bytes]:
+    """Everything but the origin files: index.html, app.js, style.css, the vendored QR
+    encoder and its license, data/venue.js, data/phrases.js and floors/<id>.png."""
     tpl = resources.files("g2g_build").joinpath("templates")
     env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
     html = env.from_string(tpl.joinpath("index.html.j2").read_text("utf-8")).render(
         title=spec.title, lang=spec.languages[0], languages=spec.languages)
-    files = {"index.html": html.encode(),
-             "app.js": tpl.joinpath("app.js").read_bytes(),
-             "style.css": tpl.joinpath("style.css").read_bytes()}
-    venue = venue_json(spec, grids, sorted(routes))
-    files["data/venue.json"] = json.dumps(venue, ensure_ascii=False, sort_keys=True).encode()
-    files["data/venue.js"] = f"window.G2G_VENUE = {_js_literal(venue)};\n".encode()
+    files = {"index.html": html.encode()}
+    for name in ("app.js", "style.css", "vendor/qrcode.js", "vendor/qrcode.LICENSE"):
+        files[name] = tpl.joinpath(name).read_bytes()
+    venue = venue_json(spec, grids, profiles)
+    files["data/venue.js"] = f"window.G2G_VENUE={_js_literal(venue)};\n".encode()
+    files["data/phrases.js"] = f"window.G2G_PHRASES={_js_literal(phrases)};\n".encode()
     for f in spec.floors:
         files[f"floors/{f.id}.png"] = floor_png(images.get(f.id), grids[f.id].free, grids[f.id].crop)
-    base = spec.public_url.rstrip("/")
-    kiosks = {p.id for p in spec.pois if p.kiosk}
-    for profile, by_origin in routes.items():
-        for origin, table in by_origin.items():
-            doc = {"origin": origin, "profile": profile, "routes": table}
-            if base and origin in kiosks:
-                doc["qr"] = {t: qr_path(f"{base}/index.html?from={origin}&to={t}") for t in table}
-            stem = f"data/routes/{profile}/{origin}"
-            files[f"{stem}.json"] = json.dumps(doc, ensure_ascii=False, sort_keys=True, separators=(",", ":")).encode()
-            key = _js_literal(f"{profile}/{origin}")
-            files[f"{stem}.js"] = (f"(window.G2G_DATA = window.G2G_DATA || {{}})[{key}] = "
-                                   f"{_js_literal(doc)};\n").encode()
     return files

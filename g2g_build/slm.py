@@ -219,30 +219,28 @@ def repair(text: str, is_last: bool) -> str:
     return text
 
 
-def render_routes(jobs, spec, names, floor_names, model_path, cache, counts, timer):
-    """Replace each route's English template lines with verified model lines.
+def render_lines(lines, source, steps, spec, names, floor_names, model_path, cache, counts, timer):
+    """Replace the phrasebook's English template lines with verified model lines, in place.
 
-    ``jobs`` is a list of (route dict, steps); lines that fail verification keep their
-    template text and ``source`` says which is which. Returns {"counts", "model"}.
+    ``lines`` and ``source`` are the English lines and their sources in id order, ``steps``
+    the Step each line states. A line that fails verification keeps its template text.
+    Returns the model's id.
     """
     all_pois = {p.id: p.name for p in spec.pois}
     requests = {}                     # key -> (template, is_last, step)
-    uses = []                         # (route, index, key)
-    for route, steps in jobs:
-        for i, (line, step) in enumerate(zip(route["text"]["en"], steps)):
-            template = line.split(". ", 1)[1]
-            is_last = i == len(steps) - 1
-            k = hashlib.sha256(json.dumps([template, is_last]).encode()).hexdigest()[:24]
-            requests.setdefault(k, (template, is_last, step))
-            uses.append((route, i, k))
-    counts["requested"] = len(uses)
+    uses = []                         # (line id, key)
+    for i, (template, step) in enumerate(zip(lines, steps)):
+        is_last = step.kind == "arrive"
+        k = hashlib.sha256(json.dumps([template, is_last]).encode()).hexdigest()[:24]
+        requests.setdefault(k, (template, is_last, step))
+        uses.append((i, k))
     src = Path(model_path) if model_path else bundled_gguf()
     revision = _file_id(src) if src.exists() else "missing"
     model_key = hashlib.sha256(json.dumps([str(src), revision, PROMPT_VERSION, DECODING]).encode()).hexdigest()[:16]
     store_path = cache.root / "lines" / f"{model_key}.json"
     known = store.read_json(store_path) if store_path.is_file() else {}
     todo = [k for k in requests if k not in known]
-    counts["cached"] = len(uses) - sum(1 for _, _, k in uses if k in todo)
+    counts["cached"] = len(uses) - sum(1 for _, k in uses if k in todo)
     model_id = known.get("__model__", {}).get("text", "")
     timer.mark("slm", bool(todo))
     if todo:
@@ -251,15 +249,15 @@ def render_routes(jobs, spec, names, floor_names, model_path, cache, counts, tim
                                  store_path, counts)
             known["__model__"] = {"text": model_id, "source": "meta"}
             store.write_json(store_path, known)
-    for route, i, k in uses:
+    for i, k in uses:
         got = known[k]
         if got["source"] == "slm":
-            route["text"]["en"][i] = f"{i + 1}. {got['text']}"
-            route["source"][i] = "slm"
+            lines[i] = got["text"]
+            source[i] = "slm"
             counts["slm_verified"] += 1
         else:
             counts["fallback"] += 1
-    return {"counts": counts, "model": model_id or str(model_path or DEFAULT_GGUF)}
+    return model_id or str(model_path or DEFAULT_GGUF)
 
 
 def _generate(todo, requests, known, names, floor_names, all_pois, model_path, store_path, counts):

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
 import cv2
@@ -38,11 +40,19 @@ def read_gray(path: Path, field: str) -> np.ndarray:
     return img
 
 
+def _mode(bits: int = 0o666) -> int:
+    """``bits`` less the process umask: what ``open()`` would give (mkstemp gives 0600)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return bits & ~mask
+
+
 def atomic_write(path: Path, data: bytes) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, _mode())
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
@@ -70,6 +80,7 @@ def write_h5(path: Path, fill) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.fchmod(fd, _mode())
     os.close(fd)
     try:
         with h5py.File(tmp, "w") as f:
@@ -78,33 +89,6 @@ def write_h5(path: Path, fill) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-
-
-def write_site(site_link: Path, files: dict[str, bytes]) -> Path:
-    """Write the bundle into a fresh folder, then point ``site`` at it in one rename.
-
-    ``site`` is a symbolic link to ``sites/<n>``; the previous folder is removed after the
-    switch, so a kiosk serving ``site/`` sees the old bundle or the new one, never a mix.
-    """
-    root = site_link.parent / "sites"
-    root.mkdir(parents=True, exist_ok=True)
-    new = Path(tempfile.mkdtemp(dir=root, prefix="site-"))
-    for rel, data in files.items():
-        target = new / rel
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_bytes(data)
-    os.chmod(new, 0o755)
-    old = site_link.resolve() if site_link.is_symlink() else None
-    if site_link.exists() and not site_link.is_symlink():
-        shutil.rmtree(site_link)
-    tmp_link = site_link.parent / f".site-{os.getpid()}.lnk"
-    tmp_link.unlink(missing_ok=True)
-    os.symlink(os.path.relpath(new, site_link.parent), tmp_link)
-    os.replace(tmp_link, site_link)
-    for stale in root.iterdir():
-        if stale != new and (old is None or stale == old or stale.name.startswith("site-")):
-            shutil.rmtree(stale, ignore_errors=True)
-    return new
 
 
 def read_imdf(path: Path) -> list[dict]:
@@ -131,3 +115,219 @@ def read_imdf(path: Path) -> list[dict]:
     if doc.get("type") != "FeatureCollection":
         raise VenueError(f"{path}: type = {doc.get('type')!r}: expected an IMDF FeatureCollection")
     return doc["features"]
+
+
+def sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+class Generation:
+    """One build's site, HDF5 file and report, staged together and committed at once.
+
+    ``build/<venue>/gens/<g>/`` holds ``site/``, ``<venue>.h5``, ``report.json`` and
+    ``manifest.json`` (the sha256 of every site file). ``current`` is a symbolic link to the
+    committed generation; ``site``, ``<venue>.h5`` and ``report.json`` are links through it.
+    Committing is one rename of ``current``, after everything is on disk: a crash at any
+    instant leaves the old generation or the new one, never a mix.
+    """
+
+    def __init__(self, vout: Path, name: str, keep: int = 2):
+        self.vout, self.name, self.keep = Path(vout), name, keep
+        self.gens = self.vout / "gens"
+        self.gens.mkdir(parents=True, exist_ok=True)
+        prune(self.vout, keep)                     # what a crashed build left behind
+        self.previous = committed(self.vout)
+        self.dir = Path(tempfile.mkdtemp(dir=self.gens, prefix=".tmp-"))
+        os.chmod(self.dir, _mode(0o777))
+        self.site = self.dir / "site"
+        self.site.mkdir()
+        self.h5 = self.dir / f"{name}.h5"
+        self.manifest: dict[str, str] = {}
+        self.kept = self.rewritten = 0
+
+    def write(self, rel: str, data: bytes, reuse: bool = False) -> None:
+        """Stage one site file; with ``reuse``, a file equal to the previous generation's is
+        linked to it rather than written again (``kept`` and ``rewritten`` count them)."""
+        target = self.site / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        digest = sha(data)
+        self.manifest[rel] = digest
+        if reuse:
+            old = self.previous / "site" / rel if self.previous is not None else None
+            if old is not None and old.is_file() and old.stat().st_size == len(data) and old.read_bytes() == data:
+                try:
+                    os.link(old, target)
+                    self.kept += 1
+                    return
+                except OSError:
+                    pass
+            self.rewritten += 1
+        with open(target, "wb") as fh:
+            fh.write(data)
+
+    def commit(self, report: dict) -> Path:
+        write_json(self.dir / "manifest.json", self.manifest)
+        write_json(self.dir / "report.json", report, pretty=True)
+        os.sync()                                  # every staged byte is on disk first
+        final = self.gens / f"g-{time.time_ns():020d}"
+        os.rename(self.dir, final)
+        _swap_link(self.vout / "current", os.path.relpath(final, self.vout))
+        link_current(self.vout, self.name)
+        prune(self.vout, self.keep)
+        return final
+
+    def abandon(self) -> None:
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def _swap_link(link: Path, target: str) -> None:
+    tmp = link.parent / f".{link.name}.{os.getpid()}.lnk"
+    tmp.unlink(missing_ok=True)
+    os.symlink(target, tmp)
+    os.replace(tmp, link)
+    fd = os.open(link.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def committed(vout: Path) -> Path | None:
+    """The committed generation's folder, or None."""
+    cur = Path(vout) / "current"
+    if not cur.is_symlink():
+        return None
+    target = cur.resolve()
+    return target if (target / "report.json").is_file() and (target / "manifest.json").is_file() else None
+
+
+def link_current(vout: Path, name: str) -> None:
+    """``site``, ``<venue>.h5`` and ``report.json`` point through ``current`` (made once;
+    a folder or file left by an older layout is replaced)."""
+    for entry in ("site", f"{name}.h5", "report.json"):
+        link = Path(vout) / entry
+        want = f"current/{entry}"
+        if link.is_symlink() and os.readlink(link) == want:
+            continue
+        if link.is_dir() and not link.is_symlink():
+            shutil.rmtree(link)
+        _swap_link(link, want)
+    shutil.rmtree(Path(vout) / "sites", ignore_errors=True)      # the older layout's bundles
+
+
+def verify(gen: Path) -> bool:
+    """Is a generation whole: every site file present with its recorded sha256?"""
+    try:
+        manifest = read_json(gen / "manifest.json")
+        on_disk = {str(p.relative_to(gen / "site")) for p in (gen / "site").rglob("*") if p.is_file()}
+        if on_disk != set(manifest):
+            return False
+        return all(sha((gen / "site" / rel).read_bytes()) == h for rel, h in manifest.items())
+    except (OSError, ValueError):
+        return False
+
+
+def prune(vout: Path, keep: int) -> None:
+    """Remove staging folders left by a crash and all but the newest ``keep`` generations."""
+    gens = Path(vout) / "gens"
+    current = committed(vout)
+    done = sorted((g for g in gens.iterdir() if g.name.startswith("g-")), key=lambda g: g.name)
+    old = [g for g in done[:-keep] if g != current] if keep > 0 else []
+    for g in old + [g for g in gens.iterdir() if g.name.startswith(".tmp-")]:
+        shutil.rmtree(g, ignore_errors=True)
+
+
+class RouteFile:
+    """``<venue>.h5``, filled as origins finish: each (profile, origin) writes its row of the
+    N x N tables and appends its paths, drawn legs, steps and line ids.
+
+    Per profile, under ``/routes/<profile>/``: ``dist_m`` (N x N float32 metres, inf where
+    unreachable), ``distance_m`` (float64, as spoken in the route), ``turns``, ``hash``
+    (uint64 per route, for change counts), and ``paths``, ``legs``, ``steps`` each with
+    ``offsets`` (N*N + 1, route (i, j) at i*N + j) into ``corners`` (K x 3: floor, row, col),
+    ``points`` (M x 4: leg, floor, row, col), and ``rows`` (S x 13, ``model.STEP_COLUMNS``)
+    with ``line`` (S, the phrasebook id of each step).
+    """
+
+    _APPEND = {"paths": ("corners", 3, np.int16), "legs": ("points", 4, np.int16), "steps": ("rows", 13, np.int32)}
+
+    def __init__(self, path: Path):
+        self.f = h5py.File(path, "w")
+        self.n = {}
+        self.used = {}
+
+    def close(self):
+        self.f.close()
+
+    def profile(self, profile: str, n: int, attrs: dict) -> None:
+        g = self.f.create_group(f"routes/{profile}")
+        g.attrs.update(attrs)
+        g.create_dataset("dist_m", (n, n), np.float32)
+        g.create_dataset("distance_m", (n, n), np.float64)
+        g.create_dataset("turns", (n, n), np.int32)
+        g.create_dataset("hash", (n, n), np.uint64)
+        for grp, (name, width, dtype) in self._APPEND.items():
+            off = g.create_dataset(f"{grp}/offsets", (n * n + 1,), np.int64, chunks=True)
+            off[0] = 0
+            g.create_dataset(f"{grp}/{name}", (0, width), dtype, maxshape=(None, width),
+                             chunks=(4096, width), compression="gzip", compression_opts=1)
+        g.create_dataset("steps/line", (0,), np.int32, maxshape=(None,), chunks=(16384,),
+                         compression="gzip", compression_opts=1)
+        self.n[profile] = n
+        self.used[profile] = {grp: 0 for grp in self._APPEND}
+
+    def origin(self, profile: str, i: int, *, dist_m, distance_m, turns, hashes, tables: dict, lines) -> None:
+        """Row ``i``: ``tables`` maps paths/legs/steps to (local offsets (N+1,), rows)."""
+        g, n = self.f[f"routes/{profile}"], self.n[profile]
+        g["dist_m"][i] = dist_m
+        g["distance_m"][i] = distance_m
+        g["turns"][i] = turns
+        g["hash"][i] = hashes
+        for grp, (name, _, _) in self._APPEND.items():
+            ptr, rows = tables[grp]
+            base = self.used[profile][grp]
+            g[f"{grp}/offsets"][i * n + 1:(i + 1) * n + 1] = base + np.asarray(ptr[1:], np.int64)
+            if len(rows):
+                ds = g[f"{grp}/{name}"]
+                ds.resize(base + len(rows), axis=0)
+                ds[base:] = rows
+            self.used[profile][grp] = base + len(rows)
+        if len(lines):
+            ds = g["steps/line"]
+            ds.resize(len(ds) + len(lines), axis=0)
+            ds[len(ds) - len(lines):] = lines
+
+
+def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
+    """``/floors/<id>/free`` (with name, image, crop, cell_px), ``/pois``, ``/portals`` and
+    the venue's parameters as attributes of the root."""
+    for fl in spec.floors:
+        g = grids[fl.id]
+        ds = f.create_dataset(f"floors/{fl.id}/free", data=g.free.astype(np.uint8), compression="gzip")
+        attrs = {"name": fl.name, "image": fl.image.name if fl.image else "", "ordinal": fl.ordinal,
+                 "crop": np.array(g.crop, np.int64), "cell_px": np.array(g.cell_px, np.float64)}
+        ds.attrs.update(attrs)
+        f[f"floors/{fl.id}"].attrs.update(attrs)
+    dt = np.dtype([("id", "S64"), ("name", h5py.string_dtype("utf-8")), ("category", "S32"), ("floor", "S64"),
+                   ("row", "i4"), ("col", "i4")])
+    pois = np.array([(p.id.encode(), p.name, p.category.encode()[:32], p.floor.encode(), p.cell[0], p.cell[1])
+                     for p in spec.pois], dtype=dt)
+    f.create_dataset("pois", data=pois)
+    portals = [json.dumps({"id": p.id, "kind": p.kind, "name": p.name, "one_way": p.one_way, "cost_m": p.cost_m,
+                           "cells": [list(c) for c in p.cells]}) for p in spec.portals]
+    f.create_dataset("portals", data=np.array(portals, dtype=h5py.string_dtype("utf-8")).reshape(-1))
+    f.attrs.update({"venue": spec.name, "cell_size_m": spec.cell_size_m, "languages": list(spec.languages),
+                    "floor_order": [fl.id for fl in spec.floors]})
+
+
+def fill_phrasebook_h5(f: h5py.File, book, text: dict, template: dict, source: list) -> None:
+    """``/phrasebook/keys`` (L x 10 int32, what each line states), ``/phrasebook/<lang>``
+    (its text in each language), ``/phrasebook/source`` (of the English line) and
+    ``/phrasebook/template/<lang>`` (the template wording, for comparison)."""
+    width = len(book.keys[0]) if len(book) else 10
+    f.create_dataset("phrasebook/keys", data=np.array(book.keys, np.int32).reshape(-1, width))
+    strings = h5py.string_dtype("utf-8")
+    for lang in text:
+        f.create_dataset(f"phrasebook/text/{lang}", data=np.array(text[lang], dtype=strings).reshape(-1))
+        f.create_dataset(f"phrasebook/template/{lang}", data=np.array(template[lang], dtype=strings).reshape(-1))
+    f.create_dataset("phrasebook/source", data=np.array(source, dtype=strings).reshape(-1))

@@ -1,3 +1,4 @@
+import json
 import shutil
 from pathlib import Path
 
@@ -33,3 +34,66 @@ def mini_build(tmp_path_factory):
     shutil.copytree(MINI, venue_dir)
     report = pipeline.build_venue(venue_dir, root / "build", render="template")
     return root / "build" / "mini", report
+
+
+def routes_of(vout: Path, profile: str | None = None):
+    """(profile, origin, target, full route) for every route of a build, from its HDF5 file."""
+    from g2g_build import export
+    with export.Routes(vout) as r:
+        for p in [profile] if profile else r.profiles:
+            for i, o in enumerate(r.ids):
+                for t, route in r.origin_routes(p, i):
+                    yield p, o, t, {**route, "origin": o, "target": t}
+
+
+_DIGITS = {ch: i for i, ch in enumerate("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_")}
+
+
+def _read_js(path: Path, name: str):
+    text = path.read_text("utf-8")
+    head = text.index("=", text.index(name) if name else 0)
+    return json.loads(text[head + 1:].rstrip().rstrip(";"))
+
+
+def read_venue(vout: Path) -> dict:
+    """The kiosk's data/venue.js."""
+    return _read_js(vout / "site" / "data" / "venue.js", "G2G_VENUE")
+
+
+def site_routes(vout: Path, profile: str, origin: str) -> dict:
+    """The kiosk's routes from one origin file, decoded here independently of the page:
+    {target: {"distance_m", "legs", "text": {lang: numbered lines}, "floors"}}."""
+    site = vout / "site"
+    venue = _read_js(site / "data" / "venue.js", "G2G_VENUE")
+    book = _read_js(site / "data" / "phrases.js", "G2G_PHRASES")
+    encoded = _read_js(site / "data" / "routes" / profile / f"{origin}.js", "]")
+    pois = venue["pois"]
+    start = next(p["cell"] for p in pois if p["id"] == origin)
+    out = {}
+    for poi, s in zip(pois, encoded):
+        if not s:
+            continue
+        vals, z, shift = [], 0, 0
+        for ch in s:
+            d = _DIGITS[ch]
+            z |= (d & 31) << shift
+            shift += 5
+            if not d & 32:
+                vals.append(z >> 1 if z % 2 == 0 else -((z + 1) >> 1))
+                z = shift = 0
+        it = iter(vals)
+        dm, n = next(it), next(it)
+        ids = [next(it) for _ in range(n)]
+        floors = [venue["floors"][next(it)]["id"] for _ in range(n)]
+        legs, r, c = [], *start
+        for _ in range(next(it)):
+            floor, k = venue["floors"][next(it)]["id"], next(it)
+            poly = []
+            for _ in range(k):
+                r, c = r + next(it), c + next(it)
+                poly.append([r, c])
+            legs.append({"floor": floor, "polyline": poly})
+        out[poi["id"]] = {"distance_m": dm / 10, "legs": legs, "floors": floors,
+                          "text": {lang: [f"{i + 1}. {lines[k]}" for i, k in enumerate(ids)]
+                                   for lang, lines in book.items()}}
+    return out

@@ -6,6 +6,7 @@ from click.testing import CliRunner
 from g2g_build import cli, pipeline
 
 REPORT = {"venue": "orio", "stages": {"venue": "run", "grid": "reused"}, "routes_changed": 3,
+          "origin_files": {"written": 2, "kept": 66},
           "unreachable": {"default": 0, "step_free": 2},
           "lines": {"requested": 10, "cached": 4, "rendered": 6, "slm_verified": 6, "fallback": 0},
           "model": "template", "seconds": {"total": 1.5}}

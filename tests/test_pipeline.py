@@ -10,17 +10,10 @@ import numpy as np
 import pytest
 
 from g2g_build import commands, pipeline
-from tests.conftest import ROOT
+from tests.conftest import ROOT, routes_of, site_routes
 from tests.test_commands import exact_segment_clear
 
 TURN_RANGE = {"straight": (0, 20), "slight": (20, 45), "plain": (45, 135), "sharp": (135, 170), "uturn": (170, 181)}
-
-
-def routes_of(site: Path):
-    for f in sorted((site / "data" / "routes").glob("*/*.json")):
-        doc = json.loads(f.read_text())
-        for target, r in doc["routes"].items():
-            yield doc["profile"], doc["origin"], target, r
 
 
 def _heading(p, q):
@@ -73,7 +66,7 @@ def replay(route, pois, free):
 def check_bundle(vout: Path, name: str):
     """The data-contract and instruction checks shared by the mini and orio builds."""
     site = vout / "site"
-    venue = json.loads((site / "data" / "venue.json").read_text())
+    venue = json.loads((site / "data" / "venue.js").read_text().split("=", 1)[1].rstrip().rstrip(";"))
     pois = {p["id"]: p for p in venue["pois"]}
     with h5py.File(vout / f"{name}.h5") as f:
         free = {fl: f[f"floors/{fl}/free"][()].astype(bool) for fl in f["floors"]}
@@ -82,8 +75,14 @@ def check_bundle(vout: Path, name: str):
     assert ids == list(pois)
     turns = named = 0
     seen = 0
-    for profile, origin, target, r in routes_of(site):
+    decoded = {}
+    for profile, origin, target, r in routes_of(vout):
         seen += 1
+        if (profile, origin) not in decoded:
+            decoded[(profile, origin)] = site_routes(vout, profile, origin)
+        kiosk = decoded[(profile, origin)].pop(target)       # what the page shows equals the export
+        assert kiosk["legs"] == r["legs"] and kiosk["text"] == r["text"]
+        assert kiosk["distance_m"] == r["distance_m"] and kiosk["floors"] == [s["floor"] for s in r["steps"]]
         r["_cell_m"] = CELL_M[name]
         for leg in r["legs"]:
             for a, b in zip(leg["polyline"][:-1], leg["polyline"][1:]):
@@ -105,10 +104,12 @@ def check_bundle(vout: Path, name: str):
         if profile == "default":
             i, j = ids.index(origin), ids.index(target)
             assert r["distance_m"] == pytest.approx(dist[i, j], abs=0.06)
+        assert r["text"]["en"] == r["template"]["en"] or "slm" in r["source"]
         for s in r["steps"]:
             if s["kind"] == "turn":
                 turns += 1
                 named += s["landmark"] is not None
+    assert not any(decoded.values())                           # no route in the site the export lacks
     return seen, turns, named, venue
 
 
@@ -133,16 +134,16 @@ def test_mini_build_follows_the_contract(mini_build):
         assert list(ds.attrs["cell_px"]) == [1.0, 1.0]
         assert ds[10, 5] == 0 and ds[10, 16] == 1          # the wall and its door
         assert f["routes/step_free/dist_m"].shape == (4, 4)
-    doc = json.loads((vout / "site/data/routes/default/desk.json").read_text())
-    assert doc["origin"] == "desk" and doc["profile"] == "default" and set(doc["routes"]) == {"cafe", "shop", "wc"}
-    assert "qr" in doc                                       # the desk is a kiosk and public_url is set
+    assert set(site_routes(vout, "default", "desk")) == {"cafe", "shop", "wc"}
     js = (vout / "site/data/routes/default/desk.js").read_text()
     assert js.startswith("(window.G2G_DATA") and "<b>" not in js
+    assert not list((vout / "site").rglob("*.json"))          # no twins: the page reads .js only
+    assert "<b>" not in (vout / "site/data/phrases.js").read_text()      # escaped for a script
 
 
 def test_step_free_avoids_stairs(mini_build):
     vout, _ = mini_build
-    by = {(p, o, t): r for p, o, t, r in routes_of(vout / "site")}
+    by = {(p, o, t): r for p, o, t, r in routes_of(vout)}
     kinds = lambda r: [s["portal_kind"] for s in r["steps"] if s["kind"] == "portal"]
     assert kinds(by[("default", "desk", "shop")]) == ["stairs"]
     assert kinds(by[("step_free", "desk", "shop")]) == ["elevator"]

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from g2g_build import imdf, pipeline, routing, store
-from tests.conftest import ROOT
+from tests.conftest import ROOT, read_venue, routes_of
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +21,7 @@ def built(tmp_path_factory):
 
 def test_vegalsa_from_imdf(built):
     out, reports = built
-    venue = json.loads((out / "vegalsa" / "site" / "data" / "venue.json").read_text())
+    venue = read_venue(out / "vegalsa")
     assert [f["ordinal"] for f in venue["floors"]] == [-1, 0, 1, 2]
     assert [f["name"] for f in venue["floors"]] == ["Level_4", "Level_1", "Level_3", "Level_2"]
     assert len(venue["pois"]) >= 20
@@ -81,14 +81,12 @@ def test_hospital_routes_never_cover_ink(built):
         path = corners[offsets[k]:offsets[k + 1]]
         if len(path):
             cells.update(map(tuple, routing.expand_corners(path[:, 1:])))
-    site = out / "hospital" / "site" / "data" / "routes" / "default"
-    for fjs in site.glob("*.json"):                  # the drawn (smoothed) polylines too
-        for r in json.loads(fjs.read_text())["routes"].values():
-            for leg in r["legs"]:
-                for a, b in zip(leg["polyline"][:-1], leg["polyline"][1:]):
-                    steps = max(abs(b[0] - a[0]), abs(b[1] - a[1])) * 4 + 1
-                    for t in np.linspace(0, 1, steps):
-                        cells.add((int(a[0] + (b[0] - a[0]) * t + 0.5), int(a[1] + (b[1] - a[1]) * t + 0.5)))
+    for _, _, _, r in routes_of(out / "hospital", "default"):      # the drawn (smoothed) polylines too
+        for leg in r["legs"]:
+            for a, b in zip(leg["polyline"][:-1], leg["polyline"][1:]):
+                steps = max(abs(b[0] - a[0]), abs(b[1] - a[1])) * 4 + 1
+                for t in np.linspace(0, 1, steps):
+                    cells.add((int(a[0] + (b[0] - a[0]) * t + 0.5), int(a[1] + (b[1] - a[1]) * t + 0.5)))
     assert len(cells) > 1000
     for r, c in cells:
         px0, px1 = x0 + int(math.floor(c * cpx)), x0 + int(math.ceil((c + 1) * cpx))

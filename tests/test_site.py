@@ -4,13 +4,15 @@ import functools
 import http.server
 import json
 import shutil
+import subprocess
+import sys
 import threading
 from pathlib import Path
 
 import pytest
 
 from g2g_build import pipeline
-from tests.conftest import MINI
+from tests.conftest import MINI, ROOT
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 HOSTILE = "<img src=x onerror=alert(1)>"
@@ -26,7 +28,7 @@ def hostile_site(tmp_path_factory):
     toml.write_text(toml.read_text().replace('name = "Shop B"', f'name = "{HOSTILE}"')
                     .replace('title = "Mini Mall"', 'title = "Mini </title><script>alert(2)</script>"'))
     pipeline.build_venue(venue, root / "build", render="template")
-    return (root / "build" / "mini" / "site").resolve()
+    return root / "build" / "mini"
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +56,7 @@ def page(browser):
 
 @pytest.fixture(scope="module")
 def server(hostile_site):
-    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(hostile_site))
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str((hostile_site / "site").resolve()))
     handler.log_message = lambda *a: None
     httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     threading.Thread(target=httpd.serve_forever, daemon=True).start()
@@ -62,22 +64,32 @@ def server(hostile_site):
     httpd.shutdown()
 
 
-def routes(site_dir, profile, origin):
-    return json.loads((site_dir / "data" / "routes" / profile / f"{origin}.json").read_text())["routes"]
+def url(vout):
+    return f"file://{(vout / 'site').resolve()}"
 
 
-def assert_route_shown(page, site_dir, origin, target, profile="default"):
+def route_json(vout, origin, target, profile="default"):
+    """The full route as ``python -m g2g_build route … --json`` prints it."""
+    r = subprocess.run([sys.executable, "-m", "g2g_build", "route", str(vout), origin, target, "--profile", profile,
+                        "--json"], capture_output=True, text=True, cwd=ROOT, check=True)
+    return json.loads(r.stdout)
+
+
+def assert_route_shown(page, vout, origin, target, profile="default", lang="en"):
     page.wait_for_selector(f"body[data-route-shown='{origin}>{target}']", timeout=10000)
     lines = page.locator("#steps li").all_inner_texts()
-    expected = routes(site_dir, profile, origin)[target]["text"]["en"]
-    assert lines == expected
+    full = route_json(vout, origin, target, profile)
+    assert lines == full["text"][lang]
+    shown = page.evaluate("G2G.route()")                   # what the page decoded
+    assert shown["legs"] == full["legs"] and shown["text"] == full["text"][lang]
+    assert shown["distance_m"] == full["distance_m"] and shown["time_s"] == full["time_s"]
     assert page.locator(".panel:not([hidden]) polyline.route").count() >= 1
     pts = page.locator(".panel:not([hidden]) polyline.route").first.get_attribute("points")
     assert len(pts.split()) >= 2
 
 
 def test_kiosk_deep_link_from_file(page, hostile_site):
-    page.goto(f"file://{hostile_site}/index.html?kiosk=desk&to=wc")
+    page.goto(f"{url(hostile_site)}/index.html?kiosk=desk&to=wc")
     assert_route_shown(page, hostile_site, "desk", "wc")
     assert page.locator("#here").inner_text() == "You are here: Help Desk"
     assert page.locator("#qr svg path").count() == 1
@@ -85,7 +97,7 @@ def test_kiosk_deep_link_from_file(page, hostile_site):
     page.click("#tab-B")
     assert page.locator("#panel-B").is_visible() and not page.locator("#panel-A").is_visible()
     assert page.locator("#panel-B polyline.route").count() == 1
-    assert all(u.startswith(f"file://{hostile_site}/") for u in page.requests), page.requests
+    assert all(u.startswith(url(hostile_site)) for u in page.requests), page.requests
     assert not page.errors
 
 
@@ -105,15 +117,16 @@ def test_search_pick_and_step_free_over_http(page, server, hostile_site):
     assert_route_shown(page, hostile_site, "desk", "wc")
     page.check("#stepfree")
     page.wait_for_function("document.querySelector('#steps').innerText.includes('elevator')")
-    assert routes(hostile_site, "step_free", "desk")["wc"]["text"]["en"] == page.locator("#steps li").all_inner_texts()
+    assert_route_shown(page, hostile_site, "desk", "wc", "step_free")
     page.select_option("#lang", "it")
     page.wait_for_function("document.querySelector('#steps').innerText.includes('ascensore')")
+    assert_route_shown(page, hostile_site, "desk", "wc", "step_free", "it")
     assert all(u.startswith(server) for u in page.requests), page.requests
     assert not page.errors
 
 
 def test_hostile_names_are_text(page, hostile_site):
-    page.goto(f"file://{hostile_site}/index.html?kiosk=desk&to=shop")
+    page.goto(f"{url(hostile_site)}/index.html?kiosk=desk&to=shop")
     assert_route_shown(page, hostile_site, "desk", "shop")
     page.wait_for_timeout(200)
     assert page.dialogs == []
@@ -127,7 +140,7 @@ def test_hostile_names_are_text(page, hostile_site):
 
 
 def test_keyboard_only_and_targets(page, hostile_site):
-    page.goto(f"file://{hostile_site}/index.html?kiosk=desk")
+    page.goto(f"{url(hostile_site)}/index.html?kiosk=desk")
     page.keyboard.press("Tab")                        # step-free toggle first
     for _ in range(6):
         if page.evaluate("document.activeElement.id") == "dest":
@@ -158,3 +171,42 @@ def test_no_step_free_route_is_said(tmp_path, browser):
     pg.wait_for_selector(".summary .warn")
     assert "No step-free route" in pg.locator("#summary").inner_text()
     pg.close()
+
+
+@pytest.fixture(scope="module")
+def orio_site(tmp_path_factory):
+    out = tmp_path_factory.mktemp("orio-site")
+    pipeline.build_venue(ROOT / "venues" / "orio", out, render="template")
+    return out / "orio"
+
+
+def test_orio_page_decodes_what_route_json_says(browser, orio_site):
+    """Sample routes, one and two floors, both profiles: the page's decoded text, polyline,
+    distance and time equal the full route of ``route --json``."""
+    pg = browser.new_page()
+    pg.goto(f"{url(orio_site)}/index.html?kiosk=info")
+    pg.wait_for_function("window.G2G !== undefined")
+    ids = pg.evaluate("G2G_VENUE.pois.map(p => p.id)")
+    for target in ids[1::7]:
+        if target == "info":
+            continue
+        pg.evaluate(f"G2G.setDest({json.dumps(target)})")
+        assert_route_shown(pg, orio_site, "info", target)
+    pg.check("#stepfree")
+    pg.evaluate(f"G2G.setDest({json.dumps(ids[-1])})")
+    assert_route_shown(pg, orio_site, "info", ids[-1], "step_free")
+    pg.close()
+
+
+def test_kiosk_qr_is_drawn_in_the_page_and_scans(page, hostile_site):
+    """No QR is stored per route: the page draws it from the deep link, and OpenCV reads it back."""
+    import cv2
+    import numpy as np
+    page.goto(f"{url(hostile_site)}/index.html?kiosk=desk&to=shop")
+    assert_route_shown(page, hostile_site, "desk", "shop")
+    box = page.locator("#qr-img svg")
+    box.evaluate("s => { s.style.width = '400px'; s.style.height = '400px'; }")
+    png = np.frombuffer(box.screenshot(), np.uint8)
+    text, _, _ = cv2.QRCodeDetector().detectAndDecode(cv2.imdecode(png, cv2.IMREAD_GRAYSCALE))
+    assert text == "https://example.org/mini/index.html?from=desk&to=shop"
+    assert "qr" not in (hostile_site / "site" / "data" / "routes" / "default" / "desk.js").read_text()

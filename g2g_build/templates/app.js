@@ -7,22 +7,56 @@
   var kiosk = params.get("kiosk");
   var state = { origin: null, dest: null, profile: params.get("profile") === "step_free" ? "step_free" : "default",
                 lang: V.languages[0], floor: null, route: null };
-  var byId = {};
-  V.pois.forEach(function (p) { byId[p.id] = p; });
-  var floorById = {};
-  V.floors.forEach(function (f) { floorById[f.id] = f; });
+  var P = window.G2G_PHRASES;
+  var byId = new Map(), floorById = new Map();
+  V.pois.forEach(function (p) { byId.set(p.id, p); });
+  V.floors.forEach(function (f) { floorById.set(f.id, f); });
   window.G2G_DATA = window.G2G_DATA || {};
   var $ = function (id) { return document.getElementById(id); };
 
   function fold(s) { return s.normalize("NFD").replace(/[\u0300-\u036f]/g, "").toLowerCase(); }
 
+  var ALPHABET = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
+  var DIGIT = Object.create(null);
+  for (var a = 0; a < ALPHABET.length; a++) DIGIT[ALPHABET[a]] = a;
+
+  function decodeRoute(s, origin, target, profile) {
+    /* The inverse of site.encode_route: zigzag varints, 5 bits a character. */
+    var pos = 0;
+    function next() {
+      var z = 0, shift = 0, d;
+      do { d = DIGIT[s[pos++]]; z += (d & 31) * Math.pow(2, shift); shift += 5; } while (d & 32);
+      return z % 2 ? -(z + 1) / 2 : z / 2;
+    }
+    var dm = next(), n = next(), lines = [], floors = [], i;
+    for (i = 0; i < n; i++) lines.push(next());
+    for (i = 0; i < n; i++) floors.push(V.floors[next()].id);
+    var legs = [], nl = next(), r = origin.cell[0], c = origin.cell[1];
+    for (var l = 0; l < nl; l++) {
+      var floor = V.floors[next()].id, np = next(), poly = [];
+      for (i = 0; i < np; i++) { r += next(); c += next(); poly.push([r, c]); }
+      legs.push({ floor: floor, polyline: poly });
+    }
+    var distance = dm / 10;
+    return { origin: origin.id, target: target.id, distance_m: distance,
+             time_s: Number((distance / V.speed_mps[profile]).toFixed(1)),
+             legs: legs, lines: lines, floors: floors };
+  }
+
+  function routeText(route, lang) {
+    var book = P[lang] || P[V.languages[0]];
+    return route.lines.map(function (id, i) { return (i + 1) + ". " + book[id]; });
+  }
+
   function loadRoutes(profile, origin) {
     var key = profile + "/" + origin;
-    if (window.G2G_DATA[key]) return Promise.resolve(window.G2G_DATA[key]);
+    if (Object.prototype.hasOwnProperty.call(window.G2G_DATA, key)) return Promise.resolve(window.G2G_DATA[key]);
     return new Promise(function (resolve, reject) {
       var s = document.createElement("script");
       s.src = "data/routes/" + profile + "/" + encodeURIComponent(origin) + ".js";
-      s.onload = function () { window.G2G_DATA[key] ? resolve(window.G2G_DATA[key]) : reject(new Error("no data")); };
+      s.onload = function () {
+        Object.prototype.hasOwnProperty.call(window.G2G_DATA, key) ? resolve(window.G2G_DATA[key]) : reject(new Error("no data"));
+      };
       s.onerror = function () { reject(new Error("cannot load " + s.src)); };
       document.head.appendChild(s);
     });
@@ -56,7 +90,7 @@
         li.dataset.poi = p.id;
         li.appendChild(document.createTextNode(p.name));
         var small = document.createElement("small");
-        small.textContent = p.category + " · " + floorById[p.floor].name;
+        small.textContent = p.category + " · " + floorById.get(p.floor).name;
         li.appendChild(small);
         li.addEventListener("mousedown", function (e) { e.preventDefault(); pick(i); });
         list.appendChild(li);
@@ -120,7 +154,7 @@
         g.appendChild(el("polyline", { "class": "route", points: pts, "stroke-width": sw }, true));
       });
       if (route) {
-        var a = byId[route.origin], b = byId[route.target];
+        var a = byId.get(route.origin), b = byId.get(route.target);
         route.legs.forEach(function (leg, i) {
           if (leg.floor !== f.id) return;
           var first = leg.polyline[0], last = leg.polyline[leg.polyline.length - 1];
@@ -156,8 +190,9 @@
     var origin = state.origin, dest = state.dest, profile = state.profile;
     return loadRoutes(profile, origin.id).then(function (data) {
       if (state.origin !== origin || state.dest !== dest || state.profile !== profile) return;
-      var route = data.routes[dest.id];
-      state.route = route || null;
+      var k = V.pois.indexOf(dest);
+      var route = data[k] ? decodeRoute(data[k], origin, dest, profile) : null;
+      state.route = route;
       if (!route) {
         var warn = el("span", { "class": "warn" });
         warn.textContent = profile === "step_free" ? "No step-free route to " + dest.name + ". Turn off “Step-free route” or ask at the information desk."
@@ -167,9 +202,8 @@
         return;
       }
       summary.textContent = "About " + Math.round(route.distance_m) + " m · " + fmtTime(route.time_s);
-      var lines = route.text[state.lang] || route.text[V.languages[0]];
-      lines.forEach(function (line, i) {
-        var li = el("li", { tabindex: "0", "data-floor": route.steps[i].floor || "" });
+      routeText(route, state.lang).forEach(function (line, i) {
+        var li = el("li", { tabindex: "0", "data-floor": route.floors[i] });
         li.textContent = line;
         li.addEventListener("click", function () { if (li.dataset.floor) showFloor(li.dataset.floor); });
         li.addEventListener("keydown", function (e) { if (e.key === "Enter" && li.dataset.floor) showFloor(li.dataset.floor); });
@@ -177,17 +211,31 @@
       });
       drawPanels(route);
       showFloor(route.legs[0].floor);
-      if (data.qr && data.qr[dest.id]) showQr(data.qr[dest.id]);
+      if (kiosk && V.public_url) showQr(V.public_url.replace(/\/+$/, "") + "/index.html?from=" +
+                                        encodeURIComponent(origin.id) + "&to=" + encodeURIComponent(dest.id));
       window.G2G_LAST_RENDER_MS = performance.now() - t0;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
     }).catch(function (err) { summary.textContent = "Route data missing: " + err.message; });
   }
 
-  function showQr(qr) {
+  function showQr(url) {
+    /* Drawn here from the deep link (the vendored qrcode-generator), one SVG path. */
+    var qr = qrcode(0, "M");
+    qr.addData(unescape(encodeURIComponent(url)), "Byte");
+    qr.make();
+    var n = qr.getModuleCount(), size = n + 4, d = [];
+    for (var y = 0; y < n; y++) {
+      for (var x = 0; x < n; x++) {
+        if (!qr.isDark(y, x)) continue;
+        var x0 = x;
+        while (x + 1 < n && qr.isDark(y, x + 1)) x++;
+        d.push("M" + (x0 + 2) + " " + (y + 2) + "h" + (x - x0 + 1) + "v1h-" + (x - x0 + 1) + "z");
+      }
+    }
     var box = $("qr-img"); box.textContent = "";
-    var svg = el("svg", { viewBox: "0 0 " + qr.size + " " + qr.size, role: "img", "aria-label": "QR code for this route" }, true);
-    svg.appendChild(el("rect", { width: qr.size, height: qr.size, fill: "#fff" }, true));
-    svg.appendChild(el("path", { d: qr.d, fill: "#000" }, true));
+    var svg = el("svg", { viewBox: "0 0 " + size + " " + size, role: "img", "aria-label": "QR code for this route" }, true);
+    svg.appendChild(el("rect", { width: size, height: size, fill: "#fff" }, true));
+    svg.appendChild(el("path", { d: d.join(""), fill: "#000" }, true));
     box.appendChild(svg);
     $("qr").hidden = false;
   }
@@ -230,22 +278,24 @@
         var u = new SpeechSynthesisUtterance(text); u.lang = state.lang; window.speechSynthesis.speak(u);
       });
     }
-    if (kiosk && byId[kiosk]) {
-      state.origin = byId[kiosk];
+    if (kiosk && byId.has(kiosk)) {
+      state.origin = byId.get(kiosk);
       $("origin-box").hidden = true;
       var here = $("here"); here.hidden = false; here.textContent = "You are here: " + state.origin.name;
       var idle;
       var arm = function () { clearTimeout(idle); idle = setTimeout(reset, (V.idle_reset_s || 90) * 1000); };
       ["pointerdown", "keydown", "input"].forEach(function (ev) { document.addEventListener(ev, arm, true); });
       arm();
-    } else if (params.get("from") && byId[params.get("from")]) {
-      state.origin = byId[params.get("from")]; $("origin").value = state.origin.name;
+    } else if (byId.has(params.get("from"))) {
+      state.origin = byId.get(params.get("from")); $("origin").value = state.origin.name;
     }
     var to = params.get("to");
-    if (to && byId[to]) { state.dest = byId[to]; $("dest").value = state.dest.name; }
+    if (byId.has(to)) { state.dest = byId.get(to); $("dest").value = state.dest.name; }
     showRoute();
   }
-  window.G2G = { setDest: function (id) { $("dest").value = byId[id].name; return setDest(byId[id]); },
-                 setOrigin: function (id) { return setOrigin(byId[id]); } };
+  window.G2G = { setDest: function (id) { $("dest").value = byId.get(id).name; return setDest(byId.get(id)); },
+                 setOrigin: function (id) { return setOrigin(byId.get(id)); },
+                 route: function () { return state.route && { legs: state.route.legs, distance_m: state.route.distance_m,
+                                                              time_s: state.route.time_s, text: routeText(state.route, state.lang) }; } };
   init();
 })();

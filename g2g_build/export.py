@@ -1,0 +1,117 @@
+"""Full route objects from a built venue's HDF5 file (``route`` and ``export`` commands).
+
+The kiosk ships compact routes; this reads the full detail back: distance and time, the
+drawn legs, the paper's terse commands, the structured steps, the text in every language
+(numbered), the source of each English line and the template wording of every line.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from g2g_build import commands, site
+from g2g_build.errors import VenueError
+from g2g_build.model import step_from_row
+
+
+class Routes:
+    """A built venue's routes, read from ``build/<venue>/<venue>.h5``."""
+
+    def __init__(self, vout: Path):
+        vout = Path(vout)
+        path = vout / f"{vout.name}.h5"
+        if not path.is_file():
+            raise VenueError(f"{path}: not found (build the venue first)")
+        self.f = h5py.File(path, "r")
+        f = self.f
+        self.ids = [x.decode() for x in f["pois"]["id"]]
+        self.pos = {pid: i for i, pid in enumerate(self.ids)}
+        self.floors = [str(x) for x in f.attrs["floor_order"]]
+        self.floor_names = [f[f"floors/{fl}"].attrs["name"] for fl in self.floors]
+        self.portals = [json.loads(x) for x in f["portals"].asstr()[()]]
+        self.names = {"poi": self.ids, "floor": self.floors, "portal": [p["id"] for p in self.portals]}
+        self.languages = [str(x) for x in f.attrs["languages"]]
+        self.text = {lang: f[f"phrasebook/text/{lang}"].asstr()[()].tolist() for lang in self.languages}
+        self.template = {lang: f[f"phrasebook/template/{lang}"].asstr()[()].tolist() for lang in self.languages}
+        self.source = f["phrasebook/source"].asstr()[()].tolist()
+        kinds = {}
+        for p in self.portals:
+            cells = [(self.floors.index(c[0]), c[1], c[2]) for c in p["cells"]]
+            for a, b in zip(cells, cells[1:]):
+                kinds[(a, b)] = kinds[(b, a)] = p["kind"]
+        self._kind = lambda a, b: kinds[(tuple(int(v) for v in a), tuple(int(v) for v in b))]
+        self.profiles = list(f["routes"])
+
+    def close(self):
+        self.f.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def index(self, poi: str) -> int:
+        if poi not in self.pos:
+            raise VenueError(f"no POI {poi!r} in this build (have {', '.join(self.ids[:8])}"
+                             f"{', …' if len(self.ids) > 8 else ''})")
+        return self.pos[poi]
+
+    def _group(self, profile):
+        if profile not in self.profiles:
+            raise VenueError(f"--profile {profile!r}: no such profile (have {', '.join(self.profiles)})")
+        return self.f[f"routes/{profile}"]
+
+    def origin_routes(self, profile: str, i: int):
+        """(target, route object) for every reachable target of origin ``i``, in POI order."""
+        g = self._group(profile)
+        n = len(self.ids)
+        distance = g["distance_m"][i]
+        speed = float(g.attrs["speed_mps"])
+        sl = slice(i * n, (i + 1) * n + 1)
+        po, lo, so = (g[f"{grp}/offsets"][sl] for grp in ("paths", "legs", "steps"))
+        corners = g["paths/corners"][po[0]:po[-1]]
+        points = g["legs/points"][lo[0]:lo[-1]]
+        rows = g["steps/rows"][so[0]:so[-1]]
+        line = g["steps/line"][so[0]:so[-1]]
+        for j in range(n):
+            if j == i or not np.isfinite(distance[j]):
+                continue
+            yield self.ids[j], self._route(
+                float(distance[j]), speed, corners[po[j] - po[0]:po[j + 1] - po[0]],
+                points[lo[j] - lo[0]:lo[j + 1] - lo[0]], rows[so[j] - so[0]:so[j + 1] - so[0]],
+                line[so[j] - so[0]:so[j + 1] - so[0]])
+
+    def route(self, profile: str, origin: str, target: str) -> dict | None:
+        i, j = self.index(origin), self.index(target)
+        for t, r in self.origin_routes(profile, i):
+            if t == target:
+                return r
+        return None
+
+    def _route(self, distance, speed, corners, points, rows, line) -> dict:
+        legs = []
+        for leg_no, k, r, c in points.tolist():
+            if not legs or legs[-1][0] != leg_no:
+                legs.append((leg_no, {"floor": self.floors[k], "polyline": []}))
+            legs[-1][1]["polyline"].append([r, c])
+        steps = [step_from_row(row, self.names).as_json() for row in rows]
+        ids = line.tolist()
+        return {"distance_m": distance, "time_s": site.time_s(distance, speed),
+                "legs": [leg for _, leg in legs],
+                "terse": commands.terse_commands(corners.astype(np.int64), self.floor_names, self._kind),
+                "steps": steps,
+                "text": _numbered(self.text, ids), "template": _numbered(self.template, ids),
+                "source": [self.source[k] for k in ids]}
+
+
+def _numbered(book: dict, ids: list) -> dict:
+    return {lang: [f"{n + 1}. {lines[k]}" for n, k in enumerate(ids)] for lang, lines in book.items()}
+
+
+def as_text(route: dict, lang: str) -> str:
+    return "\n".join(route["text"][lang])

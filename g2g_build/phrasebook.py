@@ -1,0 +1,67 @@
+"""The phrasebook: one list of unique lines per language; routes store line ids.
+
+A line is identified by what its text says (the step's text-relevant columns), so one
+rendering serves every route that uses it. Ids are handed out in first-seen order and kept
+from the previous build, so an edit leaves the line ids of unchanged routes as they were.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from g2g_build import phrasing
+from g2g_build.model import STEP_COLUMNS, STEP_ENUMS, step_from_row
+
+_C = {c: i for i, c in enumerate(STEP_COLUMNS)}
+# the columns a line's wording depends on (exact metres, the portal's id and the floor it
+# leaves are not spoken)
+TEXT_COLUMNS = ("kind", "turn", "heading", "distance_m", "landmark", "to_floor", "portal_kind", "updown",
+                "side")
+_TEXT = [_C[c] for c in TEXT_COLUMNS]
+_KIND, _FLOOR = _C["kind"], _C["floor"]
+_PORTAL, _CONTINUE = STEP_ENUMS["kind"].index("portal"), STEP_ENUMS["kind"].index("continue")
+
+
+class Phrasebook:
+    """Line keys in id order; ``ids(steps)`` maps one route's step rows to line ids."""
+
+    def __init__(self, keys=()):
+        self.keys: list[tuple] = [tuple(k) for k in keys]
+        self._ids = {k: i for i, k in enumerate(self.keys)}
+
+    def __len__(self):
+        return len(self.keys)
+
+    def ids(self, steps: np.ndarray) -> list[int]:
+        out, prev = [], -1
+        for row in steps.tolist():
+            # "On First Floor, walk ..." names the floor only on the first step after a portal
+            floor = row[_FLOOR] if row[_KIND] == _CONTINUE and prev == _PORTAL else -1
+            key = (*[row[c] for c in _TEXT], floor)
+            i = self._ids.get(key)
+            if i is None:
+                i = self._ids[key] = len(self.keys)
+                self.keys.append(key)
+            out.append(i)
+            prev = row[_KIND]
+        return out
+
+    def step(self, i: int, names: dict):
+        """The Step a line states (exact metres and portal id left out) and whether it is
+        the first step on a floor."""
+        key = self.keys[i]
+        row = [-1] * len(STEP_COLUMNS)
+        for c, v in zip(_TEXT, key):
+            row[c] = v
+        row[_FLOOR] = key[-1]
+        return step_from_row(row, names), key[-1] >= 0
+
+    def templates(self, lang: str, names: dict, poi_names: dict, floor_names: dict) -> list[str]:
+        """Every line as the templates of ``lang`` write it (no number)."""
+        phrases = phrasing.load_phrases(lang)
+        out = []
+        for i in range(len(self.keys)):
+            step, first = self.step(i, names)
+            tokens = phrasing.step_tokens(step, poi_names, floor_names, phrases["words"], first)
+            out.append(phrasing.render_step(step, tokens, phrases))
+        return out
