@@ -16,44 +16,68 @@ def site_size(site):
     return sum(p.stat().st_size for p in files), files
 
 
-def run(quick=False):
+TAPS_JS = """async (targets) => {
+    const out = [];
+    for (const t of targets) {
+        const t0 = performance.now();
+        await window.G2G.setDest(t);
+        await new Promise(r => requestAnimationFrame(() => setTimeout(r, 0)));  // after the frame that paints it
+        out.push(performance.now() - t0);
+    }
+    return out;
+}"""
+
+
+def read_js(path, name):
+    text = path.read_text("utf-8")
+    return json.loads(text[text.index("=", text.index(name)) + 1:].rstrip().rstrip(";"))
+
+
+def tap_times(site, kiosk, targets, screenshot=None):
+    """Milliseconds from choosing each target to the frame that paints its route."""
     from playwright.sync_api import sync_playwright
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1280, "height": 900})
+        page.goto(f"file://{site}/index.html?kiosk={kiosk}")
+        page.wait_for_selector("#dest")
+        times = page.evaluate(TAPS_JS, targets)
+        if screenshot:
+            target, path = screenshot
+            page.evaluate(f"window.G2G.setDest({json.dumps(target)})")
+            page.wait_for_selector(f"body[data-route-shown='{kiosk}>{target}']")
+            page.screenshot(path=str(path))
+        browser.close()
+    return times
+
+
+def browser_taps(site, kiosk, n):
+    """(first tap, median of the next ``n``) in ms for a built site."""
+    pois = [p["id"] for p in read_js(site / "data" / "venue.js", "G2G_VENUE")["pois"]]
+    times = tap_times(site.resolve(), kiosk, [t for t in pois if t != kiosk][:n + 1])
+    return times[0], statistics.median(times[1:])
+
+
+def run(quick=False):
     out = ROOT / "build" / "bench-kiosk"
     rows, size_rows = [], []
     for name in ("orio", "hospital", "vegalsa"):
         pipeline.build_venue(ROOT / "venues" / name, out, render="template")
         site = (out / name / "site").resolve()
-        venue = json.loads((site / "data" / "venue.json").read_text())
+        venue = read_js(site / "data" / "venue.js", "G2G_VENUE")
         pois = [p["id"] for p in venue["pois"]]
         kiosk = next((p["id"] for p in venue["pois"] if p["kiosk"]), pois[0])
         total, files = site_size(site)
         per_origin = [p.stat().st_size for p in (site / "data" / "routes" / "default").glob("*.js")]
-        size_rows.append([name, len(pois), f"{total / 1e6:.1f} MB", f"{total / len(pois) / 1e3:.0f} kB",
-                          f"{statistics.median(per_origin) / 1e3:.0f} kB"])
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1280, "height": 900})
-            page.goto(f"file://{site}/index.html?kiosk={kiosk}")
-            page.wait_for_selector("#dest")
-            times = page.evaluate("""async (targets) => {
-                const out = [];
-                for (const t of targets) {
-                    const t0 = performance.now();
-                    await window.G2G.setDest(t);
-                    await new Promise(r => requestAnimationFrame(() => setTimeout(r, 0)));  // after the frame that paints it
-                    out.push(performance.now() - t0);
-                }
-                return out;
-            }""", [t for t in pois if t != kiosk][:40])
-            if name == "orio":
-                page.evaluate("window.G2G.setDest('f-03')")
-                page.wait_for_selector("body[data-route-shown='info>f-03']")
-                (ROOT / "docs").mkdir(exist_ok=True)
-                page.screenshot(path=str(ROOT / "docs" / "kiosk.png"))
-            browser.close()
+        routes = 2 * len(pois) * (len(pois) - 1)
+        size_rows.append([name, len(pois), f"{total / 1e6:.2f} MB", f"{total / routes:.0f} B",
+                          f"{statistics.median(per_origin) / 1e3:.1f} kB"])
+        shot = ("f-03", ROOT / "docs" / "kiosk.png") if name == "orio" else None
+        times = tap_times(site, kiosk, [t for t in pois if t != kiosk][:40], shot)
         rows.append([name, len(times), f"{times[0]:.1f} ms", f"{statistics.median(times[1:]):.1f} ms",
                      f"{sorted(times)[int(len(times) * 0.95) - 1]:.1f} ms", f"{max(times[1:]):.1f} ms",
                      f"{sum(t < 50 for t in times[1:])} / {len(times) - 1}"])
     return [table("Kiosk: destination chosen -> instructions and route painted (headless Chromium, file://)",
                   ["venue", "taps", "first (loads the origin's data)", "median", "p95", "max", "under 50 ms"], rows),
-            table("Bundle size", ["venue", "POIs", "site", "per POI", "per origin data file (median)"], size_rows)]
+            table("Bundle size", ["venue", "POIs", "site", "per route (both profiles, all languages)",
+                                  "per origin data file (median)"], size_rows)]

@@ -1,7 +1,9 @@
-"""Scale benchmark: a generated 2048 x 2048 floor with 500 POIs, built with --render template."""
+"""Scale benchmark: a generated 4-floor venue (1024 x 1024 cells a floor at 0.5 m), 8
+elevators, 8 escalators and 4 stairs, built with --render template at 125, 250, 500 and
+1,000 POIs; the kiosk's first tap and tap-to-route timed in headless Chromium."""
 
+import json
 import os
-import resource
 import subprocess
 import sys
 import time
@@ -11,58 +13,121 @@ import numpy as np
 
 from bench.common import ROOT, table
 
+FLOORS = 4
 
-def make_venue(root, size=2048, n_pois=500, seed=7):
-    """A city-block floor: 8-px corridors every 64 px, walled rooms with doors, 500 POIs."""
+
+def floor_image(size: int, seed: int) -> np.ndarray:
+    """A city-block floor: 8-px corridors every 64 px, blocks of four walled rooms with doors
+    (where the doors are varies with ``seed``)."""
     rng = np.random.default_rng(seed)
     img = np.full((size, size), 255, np.uint8)
     img[:2, :] = img[-2:, :] = img[:, :2] = img[:, -2:] = 0
-    for y0 in range(0, size, 64):
-        for x0 in range(0, size, 64):
-            # a block of four rooms inside the corridor ring
-            b0, b1 = y0 + 8, y0 + 64
-            c0, c1 = x0 + 8, x0 + 64
+    for y0 in range(0, size - 63, 64):
+        for x0 in range(0, size - 63, 64):
+            b0, b1, c0, c1 = y0 + 8, y0 + 64, x0 + 8, x0 + 64
             img[b0:b0 + 2, c0:c1] = img[b1 - 2:b1, c0:c1] = 0
             img[b0:b1, c0:c0 + 2] = img[b0:b1, c1 - 2:c1] = 0
-            img[(b0 + b1) // 2, c0:c1] = 0
-            img[b0:b1, (c0 + c1) // 2] = 0
-            for door in ((b0, c0 + 10), (b1 - 2, c1 - 20), (b0 + 10, c0), (b0 + 40, c1 - 2)):
-                img[door[0]:door[0] + 2 if door[0] in (b0, b1 - 2) else door[0] + 8,
-                    door[1]:door[1] + 8 if door[0] in (b0, b1 - 2) else door[1] + 2] = 255
-            img[b0 + 10:b0 + 18, (c0 + c1) // 2] = 255          # inner doors
-            img[(b0 + b1) // 2, c0 + 10:c0 + 18] = 255
-            img[(b0 + b1) // 2, c1 - 20:c1 - 12] = 255
-            img[b1 - 20:b1 - 12, (c0 + c1) // 2] = 255
+            mr, mc = (b0 + b1) // 2, (c0 + c1) // 2
+            img[mr, c0:c1] = 0
+            img[b0:b1, mc] = 0
+            o = int(rng.integers(4, 18))
+            img[b0:b0 + 2, c0 + o:c0 + o + 8] = 255            # outer doors, one per side
+            img[b1 - 2:b1, c1 - o - 8:c1 - o] = 255
+            img[b0 + o:b0 + o + 8, c0:c0 + 2] = 255
+            img[b1 - o - 8:b1 - o, c1 - 2:c1] = 255
+            img[b0 + 10:b0 + 18, mc] = img[b1 - 20:b1 - 12, mc] = 255   # inner doors
+            img[mr, c0 + 10:c0 + 18] = img[mr, c1 - 20:c1 - 12] = 255
+    return img
+
+
+def make_venue(root, n_pois=1000, size=1024, seed=7):
+    """venue.toml + floor images; POIs are the first ``n_pois`` of one fixed draw of 1,000,
+    so the smaller venues are subsets of the larger."""
+    rng = np.random.default_rng(seed)
     root.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(root / "floor.png"), img)
-    free = img > 128
-    rr, cc = np.nonzero(free)
-    pick = rng.choice(len(rr), n_pois, replace=False)
-    lines = ['name = "scale"', "cell_size_m = 0.25", 'languages = ["en"]', "",
-             "[[floors]]", 'id = "F"', 'name = "Floor"', 'image = "floor.png"', f"grid = [{size}, {size}]", ""]
-    for i, k in enumerate(pick):
-        lines += ["[[pois]]", f'id = "p{i}"', f'name = "Place {i}"', f"cell = [{rr[k]}, {cc[k]}]", 'floor = "F"', ""]
+    frees = []
+    for k in range(FLOORS):
+        img = floor_image(size, seed + k)
+        cv2.imwrite(str(root / f"floor{k}.png"), img)
+        frees.append(img > 128)
+    # portals stand in the corridor crossings (free on every floor)
+    crossings = [(y, x) for y in range(3, size - 8, 64) for x in range(3, size - 8, 64)]
+    spots = [crossings[i] for i in rng.choice(len(crossings), 20, replace=False)]
+    lines = ['name = "scale"', 'title = "Scale Terminal"', "cell_size_m = 0.5", 'languages = ["en", "it"]',
+             'public_url = "https://example.org/scale"', ""]
+    for k in range(FLOORS):
+        lines += ["[[floors]]", f'id = "F{k}"', f'name = "Level {k}"', f'image = "floor{k}.png"',
+                  f"grid = [{size}, {size}]", f"ordinal = {k}", ""]
+    every = ", ".join(f'["F{k}", {{r}}, {{c}}]' for k in range(FLOORS))
+    for i, (r, c) in enumerate(spots):
+        if i < 8:
+            lines += ["[[portals]]", f'id = "lift{i}"', 'kind = "elevator"', f"cells = [{every.format(r=r, c=c)}]",
+                      "cost_m = 20", ""]
+        elif i < 16:
+            k = (i - 8) % (FLOORS - 1)
+            a, b = (k, k + 1) if i % 2 == 0 else (k + 1, k)
+            lines += ["[[portals]]", f'id = "esc{i}"', 'kind = "escalator"',
+                      f'cells = [["F{a}", {r}, {c}], ["F{b}", {r}, {c}]]', "one_way = true", "cost_m = 12", ""]
+        else:
+            lines += ["[[portals]]", f'id = "stairs{i}"', 'kind = "stairs"', f"cells = [{every.format(r=r, c=c)}]",
+                      "cost_m = 10", ""]
+    taken = {(k, r, c) for r, c in spots for k in range(FLOORS)}
+    pois = []
+    while len(pois) < 1000:
+        k = int(rng.integers(FLOORS))
+        rr, cc = np.nonzero(frees[k])
+        j = int(rng.integers(len(rr)))
+        cell = (k, int(rr[j]), int(cc[j]))
+        if cell not in taken:
+            taken.add(cell)
+            pois.append(cell)
+    for i, (k, r, c) in enumerate(pois[:n_pois]):
+        lines += ["[[pois]]", f'id = "p{i}"', f'name = "Place {i}"', 'category = "shop"', f'floor = "F{k}"',
+                  f"cell = [{r}, {c}]"] + (["kiosk = true"] if i < 4 else []) + [""]
     (root / "venue.toml").write_text("\n".join(lines))
 
 
-def run(quick=False):
-    size, n = (512, 100) if quick else (2048, 500)
-    venue = ROOT / "build" / "bench-scale" / "venues" / "scale"
-    make_venue(venue, size, n)
+def build(n, quiet=True):
+    venue = ROOT / "build" / "bench-scale" / "venues" / f"scale{n}"
+    make_venue(venue, n)
     out = ROOT / "build" / "bench-scale" / "out"
-    subprocess.run(["rm", "-rf", str(out)])
+    subprocess.run(["rm", "-rf", str(out / venue.name)])
     t = time.perf_counter()
-    r = subprocess.run([sys.executable, "-m", "g2g_build", "build", str(venue), "--out", str(out), "--render", "template"],
-                       capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    # each build in its own process, measured by /usr/bin/time-like rusage of that child
+    code = ("import resource, sys; from g2g_build.cli import main; sys.argv = sys.argv[1:]\n"
+            "try:\n    main()\nfinally:\n"
+            "    print('PEAK_KB', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)")
+    r = subprocess.run([sys.executable, "-c", code, "g2g_build", "build", str(venue), "--out", str(out),
+                        "--render", "template"], capture_output=True, text=True,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
     secs = time.perf_counter() - t
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     if r.returncode:
-        return [table("Scale", ["result"], [[f"failed: {r.stderr.strip()[-300:]}"]])]
-    import json
-    rep = json.loads((out / "scale" / "report.json").read_text())
-    site = sum(p.stat().st_size for p in (out / "scale" / "site").resolve().rglob("*") if p.is_file())
-    stages = ", ".join(f"{k} {v:.0f} s" for k, v in rep["seconds"].items() if v >= 1 and k != "total")
-    return [table(f"Scale: generated {size} x {size} floor, {n} POIs, --render template",
-                  ["routes", "wall time", "peak memory (RSS)", "site size", "slowest stages"],
-                  [[2 * n * (n - 1) - sum(rep["unreachable"].values()), f"{secs:.0f} s", f"{peak:.0f} MB",
-                    f"{site / 1e9:.2f} GB", stages]])]
+        raise RuntimeError(r.stderr[-2000:])
+    peak = int(r.stderr.rsplit("PEAK_KB", 1)[1].split()[0]) / 1024
+    vout = out / venue.name
+    return vout, secs, peak
+
+
+def kiosk_taps(vout, taps=15):
+    """First tap (loads the origin's file) and tap-to-route, headless Chromium, file://."""
+    from bench.kiosk import browser_taps
+    return browser_taps(vout / "site", "p0", taps)
+
+
+def run(quick=False):
+    sizes = (125, 250) if quick else (125, 250, 500, 1000)
+    rows = []
+    for n in sizes:
+        vout, secs, peak = build(n)
+        rep = json.loads((vout / "report.json").read_text())
+        site = sum(p.stat().st_size for p in (vout / "site").resolve().rglob("*") if p.is_file())
+        pairs = n * (n - 1)
+        routes = 2 * pairs - sum(rep["unreachable"].values())
+        first, med = kiosk_taps(vout)
+        stages = ", ".join(f"{k} {v:.0f} s" for k, v in rep["seconds"].items() if v >= 1 and k != "total")
+        rows.append([n, routes, f"{secs:.0f} s", f"{peak:.0f} MB", f"{site / 1e6:.1f} MB",
+                     f"{site / routes:.0f}", f"{site / pairs:.0f}", f"{first:.0f} ms", f"{med:.1f} ms", stages])
+    return [table(f"Scale: generated {FLOORS} floors of 1024 x 1024 cells, 8 elevators, 8 escalators, 4 stairs, "
+                  "--render template",
+                  ["POIs", "routes (both profiles)", "wall time", "peak RSS", "site", "bytes / route",
+                   "bytes / pair (both profiles)", "first tap", "tap-to-route (median)", "stages"], rows)]

@@ -1,16 +1,26 @@
-"""Content keys and the artefact cache under ``build/<venue>/cache/<stage>/<key>.*``."""
+"""Content keys and the artefact cache under ``build/<venue>/cache/<stage>/<key>.*``.
+
+Every entry is its sha256 (32 bytes) followed by its payload (compact JSON or an ``.npz``
+of arrays), written to a temp name and renamed. An entry whose checksum or format is wrong
+(a crash, a full disk, a hand edit) is dropped with one warning and recomputed. The build
+records the entries it used in its generation, so ``prune`` can drop the rest.
+"""
 
 from __future__ import annotations
 
 import hashlib
+import io
 import json
+import logging
 import os
+import threading
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from g2g_build import store
+
+log = logging.getLogger(__name__)
 
 
 def key(stage: str, version: int, params, inputs=()) -> str:
@@ -26,9 +36,9 @@ def key(stage: str, version: int, params, inputs=()) -> str:
 class FileHashes:
     """doit's cheap-first check for raw inputs: same (mtime, size) -> stored hash, else rehash."""
 
-    def __init__(self, path: Path):
-        self.path = path
-        self.known = store.read_json(path) if path.is_file() else {}
+    def __init__(self, cache: "Cache"):
+        self.cache = cache
+        self.known = cache.get_json("files", "hashes") or {}
 
     def __call__(self, file: Path) -> str:
         st = os.stat(file)
@@ -41,45 +51,95 @@ class FileHashes:
         return digest
 
     def save(self):
-        store.write_json(self.path, self.known)
+        self.cache.put_json("files", "hashes", self.known)
 
 
 class Cache:
     def __init__(self, root: Path):
-        self.root = root
+        self.root = Path(root)
+        self.used: set[str] = set()        # entries read or written by this build
+        self._lock = threading.Lock()
 
     def _path(self, stage, k, ext):
         return self.root / stage / f"{k}.{ext}"
 
+    def _read(self, path: Path) -> bytes | None:
+        try:
+            blob = path.read_bytes()
+        except FileNotFoundError:
+            return None
+        payload = blob[32:]
+        if len(blob) < 32 or hashlib.sha256(payload).digest() != blob[:32]:
+            self._drop(path, "checksum mismatch")
+            return None
+        self._use(path)
+        return payload
+
+    def _write(self, path: Path, payload: bytes) -> None:
+        store.atomic_write(path, hashlib.sha256(payload).digest() + payload)
+        self._use(path)
+
+    def _use(self, path: Path) -> None:
+        with self._lock:
+            self.used.add(str(path.relative_to(self.root)))
+
+    def _drop(self, path: Path, why: str) -> None:
+        log.warning("%s: damaged cache entry (%s): dropped, recomputing", path, why)
+        path.unlink(missing_ok=True)
+
     def get_json(self, stage, k):
-        p = self._path(stage, k, "json")
-        return store.read_json(p) if p.is_file() else None
+        path = self._path(stage, k, "json")
+        payload = self._read(path)
+        if payload is None:
+            return None
+        try:
+            return json.loads(payload)
+        except ValueError as exc:
+            self._drop(path, str(exc))
+            return None
 
     def put_json(self, stage, k, obj):
-        store.write_json(self._path(stage, k, "json"), obj)
+        self._write(self._path(stage, k, "json"),
+                    json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False).encode())
 
-    def get_arrays(self, stage, k) -> dict | None:
-        p = self._path(stage, k, "h5")
-        if not p.is_file():
+    def get_npz(self, stage, k, fields=None) -> dict | None:
+        """The arrays of an entry; with ``fields``, only an entry holding exactly those."""
+        path = self._path(stage, k, "npz")
+        payload = self._read(path)
+        if payload is None:
             return None
-        with h5py.File(p, "r") as f:
-            return {name: f[name][()] for name in f}
-
-    def put_arrays(self, stage, k, arrays: dict):
-        def fill(f):
-            for name, arr in arrays.items():
-                f.create_dataset(name, data=np.asarray(arr), compression="gzip" if np.asarray(arr).size > 64 else None)
-        store.write_h5(self._path(stage, k, "h5"), fill)
-
-    def get_npz(self, stage, k) -> dict | None:
-        p = self._path(stage, k, "npz")
-        if not p.is_file():
+        try:
+            with np.load(io.BytesIO(payload), allow_pickle=False) as z:
+                out = {name: z[name] for name in z.files}
+        except (ValueError, OSError, EOFError) as exc:
+            self._drop(path, str(exc))
             return None
-        with np.load(p) as z:
-            return {name: z[name] for name in z.files}
+        if fields is not None and set(out) != set(fields):
+            self._drop(path, f"holds {sorted(out)}, not {sorted(fields)}")
+            return None
+        return out
 
     def put_npz(self, stage, k, arrays: dict):
-        import io
         buf = io.BytesIO()
         np.savez(buf, **arrays)
-        store.atomic_write(self._path(stage, k, "npz"), buf.getvalue())
+        self._write(self._path(stage, k, "npz"), buf.getvalue())
+
+
+def remove_temp_files(root: Path) -> int:
+    """Delete the temp files of writes a crash interrupted; returns how many."""
+    n = 0
+    for path in Path(root).glob("*/.*.tmp"):
+        path.unlink(missing_ok=True)
+        n += 1
+    return n
+
+
+def prune(root: Path, keep: set[str]) -> int:
+    """Delete every entry not in ``keep`` (paths relative to ``root``); returns how many."""
+    n = 0
+    for path in Path(root).glob("*/*"):
+        rel = str(path.relative_to(root))
+        if path.is_file() and rel not in keep and not rel.startswith("files/"):
+            path.unlink(missing_ok=True)
+            n += 1
+    return n

@@ -71,6 +71,16 @@ def export_cmd(build_dir, profile):
                                          ensure_ascii=False, sort_keys=True) + "\n")
 
 
+@cli.command("clean")
+@click.argument("build_dir", type=click.Path(path_type=Path))
+@click.option("--keep", default=2, show_default=True, help="Generations to keep (at least 1: the published one).")
+def clean_cmd(build_dir, keep):
+    """Remove old generations, unused cache entries and crash leftovers of a built venue."""
+    out = pipeline.clean(build_dir, keep)
+    click.echo(f"{build_dir}: removed {out['generations']} old generations, {out['staging']} unfinished ones, "
+               f"{out['cache']} unused cache entries")
+
+
 def summary(r: dict) -> str:
     ran = [s for s, v in r["stages"].items() if v == "run"]
     reused = [s for s, v in r["stages"].items() if v == "reused"]

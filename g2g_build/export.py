@@ -87,7 +87,8 @@ class Routes:
                 line[so[j] - so[0]:so[j + 1] - so[0]])
 
     def route(self, profile: str, origin: str, target: str) -> dict | None:
-        i, j = self.index(origin), self.index(target)
+        i = self.index(origin)
+        self.index(target)
         for t, r in self.origin_routes(profile, i):
             if t == target:
                 return r

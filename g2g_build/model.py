@@ -166,18 +166,6 @@ class Step:
         return {k: getattr(self, k) for k in self.__slots__}
 
 
-@dataclass(frozen=True, slots=True)
-class Route:
-    origin: str
-    target: str
-    profile: str
-    distance_m: float
-    time_s: float
-    legs: tuple[tuple[str, tuple[tuple[int, int], ...]], ...]   # (floor, polyline corners)
-    terse: tuple[str, ...]
-    steps: tuple[Step, ...]
-
-
 # A step as one row of small integers (the per-origin arrays, the HDF5 file): the enum
 # columns index the tuples below, ids index the venue's POIs, floors and portals, -1 is None.
 STEP_COLUMNS = ("kind", "turn", "heading", "distance_m", "exact_cm", "landmark", "from_floor",
@@ -193,28 +181,8 @@ STEP_ENUMS = {
 STEP_IDS = {"landmark": "poi", "from_floor": "floor", "to_floor": "floor", "floor": "floor", "portal": "portal"}
 
 
-def step_row(step: Step, index: dict) -> list[int]:
-    """A Step as its integer row; ``index`` maps {"poi"|"floor"|"portal": {id: i}}."""
-    row = []
-    for col in STEP_COLUMNS:
-        if col == "exact_cm":
-            v = step.exact_m
-            row.append(-1 if v is None else int(round(v * 100)))
-            continue
-        v = getattr(step, col)
-        if v is None:
-            row.append(-1)
-        elif col in STEP_ENUMS:
-            row.append(STEP_ENUMS[col].index(v))
-        elif col in STEP_IDS:
-            row.append(index[STEP_IDS[col]][v])
-        else:
-            row.append(int(v))
-    return row
-
-
 def step_from_row(row, names: dict) -> Step:
-    """The inverse of ``step_row``; ``names`` maps {"poi"|"floor"|"portal": [id, ...]}."""
+    """A step from its integer row; ``names`` maps {"poi"|"floor"|"portal": [id, ...]}."""
     out = {}
     for col, v in zip(STEP_COLUMNS, (int(x) for x in row)):
         if col == "exact_cm":

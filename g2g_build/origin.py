@@ -7,13 +7,18 @@ build's memory is the N x N tables plus one ``OriginRoutes``.
 
 from __future__ import annotations
 
+import threading
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from g2g_build import _kernels, commands
-from g2g_build.model import STEP_COLUMNS, Graph, step_row
-from g2g_build.routing import _csr, _offsets
+from g2g_build import _kernels, _steps
+from g2g_build.model import PORTAL_KINDS, Graph, VenueSpec
+from g2g_build.routing import search_tables
+
+
+_CLOCK = threading.Lock()
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -58,52 +63,57 @@ class OriginRoutes:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Search:
-    """What every search of one profile shares: the packed grid and portal tables."""
+    """What every origin of one profile shares: the packed grid, the portal tables, the POIs
+    and the step parameters, as the kernels take them."""
 
     graph: Graph
-    packed: np.ndarray
+    packed: np.ndarray         # graph.free with bit 2 on portal cells
     offs: np.ndarray
-    csr: tuple
+    csr: tuple                 # portal edges out of and into each node
     nodes: np.ndarray          # (N,) int64 POI nodes
+    steps_args: tuple          # the venue half of _steps.origin_steps' arguments
 
 
-def prepare(graph: Graph, poi_nodes) -> Search:
-    n = graph.free.size
-    pptr, pdst, pcost = _csr(n, graph.portal_src, graph.portal_dst, graph.portal_cost)
-    rptr, rsrc, rcost = _csr(n, graph.portal_dst, graph.portal_src, graph.portal_cost)
-    packed = graph.free.copy()            # bit 0 walkable, bit 2 has portals (kernel contract)
-    packed[graph.portal_src] |= 4
-    return Search(graph, packed, _offsets(graph.width), (pptr, pdst, pcost, rptr, rsrc, rcost),
-                  np.ascontiguousarray(poi_nodes, np.int64))
+def prepare(graph: Graph, spec: VenueSpec) -> Search:
+    """Set up one profile's searches over ``graph`` (from ``graph.build_graph``)."""
+    floors = [f.id for f in spec.floors]
+    portal_pos = {p.id: i for i, p in enumerate(spec.portals)}
+    cell_m = spec.cell_size_m
+    steps_args = (np.array([floors.index(p.floor) for p in spec.pois], np.int64),
+                  np.array([p.cell[0] for p in spec.pois], np.int64),
+                  np.array([p.cell[1] for p in spec.pois], np.int64),
+                  graph.portal_src, graph.portal_dst,
+                  np.array([portal_pos[i] for i in graph.portal_id], np.int64),
+                  np.array([PORTAL_KINDS.index(p.kind) for p in spec.portals], np.int64),
+                  np.array([f.ordinal for f in spec.floors], np.int64),
+                  cell_m, spec.min_segment_m, spec.landmark_radius_m / cell_m)
+    nodes = [graph.node(p.floor, *p.cell) for p in spec.pois]
+    return Search(graph, *search_tables(graph), np.array(nodes, np.int64), steps_args)
 
 
 def _node_cells(graph: Graph, nodes: np.ndarray) -> np.ndarray:
     r, c = np.divmod(nodes, graph.width)
-    k = np.searchsorted(np.array(graph.row0), r, side="right") - 1
-    return np.stack([k, r - np.array(graph.row0)[k], c - 1], axis=1).astype(np.int16)
+    row0 = np.array(graph.row0)
+    k = np.searchsorted(row0, r, side="right") - 1
+    return np.stack([k, r - row0[k], c - 1], axis=1).astype(np.int64).reshape(-1, 3)
 
 
-def build_origin(search: Search, ctx: commands.RouteContext, i: int, profile: str,
-                 index: dict) -> OriginRoutes:
-    """All routes from POI ``i`` (``index``: {"poi"|"floor"|"portal": {id: position}})."""
+def build_origin(search: Search, i: int, clock: dict | None = None) -> OriginRoutes:
+    """All routes from POI ``i``: one search, then every target's legs and steps.
+    ``clock`` ({"search", "steps"}) receives the seconds of each part."""
+    g = search.graph
+    t0 = time.perf_counter()
     dist, turns, flat, ptr, _ = _kernels.sssp_routes(search.packed, search.offs, *search.csr,
                                                      search.nodes[i], search.nodes, False)
-    corners = _node_cells(search.graph, flat)
-    pois = ctx.spec.pois
-    point_ptr, step_ptr = [0], [0]
-    points, steps = [], []
-    for j, target in enumerate(pois):
-        if j != i and np.isfinite(dist[j]):
-            r = commands.build_route(ctx, corners[ptr[j]:ptr[j + 1]].astype(np.int64), pois[i], target,
-                                     profile, float(dist[j]))
-            for leg_no, (floor, poly) in enumerate(r.legs):
-                k = index["floor"][floor]
-                points.extend((leg_no, k, row, col) for row, col in poly)
-            steps.extend(step_row(s, index) for s in r.steps)
-        point_ptr.append(len(points))
-        step_ptr.append(len(steps))
+    corners = _node_cells(g, flat)
+    t1 = time.perf_counter()
+    points, point_ptr, steps, step_ptr = _steps.origin_steps(
+        g.free.reshape(-1, g.width), np.array(g.row0, np.int64), g.width, corners, ptr, i,
+        *search.steps_args)
+    if clock is not None:
+        with _CLOCK:
+            clock["search"] += t1 - t0
+            clock["steps"] += time.perf_counter() - t1
     return OriginRoutes(dist=dist, turns=turns.astype(np.int32), corner_ptr=ptr.astype(np.int64),
-                        corners=corners, point_ptr=np.array(point_ptr, np.int64),
-                        points=np.array(points, np.int16).reshape(-1, 4),
-                        step_ptr=np.array(step_ptr, np.int64),
-                        steps=np.array(steps, np.int32).reshape(-1, len(STEP_COLUMNS)))
+                        corners=corners.astype(np.int16), point_ptr=point_ptr, points=points,
+                        step_ptr=step_ptr, steps=steps)

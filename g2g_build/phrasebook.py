@@ -2,7 +2,9 @@
 
 A line is identified by what its text says (the step's text-relevant columns), so one
 rendering serves every route that uses it. Ids are handed out in first-seen order and kept
-from the previous build, so an edit leaves the line ids of unchanged routes as they were.
+from the previous build, so an edit leaves the line ids of unchanged routes as they were;
+lines no route uses any more are shipped empty, and the ids start afresh once they are
+more than half of the book.
 """
 
 from __future__ import annotations
@@ -28,23 +30,39 @@ class Phrasebook:
     def __init__(self, keys=()):
         self.keys: list[tuple] = [tuple(k) for k in keys]
         self._ids = {k: i for i, k in enumerate(self.keys)}
+        self._used: set[int] = set()
+
+    @property
+    def used(self) -> np.ndarray:
+        """(L,) bool: which lines this build's routes use."""
+        out = np.zeros(len(self.keys), bool)
+        out[list(self._used)] = True
+        return out
 
     def __len__(self):
         return len(self.keys)
 
-    def ids(self, steps: np.ndarray) -> list[int]:
-        out, prev = [], -1
-        for row in steps.tolist():
-            # "On First Floor, walk ..." names the floor only on the first step after a portal
-            floor = row[_FLOOR] if row[_KIND] == _CONTINUE and prev == _PORTAL else -1
-            key = (*[row[c] for c in _TEXT], floor)
+    def ids(self, steps: np.ndarray) -> np.ndarray:
+        """Line ids of step rows (one route's or one origin's, routes one after another)."""
+        keys = np.empty((len(steps), len(_TEXT) + 1), np.int64)
+        keys[:, :-1] = steps[:, _TEXT]
+        # "On First Floor, walk ..." names the floor only on the first step after a portal
+        # (a route starts with a depart, so the row before is always the same route's)
+        after_portal = np.zeros(len(steps), bool)
+        after_portal[1:] = steps[:-1, _KIND] == _PORTAL
+        keys[:, -1] = np.where((steps[:, _KIND] == _CONTINUE) & after_portal, steps[:, _FLOOR], -1)
+        if not len(keys):
+            return np.zeros(0, np.int32)
+        unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+        found = np.empty(len(unique), np.int32)
+        for u, key in enumerate(map(tuple, unique.tolist())):
             i = self._ids.get(key)
             if i is None:
                 i = self._ids[key] = len(self.keys)
                 self.keys.append(key)
-            out.append(i)
-            prev = row[_KIND]
-        return out
+            found[u] = i
+        self._used.update(found.tolist())
+        return found[inverse.reshape(-1)]
 
     def step(self, i: int, names: dict):
         """The Step a line states (exact metres and portal id left out) and whether it is

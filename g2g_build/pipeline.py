@@ -11,7 +11,9 @@ import fcntl
 import hashlib
 import logging
 import re
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import asdict
 from functools import lru_cache
@@ -22,16 +24,16 @@ import numpy as np
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
-from g2g_build import commands, graph, origin, phrasebook, raster, site, store, venue
+from g2g_build import _encode, graph, origin, phrasebook, raster, routing, site, store, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
-from g2g_build.model import PROFILES, STEP_COLUMNS, Grid
+from g2g_build.model import PROFILES, Grid
 
 log = logging.getLogger(__name__)
 VERSIONS = {"grid": 1, "routes": 1, "steps": 1}
 # Each stage's key also covers the source of the modules it runs, so an upgrade of the tool
 # never reuses an artefact made by older code.
 CODE = {"grid": ("raster", "imdf", "model"), "routes": ("graph", "routing", "_kernels", "model"),
-        "steps": ("commands", "_sight", "model")}
+        "steps": ("origin", "_steps", "_sight", "model")}
 
 
 @lru_cache(maxsize=None)
@@ -57,8 +59,12 @@ def _lock(path: Path):
 
 
 class _Timer:
+    """Wall seconds per stage, which stages ran, and (``cpu``) the seconds the per-origin
+    kernels took summed over threads: {"search", "steps"}."""
+
     def __init__(self):
         self.stages, self.seconds = {}, {}
+        self.cpu = {"search": 0.0, "steps": 0.0}
 
     @contextmanager
     def __call__(self, stage):
@@ -108,7 +114,8 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
             spec = venue.parse_venue(store.read_text(toml_path), toml_path, venue_dir)
         timer.mark("venue", True)
         cache = cachemod.Cache(vout / "cache")
-        hashes = cachemod.FileHashes(vout / "cache" / "files.json")
+        cachemod.remove_temp_files(cache.root)         # writes a crash cut short
+        hashes = cachemod.FileHashes(cache)
         bundle = _bundle_key(toml_path, spec, hashes, render, model)
         current = store.committed(vout)
         previous = store.read_json(current / "report.json") if current else None
@@ -136,10 +143,11 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
             report = _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, before,
                                        render, model)
             report = {"venue": name, "bundle_key": bundle, **report, "stages": timer.stages,
-                      "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)}}
+                      "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)},
+                      "cpu_seconds": {k: round(v, 3) for k, v in timer.cpu.items()}}
             with timer("write"):
-                gen.commit(report)
                 hashes.save()
+                gen.commit(report, cache)
         except BaseException:
             gen.abandon()
             raise
@@ -174,6 +182,16 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
             "lines": lines["counts"], "model": lines["model"]}
 
 
+def clean(vout: Path, keep: int = 2) -> dict:
+    """Keep the newest ``keep`` generations (and the committed one) and the cache entries
+    they used; remove the rest and whatever a crash left behind."""
+    vout = Path(vout)
+    if not (vout / "gens").is_dir() and not (vout / "cache").is_dir():
+        raise VenueError(f"{vout}: not a build folder (no gens/ or cache/)")
+    with _lock(vout / ".lock"):
+        return store.prune(vout, max(keep, 1), cachemod.Cache(vout / "cache"))
+
+
 def _grids(spec, cache, hashes, timer):
     """Grid per floor, reused when the floor's image (or IMDF file) and parameters are the same."""
     grids, images, grid_keys = {}, {}, {}
@@ -187,10 +205,10 @@ def _grids(spec, cache, hashes, timer):
                 src = hashes(spec.imdf)
             params = {k: v for k, v in asdict(f).items() if k not in ("image", "name")}
             k = cachemod.key("grid", VERSIONS["grid"], params, [src, _code_key("grid")])
-            hit = cache.get_arrays("grid", k)
+            hit = cache.get_npz("grid", k, ("free", "crop", "cell_px"))
             if hit is None:
                 g = _make_grid(spec, f, images[f.id])
-                cache.put_arrays("grid", k, {"free": g.free, "crop": np.array(g.crop), "cell_px": np.array(g.cell_px)})
+                cache.put_npz("grid", k, {"free": g.free, "crop": np.array(g.crop), "cell_px": np.array(g.cell_px)})
             else:
                 g = Grid(f.id, hit["free"].astype(bool), tuple(int(v) for v in hit["crop"]),
                          tuple(float(v) for v in hit["cell_px"]))
@@ -210,8 +228,11 @@ def _previous_routes(current: Path | None, name: str) -> dict | None:
             profiles = {p: {"hash": g["hash"][()], "reachable": np.isfinite(g["dist_m"][()])}
                         for p, g in f["routes"].items()}
             keys = f["phrasebook/keys"][()].tolist()
+            used = int(f["phrasebook/used"][()].sum())
     except (OSError, KeyError):
         return None
+    if used * 2 < len(keys):          # mostly lines no route uses any more: number afresh
+        keys = []
     return {"ids": ids, "profiles": profiles, "keys": keys}
 
 
@@ -251,24 +272,6 @@ def _origin_keys(spec, profile, grid_keys):
     return table, steps
 
 
-def _route_context(spec, grids):
-    floors = [f.id for f in spec.floors]
-    lookup = {}
-    for p in spec.portals:
-        for a, b in zip(p.cells, p.cells[1:]):
-            ka = (floors.index(a[0]), a[1], a[2])
-            kb = (floors.index(b[0]), b[1], b[2])
-            lookup[(ka, kb)] = lookup[(kb, ka)] = p
-    return commands.route_context(
-        spec, {f: grids[f].free for f in floors},
-        lambda a, b: lookup[(tuple(int(v) for v in a), tuple(int(v) for v in b))])
-
-
-def _index(spec) -> dict:
-    return {"poi": {p.id: i for i, p in enumerate(spec.pois)}, "floor": {f.id: i for i, f in enumerate(spec.floors)},
-            "portal": {p.id: i for i, p in enumerate(spec.portals)}}
-
-
 def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, before):
     """Every origin of one profile: reuse or compute its routes, write its HDF5 rows and its
     site file, hand its lines to the phrasebook. Returns (routes changed, pairs newly
@@ -276,30 +279,31 @@ def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, befor
     n = len(spec.pois)
     table_key, step_params = _origin_keys(spec, profile, grid_keys)
     h5.profile(profile, n, {"speed_mps": site.speed(spec, profile)})
-    index = _index(spec)
-    search = ctx = None
-    cell_m = spec.cell_size_m
+    keys = [cachemod.key("origin", VERSIONS["steps"], {**step_params, "origin": p.id},
+                         [table_key, _code_key("steps")]) for p in spec.pois]
+    search, lock = [], threading.Lock()
+
+    def one(i):
+        hit = cache.get_npz("origin", keys[i], origin.OriginRoutes.FIELDS)
+        if hit is not None:
+            return origin.OriginRoutes(**hit), False
+        with lock:                                # the graph is made once, by the first miss
+            if not search:
+                gr = graph.build_graph([grids[f.id] for f in spec.floors], spec.portals, profile,
+                                       spec.cell_size_m)
+                search.append(origin.prepare(gr, spec))
+        res = origin.build_origin(search[0], i, timer.cpu)
+        cache.put_npz("origin", keys[i], res.arrays())
+        return res, True
+
     changed, lost, unreachable = 0, [], 0
     old_pos = {pid: k for k, pid in enumerate(before["ids"])} if before else {}
     prof = before["profiles"].get(profile) if before else None
     ids = [p.id for p in spec.pois]
     with tqdm(total=n, desc=f"routes {profile}", unit="origin", leave=False, disable=None) as bar:
-        for i, poi in enumerate(spec.pois):
-            k = cachemod.key("origin", VERSIONS["steps"], {**step_params, "origin": poi.id},
-                             [table_key, _code_key("steps")])
-            with timer("routes"):
-                hit = cache.get_npz("origin", k)
-                if hit is None:
-                    if search is None:
-                        gr = graph.build_graph([grids[f.id] for f in spec.floors], spec.portals, profile, cell_m)
-                        search = origin.prepare(gr, [gr.node(p.floor, *p.cell) for p in spec.pois])
-                        ctx = _route_context(spec, grids)
-                    res = origin.build_origin(search, ctx, i, profile, index)
-                    cache.put_npz("origin", k, res.arrays())
-                else:
-                    res = origin.OriginRoutes(**hit)
-            timer.mark("routes", hit is None)
-            timer.mark("steps", hit is None)
+        for i, (res, ran) in _in_order(one, n, timer):
+            timer.mark("routes", ran)
+            timer.mark("steps", ran)
             with timer("write"):
                 c, l, u = _write_origin(spec, profile, i, res, book, gen, h5, prof, old_pos, ids)
             changed, unreachable = changed + c, unreachable + u
@@ -312,34 +316,39 @@ def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, befor
     return changed, lost, unreachable
 
 
+def _in_order(fn, n, timer):
+    """``(i, fn(i))`` for i in 0..n-1, in order, computed on the free cores (the kernels
+    release the GIL) with a few origins in flight, so memory stays at a few origins. The
+    time spent waiting for them is the "routes" stage's."""
+    threads = routing._threads()
+    with ThreadPoolExecutor(threads) as pool:
+        window = {}
+        for i in range(n):
+            while len(window) < 2 * threads and i + len(window) < n:
+                j = i + len(window)
+                window[j] = pool.submit(fn, j)
+            with timer("routes"):
+                out = window.pop(i).result()
+            yield i, out
+
+
 def _write_origin(spec, profile, i, res, book, gen, h5, prof, old_pos, ids):
     """One origin's HDF5 rows and site file; its change count against the last build."""
     n = len(spec.pois)
-    cell_m = spec.cell_size_m
     reach = np.isfinite(res.dist) & (np.arange(n) != i)
-    distance = np.where(reach, np.round(res.dist * cell_m, 1), np.where(np.arange(n) == i, 0.0, np.inf))
-    hashes = np.zeros(n, np.uint64)
-    encoded, lines = [], []
-    origin_cell = spec.pois[i].cell
-    for j in range(n):
-        if not reach[j]:
-            encoded.append("")
-            continue
-        steps, points = res.route_steps(j), res.route_points(j)
-        line_ids = book.ids(steps)
-        lines += line_ids
-        h = hashlib.blake2b(distance[j].tobytes(), digest_size=8)
-        h.update(points.tobytes())
-        h.update(steps.tobytes())
-        hashes[j] = int.from_bytes(h.digest(), "little")
-        encoded.append(site.encode_route(float(distance[j]), line_ids,
-                                         steps[:, STEP_COLUMNS.index("floor")].tolist(), points, origin_cell))
-    h5.origin(profile, i, dist_m=(res.dist * cell_m).astype(np.float32), distance_m=distance, turns=res.turns,
-              hashes=hashes, lines=np.array(lines, np.int32),
+    distance = np.where(reach, np.round(res.dist * spec.cell_size_m, 1), np.where(np.arange(n) == i, 0.0, np.inf))
+    decimetres = np.where(reach, np.round(distance * 10), 0).astype(np.int64)
+    lines = book.ids(res.steps)
+    hashes = _encode.route_hashes(decimetres, reach, res.points, res.point_ptr, res.steps, res.step_ptr)
+    h5.origin(profile, i, dist_m=(res.dist * spec.cell_size_m).astype(np.float32), distance_m=distance,
+              turns=res.turns, hashes=hashes, lines=lines,
               tables={"paths": (res.corner_ptr, res.corners), "legs": (res.point_ptr, res.points),
                       "steps": (res.step_ptr, res.steps)})
-    gen.write(f"data/routes/{profile}/{spec.pois[i].id}.js", site.origin_file(profile, spec.pois[i].id, encoded),
-              reuse=True)
+    r0, c0 = spec.pois[i].cell
+    body = _encode.routes_array(decimetres, reach, lines, res.points, res.point_ptr, res.steps, res.step_ptr,
+                                r0, c0)
+    poi = spec.pois[i].id
+    gen.write(f"data/routes/{profile}/{poi}.js", site.origin_file(profile, poi, body.tobytes()), reuse=True)
     changed = int(reach.sum())
     lost = []
     if prof is not None and spec.pois[i].id in old_pos:
@@ -363,14 +372,20 @@ def _phrase(spec, book, render, model, cache, timer):
     poi_names = {p.id: p.name for p in spec.pois}
     floor_names = {f.id: f.name for f in spec.floors}
     text = {lang: book.templates(lang, names, poi_names, floor_names) for lang in spec.languages}
+    for lines in text.values():               # lines of the previous build no route uses now
+        for i in np.flatnonzero(~book.used):
+            lines[i] = ""
     template = {lang: list(lines) for lang, lines in text.items()}
     source = ["template"] * len(book)
-    counts = {"requested": len(book), "cached": 0, "rendered": 0, "slm_verified": 0, "fallback": 0}
+    used = np.flatnonzero(book.used).tolist()
+    counts = {"requested": len(used), "cached": 0, "rendered": 0, "slm_verified": 0, "fallback": 0}
     timer.mark("phrases", True)
     if render == "template":
         return {"text": text, "template": template, "source": source, "counts": counts, "model": "template"}
     from g2g_build import slm
-    steps = [book.step(i, names)[0] for i in range(len(book))]
-    model_id = slm.render_lines(text["en"], source, steps, spec, poi_names, floor_names, model, cache,
-                                counts, timer)
+    lines, sources = [text["en"][i] for i in used], [source[i] for i in used]
+    model_id = slm.render_lines(lines, sources, [book.step(i, names)[0] for i in used], spec, poi_names,
+                                floor_names, model, cache, counts, timer)
+    for i, line, src in zip(used, lines, sources):
+        text["en"][i], source[i] = line, src
     return {"text": text, "template": template, "source": source, "counts": counts, "model": model_id}

@@ -216,6 +216,18 @@ def pairwise_lengths(free, cells, *, corner_cutting=False, stats: dict | None = 
     return out
 
 
+def search_tables(graph: Graph):
+    """What ``_kernels.sssp_routes`` takes of a graph: the packed grid (bit 0 walkable,
+    bit 2 has portals), the eight neighbour offsets, and the portal edges out of and into
+    each node as CSR (pointers, other end, cost)."""
+    n = graph.free.size
+    packed = graph.free.copy()
+    packed[graph.portal_src] |= 4
+    csr = (*_csr(n, graph.portal_src, graph.portal_dst, graph.portal_cost),
+           *_csr(n, graph.portal_dst, graph.portal_src, graph.portal_cost))
+    return packed, _offsets(graph.width), csr
+
+
 def all_pairs(graph: Graph, poi_nodes, profile: str, *, progress=None) -> RouteTable:
     """Routes between all pairs of POI nodes over stacked floors and portals.
 
@@ -235,16 +247,10 @@ def all_pairs(graph: Graph, poi_nodes, profile: str, *, progress=None) -> RouteT
         ``dist`` in cells (inf where unreachable), fewest-turn optimal paths as corner cells.
     """
     nodes = np.ascontiguousarray(poi_nodes, np.int64)
-    n = graph.free.size
-    pptr, pdst, pcost = _csr(n, graph.portal_src, graph.portal_dst, graph.portal_cost)
-    rptr, rsrc, rcost = _csr(n, graph.portal_dst, graph.portal_src, graph.portal_cost)
-    offs = _offsets(graph.width)
-    packed = graph.free.copy()            # bit 0 walkable, bit 2 has portals (kernel contract)
-    packed[graph.portal_src] |= 4
+    packed, offs, csr = search_tables(graph)
 
     def one(s):
-        out = _kernels.sssp_routes(packed, offs, pptr, pdst, pcost, rptr, rsrc, rcost,
-                                    s, nodes, False)
+        out = _kernels.sssp_routes(packed, offs, *csr, s, nodes, False)
         if progress:
             progress(1)
         return out

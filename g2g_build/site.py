@@ -1,7 +1,7 @@
 """Routes + templates -> the static bundle as {relative path: bytes}.
 
 The kiosk's data is compact: a phrasebook of unique lines per language, and one ``.js`` file
-per (profile, origin) whose routes are strings of variable-length integers (``encode_route``)
+per (profile, origin) whose routes are strings of variable-length integers (``_encode``)
 that the page decodes (``app.js``: ``decodeRoute``).
 """
 
@@ -75,48 +75,12 @@ def time_s(distance_m: float, speed_mps: float) -> float:
     return float(Decimal(distance_m / speed_mps).quantize(Decimal("0.1"), ROUND_HALF_UP))
 
 
-def varints(values) -> str:
-    """Signed integers as base64url characters: zigzag, then 5 bits a character, the sixth
-    bit saying another follows (small numbers take one character, |v| < 512 two).
-
-    >>> varints([0, -1, 1, 15, 16, 300])
-    'ABCegB4S'
-    """
-    out = []
-    for v in values:
-        z = (v << 1) if v >= 0 else ((-v << 1) - 1)
-        while z >= 32:
-            out.append(_ALPHABET[32 | (z & 31)])
-            z >>= 5
-        out.append(_ALPHABET[z])
-    return "".join(out)
-
-
-def encode_route(distance_m: float, line_ids, step_floors, points, origin_cell) -> str:
-    """One route for the page: distance in decimetres, the line id and floor index of each
-    step, then the drawn legs (floor index, point count, points as row/col deltas from the
-    previous point, starting at the origin's cell).
-
-    ``points`` is the (M, 4) array of leg number, floor index, row, col.
-    """
-    vals = [int(round(distance_m * 10)), len(line_ids), *line_ids, *step_floors]
-    legs = np.flatnonzero(np.diff(points[:, 0], prepend=-1)) if len(points) else []
-    vals.append(len(legs))
-    r0, c0 = origin_cell
-    bounds = list(legs) + [len(points)]
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        vals += [int(points[a, 1]), b - a]
-        for _, _, r, c in points[a:b].tolist():
-            vals += [r - r0, c - c0]
-            r0, c0 = r, c
-    return varints(vals)
-
-
-def origin_file(profile: str, origin: str, encoded: list[str]) -> bytes:
-    """``data/routes/<profile>/<origin>.js``: the routes to every POI in POI order ("" for
-    the origin itself and for unreachable targets)."""
+def origin_file(profile: str, origin: str, body: bytes) -> bytes:
+    """``data/routes/<profile>/<origin>.js``: an array of the routes to every POI in POI
+    order ("" for the origin itself and for unreachable targets), ``body`` being its
+    strings (``_encode.routes_array``)."""
     key = _js_literal(f"{profile}/{origin}")
-    return f"(window.G2G_DATA=window.G2G_DATA||{{}})[{key}]={_js_literal(encoded)};\n".encode()
+    return f"(window.G2G_DATA=window.G2G_DATA||{{}})[{key}]=[".encode() + body + b"];\n"
 
 
 def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str],

@@ -22,7 +22,6 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from g2g_build import store
 from g2g_build.errors import BuildError, VenueError
 from g2g_build.verify import check_line
 
@@ -237,8 +236,7 @@ def render_lines(lines, source, steps, spec, names, floor_names, model_path, cac
     src = Path(model_path) if model_path else bundled_gguf()
     revision = _file_id(src) if src.exists() else "missing"
     model_key = hashlib.sha256(json.dumps([str(src), revision, PROMPT_VERSION, DECODING]).encode()).hexdigest()[:16]
-    store_path = cache.root / "lines" / f"{model_key}.json"
-    known = store.read_json(store_path) if store_path.is_file() else {}
+    known = cache.get_json("lines", model_key) or {}
     todo = [k for k in requests if k not in known]
     counts["cached"] = len(uses) - sum(1 for _, k in uses if k in todo)
     model_id = known.get("__model__", {}).get("text", "")
@@ -246,9 +244,9 @@ def render_lines(lines, source, steps, spec, names, floor_names, model_path, cac
     if todo:
         with timer("slm"):
             model_id = _generate(todo, requests, known, names, floor_names, all_pois, model_path,
-                                 store_path, counts)
+                                 lambda: cache.put_json("lines", model_key, known), counts)
             known["__model__"] = {"text": model_id, "source": "meta"}
-            store.write_json(store_path, known)
+            cache.put_json("lines", model_key, known)
     for i, k in uses:
         got = known[k]
         if got["source"] == "slm":
@@ -260,7 +258,7 @@ def render_lines(lines, source, steps, spec, names, floor_names, model_path, cac
     return model_id or str(model_path or DEFAULT_GGUF)
 
 
-def _generate(todo, requests, known, names, floor_names, all_pois, model_path, store_path, counts):
+def _generate(todo, requests, known, names, floor_names, all_pois, model_path, save, counts):
     model = Model(model_path, Path.home() / ".cache" / "g2g_build" / "models")
     log.info("model %s loaded in %.1f s", model.id, model.load_s)
     todo = sorted(todo, key=lambda k: len(requests[k][0]))          # length-bucketed batches
@@ -298,6 +296,6 @@ def _generate(todo, requests, known, names, floor_names, all_pois, model_path, s
         bar.update(len(keys))
         bar.set_postfix_str(f"{done / secs:.1f} lines/s, {tokens / secs:.0f} tok/s")
         if start // size % 10 == 9:
-            store.write_json(store_path, known)                      # progress survives a crash
+            save()                                                   # progress survives a crash
     bar.close()
     return model.id

@@ -165,15 +165,17 @@ class Generation:
         with open(target, "wb") as fh:
             fh.write(data)
 
-    def commit(self, report: dict) -> Path:
-        write_json(self.dir / "manifest.json", self.manifest)
+    def commit(self, report: dict, cache) -> Path:
+        """Write the report and the manifest, make everything durable, swap ``current``,
+        then drop old generations and the cache entries none of the kept ones used."""
+        write_json(self.dir / "manifest.json", {"site": self.manifest, "cache": sorted(cache.used)})
         write_json(self.dir / "report.json", report, pretty=True)
         os.sync()                                  # every staged byte is on disk first
         final = self.gens / f"g-{time.time_ns():020d}"
         os.rename(self.dir, final)
         _swap_link(self.vout / "current", os.path.relpath(final, self.vout))
         link_current(self.vout, self.name)
-        prune(self.vout, self.keep)
+        prune(self.vout, self.keep, cache, auto=True)
         return final
 
     def abandon(self) -> None:
@@ -218,7 +220,7 @@ def link_current(vout: Path, name: str) -> None:
 def verify(gen: Path) -> bool:
     """Is a generation whole: every site file present with its recorded sha256?"""
     try:
-        manifest = read_json(gen / "manifest.json")
+        manifest = read_json(gen / "manifest.json")["site"]
         on_disk = {str(p.relative_to(gen / "site")) for p in (gen / "site").rglob("*") if p.is_file()}
         if on_disk != set(manifest):
             return False
@@ -227,14 +229,35 @@ def verify(gen: Path) -> bool:
         return False
 
 
-def prune(vout: Path, keep: int) -> None:
-    """Remove staging folders left by a crash and all but the newest ``keep`` generations."""
+def prune(vout: Path, keep: int, cache=None, auto: bool = False) -> dict:
+    """Remove staging folders and temp files a crash left, all but the newest ``keep``
+    generations (never the committed one) and, given the ``cache``, its entries that no
+    kept generation used. ``auto`` (after a build) spares the SLM lines and file hashes,
+    which are costly to make again; ``clean`` removes them too when unused."""
+    from g2g_build import cache as cachemod
     gens = Path(vout) / "gens"
     current = committed(vout)
-    done = sorted((g for g in gens.iterdir() if g.name.startswith("g-")), key=lambda g: g.name)
-    old = [g for g in done[:-keep] if g != current] if keep > 0 else []
-    for g in old + [g for g in gens.iterdir() if g.name.startswith(".tmp-")]:
+    done = sorted((g for g in gens.iterdir() if g.name.startswith("g-")), key=lambda g: g.name) if gens.is_dir() else []
+    old = [g for g in done[:-keep or len(done)] if g != current]
+    staged = [g for g in gens.iterdir() if g.name.startswith(".tmp-")] if gens.is_dir() else []
+    for g in old + staged:
         shutil.rmtree(g, ignore_errors=True)
+    for tmp in Path(vout).glob(".*.lnk"):
+        tmp.unlink(missing_ok=True)
+    out = {"generations": len(old), "staging": len(staged), "cache": 0}
+    if cache is not None and cache.root.is_dir():
+        cachemod.remove_temp_files(cache.root)
+        used = set()
+        for g in done:
+            if g.is_dir():
+                try:
+                    used.update(read_json(g / "manifest.json")["cache"])
+                except (OSError, ValueError, KeyError):
+                    pass
+        if auto:
+            used.update(str(p.relative_to(cache.root)) for p in cache.root.glob("lines/*"))
+        out["cache"] = cachemod.prune(cache.root, used)
+    return out
 
 
 class RouteFile:
@@ -321,11 +344,13 @@ def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
 
 
 def fill_phrasebook_h5(f: h5py.File, book, text: dict, template: dict, source: list) -> None:
-    """``/phrasebook/keys`` (L x 10 int32, what each line states), ``/phrasebook/<lang>``
-    (its text in each language), ``/phrasebook/source`` (of the English line) and
+    """``/phrasebook/keys`` (L x 10 int32, what each line states), ``/phrasebook/used``
+    (L bool, used by a route of this build), ``/phrasebook/text/<lang>`` (its text in each
+    language, "" where unused), ``/phrasebook/source`` (of the English line) and
     ``/phrasebook/template/<lang>`` (the template wording, for comparison)."""
     width = len(book.keys[0]) if len(book) else 10
     f.create_dataset("phrasebook/keys", data=np.array(book.keys, np.int32).reshape(-1, width))
+    f.create_dataset("phrasebook/used", data=book.used)
     strings = h5py.string_dtype("utf-8")
     for lang in text:
         f.create_dataset(f"phrasebook/text/{lang}", data=np.array(text[lang], dtype=strings).reshape(-1))

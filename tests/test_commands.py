@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from g2g_build import commands, routing
-from g2g_build.commands import spoken_metres, terse_commands
+from g2g_build import _steps, commands, routing
+from g2g_build.commands import terse_commands
 
 
 def test_terse_commands_run_length_and_floors():
@@ -27,7 +27,7 @@ def test_diagonal_collapse_of_a_zigzag():
 
 @pytest.mark.parametrize("m, said", [(0.2, 1), (4.4, 4), (9.6, 10), (12, 10), (13, 15), (48, 50), (104, 100), (230, 250)])
 def test_spoken_metres(m, said):
-    assert spoken_metres(m) == said
+    assert _steps.spoken(m) == said
 
 
 def exact_segment_clear(free, a, b):

@@ -1,6 +1,7 @@
 """Operator-grade builds: incremental, crash-safe, locked, clear on bad input."""
 
 import fcntl
+import json
 import hashlib
 import os
 import shutil
@@ -122,3 +123,122 @@ def test_sigkill_mid_build_then_rebuild_equals_clean(tmp_path):
         r = subprocess.run(cmd + ["--out", str(tmp_path / "killed")], env=env, capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
         assert tree_digest(site) == want, frac
+
+
+def test_a_rename_rewrites_no_origin_file_and_a_move_rewrites_them(tmp_path, mini):
+    first = pipeline.build_venue(mini, tmp_path / "b", render="template")
+    assert first["origin_files"] == {"written": 8, "kept": 0}
+    _edit(mini, 'name = "Restrooms"', 'name = "Toilets"')         # only text changes
+    r = pipeline.build_venue(mini, tmp_path / "b", render="template")
+    assert r["routes_changed"] == 0 and r["origin_files"] == {"written": 0, "kept": 8}
+    assert "Toilets" in (tmp_path / "b" / "mini" / "site" / "data" / "phrases.js").read_text()
+    _edit(mini, 'cell = [10, 3]', 'cell = [11, 3]')               # the restrooms move: every origin sees it
+    r = pipeline.build_venue(mini, tmp_path / "b", render="template")
+    assert r["routes_changed"] == 2 * 6 and r["origin_files"]["written"] == 8
+
+
+def test_damaged_cache_entries_are_dropped_and_recomputed(tmp_path, mini, caplog):
+    pipeline.build_venue(mini, tmp_path / "b", render="template")
+    want = tree_digest(tmp_path / "b" / "mini" / "site")
+    cache = tmp_path / "b" / "mini" / "cache"
+    entries = sorted(cache.glob("origin/*.npz")) + sorted(cache.glob("grid/*.npz"))
+    entries[0].write_text("{}")                                    # poisoned
+    entries[1].write_bytes(entries[1].read_bytes()[:100])          # cut short
+    entries[-1].write_bytes(b"\0" * 40)
+    shutil.rmtree(tmp_path / "b" / "mini" / "gens")                # force a full rebuild
+    (tmp_path / "b" / "mini" / "current").unlink()
+    with caplog.at_level("WARNING"):
+        r = pipeline.build_venue(mini, tmp_path / "b", render="template")
+    assert sum("damaged cache entry" in m for m in caplog.messages) == 3
+    assert r["stages"]["routes"] == "run" and r["stages"]["grid"] == "run"
+    assert tree_digest(tmp_path / "b" / "mini" / "site") == want
+
+
+def test_a_damaged_site_is_repaired_by_a_rebuild(tmp_path, mini):
+    pipeline.build_venue(mini, tmp_path / "b", render="template")
+    site = tmp_path / "b" / "mini" / "site"
+    want = tree_digest(site)
+    (site / "data" / "routes" / "default" / "wc.js").unlink()
+    (site / "app.js").write_text("broken")
+    r = pipeline.build_venue(mini, tmp_path / "b", render="template")
+    assert r["stages"]["site"] == "run" and tree_digest(site) == want
+
+
+def test_clean_keeps_the_published_generation_and_what_it_uses(tmp_path, mini):
+    from g2g_build import cli
+    from click.testing import CliRunner
+    out = tmp_path / "b"
+    pipeline.build_venue(mini, out, render="template")
+    for old, new in (("[10, 3]", "[11, 3]"), ("[11, 3]", "[12, 3]")):   # the restrooms move twice
+        _edit(mini, f"cell = {old}", f"cell = {new}")
+        pipeline.build_venue(mini, out, render="template")
+    vout = out / "mini"
+    assert len(list((vout / "gens").iterdir())) == 2               # the build keeps the last two
+    # 8 origin entries a build (4 origins x 2 profiles); the first build's went with its generation
+    assert len(list((vout / "cache" / "origin").iterdir())) == 2 * 8
+    (vout / "gens" / ".tmp-crashed").mkdir()
+    (vout / "cache" / "origin" / ".x.npz.123.tmp").write_bytes(b"half")
+    want = tree_digest(vout / "site")
+    r = CliRunner().invoke(cli.cli, ["clean", str(vout), "--keep", "1"])
+    assert r.exit_code == 0, r.output
+    assert "removed 1 old generations, 1 unfinished ones" in r.output
+    assert sorted(p.name for p in (vout / "gens").iterdir()) == [(vout / "current").resolve().name]
+    assert len(list((vout / "cache" / "origin").iterdir())) == 8
+    assert tree_digest(vout / "site") == want
+    again = pipeline.build_venue(mini, out, render="template")     # still a no-op
+    assert {s for s, v in again["stages"].items() if v == "run"} == {"venue"}
+
+
+KILL_AT = """
+import os, signal, sys
+n = int(os.environ["G2G_KILL_AT"])
+calls = [0]
+for name in ("replace", "rename", "symlink"):
+    real = getattr(os, name)
+    def hooked(*a, _real=real, **k):
+        calls[0] += 1
+        if calls[0] == n:
+            os.kill(os.getpid(), signal.SIGKILL)        # the instant before this rename or link
+        return _real(*a, **k)
+    setattr(os, name, hooked)
+from g2g_build.cli import main
+sys.argv = ["g2g_build", *sys.argv[1:]]
+main()
+"""
+
+
+def test_a_kill_before_any_rename_then_rebuild_publishes_the_edit(tmp_path, mini):
+    """Build A, edit to B, then build B killed before each of its renames and links in turn
+    (the cache entries, the generation, ``current``, the links): whatever instant it dies,
+    the published site is A's or B's whole, and the next build publishes B's."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    build = [sys.executable, "-c", KILL_AT, "build", str(mini), "--render", "template"]
+    clean_b = tmp_path / "clean"
+    run = lambda out, k: subprocess.run(build + ["--out", str(out)], env={**env, "G2G_KILL_AT": str(k)},
+                                        capture_output=True, text=True)
+    assert run(tmp_path / "a", 0).returncode == 0
+    want_a = tree_digest(tmp_path / "a" / "mini" / "site")
+    shutil.copytree(tmp_path / "a", tmp_path / "base", symlinks=True)
+    _edit(mini, 'cell = [10, 3]', 'cell = [11, 3]')
+    shutil.copytree(tmp_path / "a", clean_b, symlinks=True)      # B built from A, not interrupted
+    assert run(clean_b, 0).returncode == 0
+    want_b = tree_digest(clean_b / "mini" / "site")
+    assert want_a != want_b
+    k, kills = 1, 0
+    while True:
+        out = tmp_path / f"k{k}"
+        shutil.copytree(tmp_path / "base", out, symlinks=True)
+        r = run(out, k)
+        if r.returncode == 0:                           # fewer renames than k: all covered
+            break
+        assert r.returncode == -signal.SIGKILL, r.stderr
+        kills += 1
+        site = out / "mini" / "site"
+        assert tree_digest(site) in (want_a, want_b), k
+        assert run(out, 0).returncode == 0
+        assert tree_digest(site) == want_b, k
+        report = json.loads((out / "mini" / "report.json").read_text())
+        assert report["routes_changed"] in (0, 2 * 6), k       # 0 only when B was already committed
+        shutil.rmtree(out)
+        k += 1
+    assert kills >= 8

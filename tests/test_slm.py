@@ -1,7 +1,5 @@
 """SLM rendering: a stub model for the bookkeeping, the real bundled model for the real thing."""
 
-import json
-
 import pytest
 
 from g2g_build import pipeline, slm
