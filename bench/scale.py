@@ -93,10 +93,11 @@ def build(n, quiet=True):
     out = ROOT / "build" / "bench-scale" / "out"
     subprocess.run(["rm", "-rf", str(out / venue.name)])
     t = time.perf_counter()
-    # each build in its own process, measured by /usr/bin/time-like rusage of that child
-    code = ("import resource, sys; from g2g_build.cli import main; sys.argv = sys.argv[1:]\n"
+    # peak RSS of the build's own process: VmHWM (ru_maxrss would survive exec from this one)
+    code = ("import sys; from g2g_build.cli import main; sys.argv = sys.argv[1:]\n"
             "try:\n    main()\nfinally:\n"
-            "    print('PEAK_KB', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)")
+            "    print('PEAK_KB', [l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')][0],"
+            " file=sys.stderr)")
     r = subprocess.run([sys.executable, "-c", code, "g2g_build", "build", str(venue), "--out", str(out),
                         "--render", "template"], capture_output=True, text=True,
                        env={**os.environ, "PYTHONPATH": str(ROOT)})

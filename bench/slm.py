@@ -1,7 +1,6 @@
 """SLM benchmark: generated tokens/s batched vs unbatched, fp32 / bf16 / int8, and a cold
 SLM build of all of orio."""
 
-import json
 import shutil
 import time
 
@@ -12,16 +11,18 @@ from g2g_build.verify import check_line
 
 
 def orio_lines(limit):
+    """A spread of orio's unique English lines (the phrasebook) with the step each states."""
+    from g2g_build import export
     out = ROOT / "build" / "bench-slm"
     pipeline.build_venue(ROOT / "venues" / "orio", out, render="template")
-    venue = json.loads((out / "orio" / "site" / "data" / "venue.json").read_text())
-    names = {p["id"]: p["name"] for p in venue["pois"]}
-    floors = {f["id"]: f["name"] for f in venue["floors"]}
-    reqs = {}
-    for f in sorted((out / "orio" / "site" / "data" / "routes" / "default").glob("*.json")):
-        for r in json.loads(f.read_text())["routes"].values():
-            for i, (line, s) in enumerate(zip(r["text"]["en"], r["steps"])):
-                reqs.setdefault(line.split(". ", 1)[1], (Step(**s), i == len(r["steps"]) - 1))
+    with export.Routes(out / "orio") as routes:
+        names = {pid: routes.f["pois"]["name"][i].decode() for i, pid in enumerate(routes.ids)}
+        floors = dict(zip(routes.floors, routes.floor_names))
+        reqs = {}
+        for i in range(len(routes.ids)):
+            for _, r in routes.origin_routes("default", i):
+                for k, (line, s) in enumerate(zip(r["text"]["en"], r["steps"])):
+                    reqs.setdefault(line.split(". ", 1)[1], (Step(**s), k == len(r["steps"]) - 1))
     items = sorted(reqs.items(), key=lambda kv: len(kv[0]))
     step = max(1, len(items) // limit)
     return items[::step][:limit], names, floors
@@ -72,12 +73,12 @@ def run(quick=False):
     report = pipeline.build_venue(ROOT / "venues" / "orio", dst, render="slm")
     secs = time.perf_counter() - t
     lines = report["lines"]
-    total_routes = sum(len(json.loads(p.read_text())["routes"]) for p in (dst / "orio" / "site" / "data" / "routes").glob("*/*.json"))
+    total_routes = 2 * len(names) * (len(names) - 1) - sum(report["unreachable"].values())
     t = time.perf_counter()
     again = pipeline.build_venue(ROOT / "venues" / "orio", dst, render="slm")
     noop = time.perf_counter() - t
     out.append(table("Cold SLM build of orio (all routes, both profiles) and a no-op rebuild",
-                     ["routes", "lines requested", "unique lines rendered", "verified", "fell back", "cold build",
+                     ["routes", "unique lines requested", "lines rendered", "verified", "fell back", "cold build",
                       "routes/s", "slm stage", "no-op rebuild", "lines rendered on rebuild"],
                      [[total_routes, lines["requested"], lines["rendered"], lines["slm_verified"], lines["fallback"],
                        f"{secs:.1f} s", f"{total_routes / secs:.0f}", f"{report['seconds'].get('slm', 0):.1f} s",

@@ -33,6 +33,18 @@ def key(stage: str, version: int, params, inputs=()) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:32]
 
 
+def library_versions(names) -> list[str]:
+    """``name==version`` of installed distributions (part of the keys of what they shape)."""
+    from importlib import metadata
+    out = []
+    for name in names:
+        try:
+            out.append(f"{name}=={metadata.version(name)}")
+        except metadata.PackageNotFoundError:
+            out.append(f"{name} missing")
+    return out
+
+
 class FileHashes:
     """doit's cheap-first check for raw inputs: same (mtime, size) -> stored hash, else rehash."""
 

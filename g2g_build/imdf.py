@@ -20,7 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from g2g_build import store
+from g2g_build import limits, store
 from g2g_build.errors import VenueError
 from g2g_build.model import FloorSpec, Grid, PoiSpec, PortalSpec, VenueSpec
 
@@ -78,16 +78,61 @@ class Frame:
         return int(xy[1]), int(xy[0])
 
 
-@lru_cache(maxsize=4)
+def _checked(path: Path, features: list) -> list:
+    """Every feature a dict with properties and numeric, finite coordinates; levels with an
+    integer ordinal and distinct ordinals. One clear line naming the feature otherwise."""
+    out, ordinals = [], {}
+    for i, f in enumerate(features):
+        if not isinstance(f, dict):
+            raise VenueError(f"{path}: features[{i}] = {str(f)[:40]!r}: expected a GeoJSON feature object")
+        where = f"features[{i}] (id {str(f.get('id'))[:40]!r})"
+        if not isinstance(f.get("properties") or {}, dict):
+            raise VenueError(f"{path}: {where}.properties: expected an object")
+        f = {**f, "properties": f.get("properties") or {}}
+        try:
+            rings = _rings(f.get("geometry"))
+        except (TypeError, ValueError, KeyError, AttributeError) as exc:
+            raise VenueError(f"{path}: {where}.geometry: not GeoJSON coordinates ({exc})") from None
+        for r in rings:
+            if r.ndim != 2 or r.shape[1] < 2 or not np.isfinite(r).all():
+                raise VenueError(f"{path}: {where}.geometry: coordinates must be finite [lon, lat] numbers")
+            if (np.abs(r[:, 0]) > 180).any() or (np.abs(r[:, 1]) > 90).any():
+                raise VenueError(f"{path}: {where}.geometry: a coordinate is not a longitude/latitude")
+        if f.get("feature_type") == "level":
+            o = f["properties"].get("ordinal")
+            if not isinstance(o, int) or isinstance(o, bool):
+                raise VenueError(f"{path}: {where}.properties.ordinal = {o!r}: expected an integer")
+            if o in ordinals:
+                raise VenueError(f"{path}: {where}.properties.ordinal = {o}: the same as {ordinals[o]}")
+            ordinals[o] = where
+        if f.get("feature_type"):
+            out.append(f)
+    return out
+
+
 def _load(path: Path, cell_m: float):
-    features = [f for f in store.read_imdf(path) if f.get("feature_type")]
+    """Features, levels by ordinal, features by level and the frame; read once per version
+    of the file (keyed by its size and mtime, so an edited file is read again)."""
+    st = Path(path).stat()
+    return _load_version(Path(path), cell_m, st.st_size, st.st_mtime_ns)
+
+
+@lru_cache(maxsize=4)
+def _load_version(path: Path, cell_m: float, size: int, mtime_ns: int):
+    features = _checked(path, store.read_imdf(path))
     levels = sorted((f for f in features if f["feature_type"] == "level"),
-                    key=lambda f: (f["properties"].get("ordinal", 0), f["id"]))
+                    key=lambda f: (f["properties"]["ordinal"], str(f.get("id"))))
     if not levels:
         raise VenueError(f"{path}: no IMDF level features")
-    pts = np.concatenate([r for f in features if f["feature_type"] in ("unit", "level")
-                          for r in _rings(f.get("geometry")) if len(r)])
-    frame = Frame(pts, cell_m)
+    rings = [r for f in features if f["feature_type"] in ("unit", "level") for r in _rings(f.get("geometry")) if len(r)]
+    if not rings:
+        raise VenueError(f"{path}: no unit or level has a geometry")
+    frame = Frame(np.concatenate(rings), cell_m)
+    extent = max(frame.rows, frame.cols) * cell_m
+    if extent > limits.MAX_IMDF_EXTENT_M or frame.rows * frame.cols > limits.MAX_FLOOR_CELLS:
+        raise VenueError(f"{path}: the venue spans {frame.cols * cell_m:.0f} x {frame.rows * cell_m:.0f} m "
+                         f"({frame.rows} x {frame.cols} cells of {cell_m} m): at most "
+                         f"{limits.MAX_IMDF_EXTENT_M:.0f} m and {limits.MAX_FLOOR_CELLS} cells a level")
     by_level = {lv["id"]: [] for lv in levels}
     for f in features:
         lid = f.get("properties", {}).get("level_id")
@@ -162,7 +207,7 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
         fid = "".join(ch if ch.isalnum() or ch in "_.:-" else "_" for ch in fid)
         floors.append(FloorSpec(id=fid, name=_text(lv["properties"].get("name")) or fid, image=None,
                                 grid=(frame.rows, frame.cols), rule="imdf", threshold=0.0,
-                                ordinal=int(lv["properties"].get("ordinal", i))))
+                                ordinal=lv["properties"]["ordinal"]))
         free = level_grid(path, cell_m, lv["id"])
         # 4-connected: without corner cutting, a diagonal squeeze between two walls is no way through
         n, comp = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)

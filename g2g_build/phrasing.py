@@ -19,12 +19,17 @@ _TOKEN = re.compile(r"\{(\w+)\}")
 
 
 @lru_cache(maxsize=None)
+def available_languages() -> tuple[str, ...]:
+    """The languages the tool has phrase files for (``phrases/<lang>.json``)."""
+    folder = resources.files("g2g_build").joinpath("phrases")
+    return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json")))
+
+
+@lru_cache(maxsize=None)
 def load_phrases(lang: str) -> dict:
-    try:
-        text = resources.files("g2g_build").joinpath(f"phrases/{lang}.json").read_text("utf-8")
-    except FileNotFoundError:
-        raise VenueError(f"languages = {lang!r}: no phrases/{lang}.json in g2g_build") from None
-    return json.loads(text)
+    if lang not in available_languages():           # a name, never a path
+        raise VenueError(f"languages = {lang!r}: no such language (have {', '.join(available_languages())})")
+    return json.loads(resources.files("g2g_build").joinpath(f"phrases/{lang}.json").read_text("utf-8"))
 
 
 def step_tokens(step: Step, names: dict[str, str], floor_names: dict[str, str], words: dict,

@@ -7,9 +7,11 @@ atomically at the end, and a lock keeps two builds of one venue apart.
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import hashlib
 import logging
+import os
 import re
 import threading
 import time
@@ -36,21 +38,57 @@ CODE = {"grid": ("raster", "imdf", "model"), "routes": ("graph", "routing", "_ke
         "steps": ("origin", "_steps", "_sight", "model")}
 
 
+# ... and the versions of the libraries whose results shape its output
+LIBRARIES = {"grid": ("numpy", "opencv-python-headless"), "routes": ("numpy", "numba"),
+             "steps": ("numpy", "numba")}
+BUNDLE_LIBRARIES = ("numpy", "numba", "opencv-python-headless", "h5py", "jinja2", "torch", "transformers",
+                    "tokenizers", "gguf")
+
+
+
 @lru_cache(maxsize=None)
 def _code_key(stage: str) -> str:
-    """Hash of the source a stage runs (read once per process)."""
+    """Hash of the source a stage runs and of its libraries' versions (once per process)."""
     here = Path(__file__).parent
     blob = b"".join((here / f"{m}.py").read_bytes() for m in CODE[stage] if (here / f"{m}.py").is_file())
+    blob += "\n".join(cachemod.library_versions(LIBRARIES[stage])).encode()
     return hashlib.sha256(blob).hexdigest()[:16]
 
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
 
 
+# errors of a folder that cannot be written: read-only, not ours, or full
+_WRITE_ERRNOS = {errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT}
+
+
+def _as_os_error(exc: Exception) -> OSError | None:
+    """The OSError behind ``exc``: itself, or the errno HDF5 puts in its messages
+    ("file write failed: ... filename = '…', ..., errno = 28, ...")."""
+    if isinstance(exc, OSError) and exc.errno is not None:
+        return exc
+    m = re.search(r"errno = (\d+)", str(exc))
+    if m is None:
+        return None
+    f = re.search(r"filename = '([^']*)'", str(exc))
+    return OSError(int(m.group(1)), os.strerror(int(m.group(1))), f.group(1) if f else None)
+
+
+def _write_error(exc: OSError, fallback) -> BuildError:
+    where = exc.filename or fallback
+    return BuildError(f"{where}: cannot write: {exc.strerror or exc} (the published site is unchanged)")
+
+
 @contextmanager
 def _lock(path: Path):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w") as fh:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fh = open(path, "a")
+    except OSError as exc:
+        if exc.errno in _WRITE_ERRNOS:
+            raise _write_error(exc, path) from None
+        raise
+    with fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -74,6 +112,9 @@ class _Timer:
         except G2GError:
             raise
         except Exception as exc:
+            os_error = _as_os_error(exc)
+            if os_error is not None and os_error.errno in _WRITE_ERRNOS:
+                raise _write_error(os_error, stage) from None
             log.error("stage %s failed", stage)
             raise BuildError(f"stage {stage} failed: {type(exc).__name__}: {exc}") from exc
         finally:
@@ -107,6 +148,18 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
     name = venue_name(venue_dir)
     vout = Path(out) / name
     toml_path = venue_dir / "venue.toml"
+    try:
+        return _build(venue_dir, name, vout, toml_path, render, model)
+    except G2GError:
+        raise
+    except Exception as exc:
+        os_error = _as_os_error(exc)
+        if os_error is not None and os_error.errno in _WRITE_ERRNOS:
+            raise _write_error(os_error, vout) from None
+        raise
+
+
+def _build(venue_dir, name, vout, toml_path, render, model):
     with _lock(vout / ".lock"):
         t0 = time.perf_counter()
         timer = _Timer()
@@ -248,6 +301,7 @@ def _bundle_key(toml_path: Path, spec, hashes, render: str, model: str | None) -
         src = Path(model) if model else slm.bundled_gguf()
         inputs.append(f"{src}:{slm._file_id(src) if src.exists() else 'missing'}")
     inputs += [hashlib.sha256(p.read_bytes()).hexdigest()[:16] for p in code]
+    inputs += cachemod.library_versions(BUNDLE_LIBRARIES)
     return cachemod.key("bundle", 1, {"render": render, "model": model}, inputs)
 
 

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from g2g_build import cache as cachemod
 from g2g_build.errors import BuildError, VenueError
 from g2g_build.verify import check_line
 
@@ -235,7 +236,9 @@ def render_lines(lines, source, steps, spec, names, floor_names, model_path, cac
         uses.append((i, k))
     src = Path(model_path) if model_path else bundled_gguf()
     revision = _file_id(src) if src.exists() else "missing"
-    model_key = hashlib.sha256(json.dumps([str(src), revision, PROMPT_VERSION, DECODING]).encode()).hexdigest()[:16]
+    model_key = hashlib.sha256(json.dumps([str(src), revision, PROMPT_VERSION, DECODING,
+                                           cachemod.library_versions(("torch", "transformers", "tokenizers", "gguf"))]
+                                          ).encode()).hexdigest()[:16]
     known = cache.get_json("lines", model_key) or {}
     todo = [k for k in requests if k not in known]
     counts["cached"] = len(uses) - sum(1 for _, k in uses if k in todo)

@@ -14,27 +14,46 @@ import cv2
 import h5py
 import numpy as np
 
+from g2g_build import limits
 from g2g_build.errors import VenueError
 
 
 def read_text(path: Path) -> str:
     try:
+        if Path(path).stat().st_size > limits.MAX_FILE_BYTES:
+            raise VenueError(f"{path}: {Path(path).stat().st_size} bytes: at most {limits.MAX_FILE_BYTES}")
         return Path(path).read_text("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise VenueError(f"{path}: cannot read: {exc.strerror if isinstance(exc, OSError) else exc}") from None
 
 
 def read_gray(path: Path, field: str) -> np.ndarray:
-    """A floor image as 8-bit grey; transparent pixels count as white (free)."""
-    data = np.fromfile(str(path), np.uint8) if Path(path).is_file() else None
-    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data is not None and data.size else None
-    if img is None:
+    """A floor image as 8-bit grey; transparent pixels count as white (free).
+
+    Its size is read from the header first (imagesize), so an image that would decode to
+    more than ``limits.MAX_IMAGE_PIXELS`` is refused before any pixel is allocated.
+    """
+    import imagesize
+    try:
+        w, h = imagesize.get(str(path))
+    except (OSError, ValueError):
+        w = h = -1
+    if w <= 0 or h <= 0:
+        raise VenueError(f"{path}: {field}: not a readable image (PNG, JPEG, BMP, TIFF or WebP)")
+    if w * h > limits.MAX_IMAGE_PIXELS:
+        raise VenueError(f"{path}: {field}: {w} x {h} pixels: at most {limits.MAX_IMAGE_PIXELS} "
+                         "(scale the plan down; a cell needs only a few pixels)")
+    data = np.fromfile(str(path), np.uint8)
+    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    del data
+    if img is None or img.shape[0] * img.shape[1] > limits.MAX_IMAGE_PIXELS:
         raise VenueError(f"{path}: {field}: not a readable image")
     if img.dtype != np.uint8:
         img = cv2.convertScaleAbs(img, alpha=255.0 / max(int(img.max()), 1))
     if img.ndim == 3 and img.shape[2] == 4:
-        alpha = img[:, :, 3:4].astype(np.float32) / 255.0
-        img = (img[:, :, :3] * alpha + 255 * (1 - alpha)).astype(np.uint8)
+        grey = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY)
+        # transparent -> white, in 8-bit steps: 255 - (255 - grey) * alpha / 255
+        return 255 - cv2.multiply(255 - grey, img[:, :, 3], scale=1 / 255)
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
     return img
@@ -91,30 +110,47 @@ def write_h5(path: Path, fill) -> None:
         raise
 
 
-def read_imdf(path: Path) -> list[dict]:
+def read_imdf(path: Path) -> list:
     """IMDF features from one GeoJSON FeatureCollection or an IMDF zip (unit.geojson, …).
 
     In a zip, a feature's type comes from its file's name when the feature does not say.
+    Sizes are checked before anything is read or inflated (``limits``).
     """
     import zipfile
     path = Path(path)
+
+    def collection(doc, where):
+        if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
+            got = doc.get("type") if isinstance(doc, dict) else type(doc).__name__
+            raise VenueError(f"{where}: type = {got!r}: expected an IMDF FeatureCollection")
+        if not isinstance(doc.get("features"), list):
+            raise VenueError(f"{where}: features = {str(doc.get('features'))[:40]!r}: expected a list of features")
+        return doc["features"]
+
     try:
         if zipfile.is_zipfile(path):
             features = []
             with zipfile.ZipFile(path) as z:
-                for name in z.namelist():
-                    if name.endswith(".geojson"):
-                        kind = Path(name).stem
-                        for f in json.loads(z.read(name)).get("features", []):
+                for info in z.infolist():
+                    if not info.filename.endswith(".geojson"):
+                        continue
+                    if info.file_size > limits.MAX_ZIP_ENTRY_BYTES:
+                        raise VenueError(f"{path}: {info.filename}: {info.file_size} bytes uncompressed: "
+                                         f"at most {limits.MAX_ZIP_ENTRY_BYTES}")
+                    with z.open(info) as fh:
+                        data = fh.read(limits.MAX_ZIP_ENTRY_BYTES + 1)   # the header may lie
+                    if len(data) > limits.MAX_ZIP_ENTRY_BYTES:
+                        raise VenueError(f"{path}: {info.filename}: more than {limits.MAX_ZIP_ENTRY_BYTES} bytes")
+                    kind = Path(info.filename).stem
+                    for f in collection(json.loads(data), f"{path}: {info.filename}"):
+                        if isinstance(f, dict):
                             f.setdefault("feature_type", kind)
-                            features.append(f)
+                        features.append(f)
             return features
         doc = json.loads(path.read_text("utf-8"))
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise VenueError(f"{path}: not a readable IMDF GeoJSON or zip: {exc}") from None
-    if doc.get("type") != "FeatureCollection":
-        raise VenueError(f"{path}: type = {doc.get('type')!r}: expected an IMDF FeatureCollection")
-    return doc["features"]
+    except (OSError, ValueError, zipfile.BadZipFile, RecursionError) as exc:
+        raise VenueError(f"{path}: not a readable IMDF GeoJSON or zip: {str(exc)[:200]}") from None
+    return collection(doc, str(path))
 
 
 def sha(data: bytes) -> str:

@@ -8,20 +8,23 @@ from __future__ import annotations
 
 import difflib
 import logging
+import math
 import re
 import tomllib
+import unicodedata
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from g2g_build import limits
 from g2g_build.errors import VenueError
 from g2g_build.model import PORTAL_KINDS, FloorSpec, Grid, PoiSpec, PortalSpec, VenueSpec
 
 log = logging.getLogger(__name__)
 
 RULES = ("majority", "any", "fraction")
-_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,63}$")
+_ID = re.compile(rf"^[A-Za-z0-9][A-Za-z0-9_.:-]{{0,{limits.MAX_ID - 1}}}$")
 
 TOP_KEYS = {"name", "title", "cell_size_m", "public_url", "walking_speed_mps", "step_free_speed_mps",
             "min_segment_m", "landmark_radius_m", "languages", "source", "imdf", "floors",
@@ -50,7 +53,7 @@ class _Checker:
                 field = f"{where}.{key}" if where else key
                 raise VenueError(f"{self.path}: {field}: unknown key{hint}")
 
-    def get(self, table: dict, key: str, where: str, typ, default=None, required=False):
+    def get(self, table: dict, key: str, where: str, typ, default=None, required=False, limit=limits.MAX_NAME):
         field = f"{where}.{key}" if where else key
         if key not in table:
             if required:
@@ -61,6 +64,19 @@ class _Checker:
         if not ok:
             names = typ.__name__ if isinstance(typ, type) else " or ".join(t.__name__ for t in typ)
             self.fail(field, value, f"expected {names}")
+        if isinstance(value, str):
+            self.text(field, value, limit)
+        elif isinstance(value, float) and not math.isfinite(value):
+            self.fail(field, value, "expected a finite number")
+        return value
+
+    def text(self, field: str, value: str, limit: int = limits.MAX_NAME) -> str:
+        """No control characters (a NUL, a newline in a name), at most ``limit`` characters."""
+        if len(value) > limit:
+            self.fail(field, value[:40] + "…", f"{len(value)} characters: at most {limit}")
+        bad = next((ch for ch in value if unicodedata.category(ch) == "Cc"), None)
+        if bad is not None:
+            self.fail(field, value, f"control character U+{ord(bad):04X}: names are one line of text")
         return value
 
     def ident(self, table: dict, where: str) -> str:
@@ -105,7 +121,7 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
     source = ck.get(doc, "source", "", str, "images")
     if source not in ("images", "imdf"):
         ck.fail("source", source, "expected 'images' or 'imdf'")
-    langs = ck.get(doc, "languages", "", list, ["en", "it"])
+    langs = _languages(ck, ck.get(doc, "languages", "", list, ["en", "it"]))
     speeds = {}
     for key, default in (("walking_speed_mps", 1.2), ("step_free_speed_mps", 0.9),
                          ("min_segment_m", 2.0), ("landmark_radius_m", 12.0)):
@@ -113,14 +129,12 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
         if not 0 < speeds[key] < 1000:
             ck.fail(key, speeds[key], "expected a positive number")
     common = dict(name=name, root=root, cell_size_m=cell,
-                  public_url=ck.get(doc, "public_url", "", str, ""),
+                  public_url=_public_url(ck, ck.get(doc, "public_url", "", str, "", limit=limits.MAX_URL)),
                   title=ck.get(doc, "title", "", str, name), languages=tuple(langs), **speeds)
     if source == "imdf":
         from g2g_build import imdf  # the IMDF importer makes floors, POIs and portals
         rel = ck.get(doc, "imdf", "", str, required=True)
-        if not (root / rel).is_file():
-            ck.fail("imdf", rel, f"file not found in {root}")
-        return imdf.venue_from_imdf(root / rel, common, doc, ck)
+        return check_venue(imdf.venue_from_imdf(inside(ck, "imdf", rel, root), common, doc, ck), ck)
     floors = tuple(_floor(ck, t, i, root) for i, t in enumerate(_tables(ck, doc, "floors")))
     if not floors:
         ck.fail("floors", [], "a venue needs at least one [[floors]] table")
@@ -140,14 +154,12 @@ def _floor(ck: _Checker, t: dict, i: int, root: Path) -> FloorSpec:
     where = f"floors[{i}]"
     ck.keys(t, FLOOR_KEYS, where)
     fid = ck.ident(t, where)
-    image = ck.get(t, "image", where, str, required=True)
-    if ".." in Path(image).parts or Path(image).is_absolute():
-        ck.fail(f"{where}.image", image, "must be a path inside the venue folder")
-    if not (root / image).is_file():
-        ck.fail(f"{where}.image", image, f"file not found in {root}")
+    image = inside(ck, f"{where}.image", ck.get(t, "image", where, str, required=True), root)
     rows, cols = ck.ints(ck.get(t, "grid", where, list, required=True), 2, f"{where}.grid")
     if not (2 <= rows <= 8192 and 2 <= cols <= 8192):
         ck.fail(f"{where}.grid", [rows, cols], "rows and cols must be 2 to 8192")
+    if rows * cols > limits.MAX_FLOOR_CELLS:
+        ck.fail(f"{where}.grid", [rows, cols], f"{rows * cols} cells: at most {limits.MAX_FLOOR_CELLS} a floor")
     rule = ck.get(t, "rule", where, str, "majority")
     if rule not in RULES:
         ck.fail(f"{where}.rule", rule, f"expected one of {', '.join(RULES)}")
@@ -161,7 +173,7 @@ def _floor(ck: _Checker, t: dict, i: int, root: Path) -> FloorSpec:
             ck.fail(f"{where}.crop", list(crop), "expected [x0, y0, x1, y1] with x0 < x1, y0 < y1")
     masks = tuple(ck.ints(m, 4, f"{where}.mask[{j}]")
                   for j, m in enumerate(ck.get(t, "mask", where, list, [])))
-    return FloorSpec(id=fid, name=ck.get(t, "name", where, str, fid), image=root / image,
+    return FloorSpec(id=fid, name=ck.get(t, "name", where, str, fid), image=image,
                      grid=(rows, cols), rule=rule, threshold=threshold,
                      ink_below=ck.get(t, "ink_below", where, int, 128), crop=crop, masks=masks,
                      ordinal=ck.get(t, "ordinal", where, int, i))
@@ -173,6 +185,8 @@ def _poi(ck: _Checker, t: dict, i: int) -> PoiSpec:
     aliases = ck.get(t, "aliases", where, list, [])
     if not all(isinstance(a, str) for a in aliases):
         ck.fail(f"{where}.aliases", aliases, "expected a list of strings")
+    for j, a in enumerate(aliases):
+        ck.text(f"{where}.aliases[{j}]", a)
     name = ck.get(t, "name", where, str, required=True)
     if not name.strip():
         ck.fail(f"{where}.name", name, "must not be empty")
@@ -196,6 +210,8 @@ def _portal(ck: _Checker, t: dict, i: int) -> PortalSpec:
         if (not isinstance(c, list) or len(c) != 3 or not isinstance(c[0], str)
                 or not all(isinstance(v, int) and not isinstance(v, bool) for v in c[1:])):
             ck.fail(f"{where}.cells[{j}]", c, "expected [floor, row, col]")
+        if cells and cells[-1] == (c[0], c[1], c[2]):
+            ck.fail(f"{where}.cells[{j}]", c, "the same cell as the one before: a portal joins two places")
         cells.append((c[0], c[1], c[2]))
     if len(cells) < 2:
         ck.fail(f"{where}.cells", raw, "a portal joins at least two cells")
@@ -207,15 +223,73 @@ def _portal(ck: _Checker, t: dict, i: int) -> PortalSpec:
                       cost_m=cost, name=ck.get(t, "name", where, str, ""))
 
 
+def inside(ck: _Checker, field: str, rel: str, root: Path) -> Path:
+    """``root / rel`` as a file that is inside the venue folder once symlinks are resolved."""
+    path = Path(root) / rel
+    if Path(rel).is_absolute() or ".." in Path(rel).parts:
+        ck.fail(field, rel, "must be a path inside the venue folder")
+    if not path.is_file():
+        ck.fail(field, rel, f"file not found in {root}")
+    if not path.resolve().is_relative_to(Path(root).resolve()):
+        ck.fail(field, rel, f"resolves to {path.resolve()}, outside the venue folder")
+    if path.stat().st_size > limits.MAX_FILE_BYTES:
+        ck.fail(field, rel, f"{path.stat().st_size} bytes: at most {limits.MAX_FILE_BYTES}")
+    return path
+
+
+def _languages(ck: _Checker, langs: list) -> tuple[str, ...]:
+    """Names of phrase files shipped with the tool (never a path)."""
+    from g2g_build.phrasing import available_languages
+    have = available_languages()
+    if not langs:
+        ck.fail("languages", langs, f"expected at least one of {', '.join(map(repr, have))}")
+    for j, lang in enumerate(langs):
+        if not isinstance(lang, str) or lang not in have:
+            ck.fail(f"languages[{j}]", lang, f"no such language (have {', '.join(map(repr, have))})")
+    if len(set(langs)) != len(langs):
+        ck.fail("languages", langs, "a language is listed twice")
+    return tuple(langs)
+
+
+def _public_url(ck: _Checker, url: str) -> str:
+    from urllib.parse import urlsplit
+    if not url:
+        return url
+    parts = urlsplit(url)
+    if parts.scheme not in ("http", "https") or not parts.netloc or any(ch.isspace() for ch in url):
+        ck.fail("public_url", url, "expected an http:// or https:// address")
+    return url
+
+
 def check_venue(spec: VenueSpec, ck: _Checker) -> VenueSpec:
-    """Cross-field checks: unique ids, known floors, cells inside their grids."""
+    """Cross-field checks: counts, unique ids (ignoring case: the ids name files), known
+    floors, distinct ordinals, cells inside their grids."""
+    for group, items, most in (("floors", spec.floors, limits.MAX_FLOORS), ("pois", spec.pois, limits.MAX_POIS),
+                               ("portals", spec.portals, limits.MAX_PORTALS)):
+        if len(items) > most:
+            ck.fail(group, f"{len(items)} entries", f"at most {most}")
+    if len(spec.pois) < 2:
+        ck.fail("pois", f"{len(spec.pois)} entries", "a venue needs at least two [[pois]] to route between")
+    cells = sum(f.grid[0] * f.grid[1] for f in spec.floors)
+    if cells > limits.MAX_VENUE_CELLS:
+        ck.fail("floors", f"{cells} cells", f"at most {limits.MAX_VENUE_CELLS} over all floors")
+    ordinals = {}
+    for i, f in enumerate(spec.floors):
+        if f.ordinal in ordinals:
+            ck.fail(f"floors[{i}].ordinal", f.ordinal,
+                    f"the same as floors[{ordinals[f.ordinal]}]: floors need distinct ordinals for up and down")
+        ordinals[f.ordinal] = i
     floors = {f.id: f for f in spec.floors}
+    ck.text("title", spec.title)
+    for group, items in (("floors", spec.floors), ("pois", spec.pois)):      # IMDF names too
+        for i, item in enumerate(items):
+            ck.text(f"{group}[{i}].name", item.name)
     for group, items in (("floors", spec.floors), ("pois", spec.pois), ("portals", spec.portals)):
         seen = {}
         for i, item in enumerate(items):
-            if item.id in seen:
-                ck.fail(f"{group}[{i}].id", item.id, f"duplicate id (also {group}[{seen[item.id]}])")
-            seen[item.id] = i
+            if item.id.lower() in seen:
+                ck.fail(f"{group}[{i}].id", item.id, f"duplicate id, ignoring case (also {group}[{seen[item.id.lower()]}])")
+            seen[item.id.lower()] = i
     have = ", ".join(repr(f) for f in floors)
 
     def cell_ok(field, fid, r, c):
@@ -258,6 +332,13 @@ def place_pois(spec: VenueSpec, grids: dict[str, Grid], path: Path) -> VenueSpec
         cell = (int(rr[k]), int(cc[k]))
         log.warning("%s: pois[%d] '%s' snapped from %s to free cell %s", path, i, p.id, list(p.cell), list(cell))
         pois.append(replace(p, cell=cell))
+    where = {}
+    for i, p in enumerate(pois):
+        at = (p.floor, *p.cell)
+        if at in where:
+            ck.fail(f"pois[{i}].cell", list(p.cell), f"'{p.id}' stands on the cell of pois[{where[at]}] "
+                    f"'{pois[where[at]].id}' (after snapping): give each POI its own cell")
+        where[at] = i
     for i, portal in enumerate(spec.portals):
         for j, (fid, r, c) in enumerate(portal.cells):
             if not grids[fid].free[r, c]:

@@ -49,6 +49,7 @@ def page(browser):
     pg.requests, pg.errors, pg.dialogs = [], [], []
     pg.on("request", lambda r: pg.requests.append(r.url))
     pg.on("pageerror", lambda e: pg.errors.append(str(e)))
+    pg.on("console", lambda m: m.type == "error" and pg.errors.append(m.text))    # CSP refusals too
     pg.on("dialog", lambda d: (pg.dialogs.append(d.message), d.dismiss()))
     yield pg
     ctx.close()
@@ -210,3 +211,37 @@ def test_kiosk_qr_is_drawn_in_the_page_and_scans(page, hostile_site):
     text, _, _ = cv2.QRCodeDetector().detectAndDecode(cv2.imdecode(png, cv2.IMREAD_GRAYSCALE))
     assert text == "https://example.org/mini/index.html?from=desk&to=shop"
     assert "qr" not in (hostile_site / "site" / "data" / "routes" / "default" / "desk.js").read_text()
+
+
+def test_the_page_works_under_its_content_security_policy(page, hostile_site):
+    html = (hostile_site / "site" / "index.html").read_text()
+    assert "Content-Security-Policy" in html and "script-src 'self'" in html and "unsafe-inline" not in html
+    page.goto(f"{url(hostile_site)}/index.html?kiosk=desk&to=wc")
+    assert_route_shown(page, hostile_site, "desk", "wc")
+    page.evaluate("""() => { const s = document.createElement('script'); s.textContent = 'window.PWNED = 1';
+                             document.body.appendChild(s); }""")
+    assert page.evaluate("window.PWNED") is None                   # inline script refused
+    assert any("Content Security Policy" in e for e in page.errors)
+
+
+def test_ids_that_are_javascript_builtins(tmp_path, browser):
+    venue = tmp_path / "venues" / "mini"
+    shutil.copytree(MINI, venue)
+    toml = venue / "venue.toml"
+    toml.write_text(toml.read_text().replace('id = "desk"', 'id = "constructor"').replace('id = "wc"', 'id = "hasOwnProperty"')
+                    .replace('id = "A"', 'id = "toString"').replace('"A"', '"toString"').replace('["A",', '["toString",'))
+    pipeline.build_venue(venue, tmp_path / "build", render="template")
+    vout = tmp_path / "build" / "mini"
+    pg = browser.new_page()
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(f"{url(vout)}/index.html?kiosk=constructor&to=hasOwnProperty")
+    assert_route_shown(pg, vout, "constructor", "hasOwnProperty")
+    assert pg.locator("#here").inner_text() == "You are here: Help Desk"
+    pg.goto(f"{url(vout)}/index.html?kiosk=__proto__&to=toString")          # no such POIs: a plain page
+    pg.wait_for_selector("#dest")
+    assert pg.locator("#here").is_hidden() and pg.locator("#steps li").count() == 0
+    pg.goto(f"{url(vout)}/index.html?kiosk=hasOwnProperty&to=constructor&profile=__proto__")
+    assert_route_shown(pg, vout, "hasOwnProperty", "constructor")
+    assert not errors
+    pg.close()

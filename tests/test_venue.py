@@ -28,7 +28,7 @@ def test_parses_the_mini_venue():
     (lambda t: t.replace('image = "b.png"', 'image = "nope.png"'), r"floors\[1\].image = 'nope.png': file not found"),
     (lambda t: t.replace('image = "b.png"', 'image = "../../etc/passwd"'), r"floors\[1\].image = .*inside the venue folder"),
     (lambda t: t.replace('grid = [20, 20]\nordinal', 'grid = [20]\nordinal'), r"floors\[1\].grid = \[20\]: expected a list of 2 integers"),
-    (lambda t: t.replace('id = "shop"', 'id = "cafe"'), r"pois\[2\].id = 'cafe': duplicate id \(also pois\[1\]\)"),
+    (lambda t: t.replace('id = "shop"', 'id = "cafe"'), r"pois\[2\].id = 'cafe': duplicate id, ignoring case \(also pois\[1\]\)"),
     (lambda t: t.replace('floor = "B"\ncell = [10, 15]', 'floor = "Z"\ncell = [10, 15]'), r"pois\[2\].floor = 'Z': no such floor"),
     (lambda t: t.replace('cell = [10, 15]', 'cell = [10, 25]'), r"pois\[2\].cell = \[10, 25\]: outside floor 'B' grid of 20 x 20"),
     (lambda t: t.replace('["A", 2, 17], ["B", 2, 17]', '["A", 2, 17], ["Q", 2, 17]'), r"portals\[0\].cells\[1\] = 'Q': no such floor"),

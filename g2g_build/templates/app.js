@@ -142,14 +142,17 @@
   }
 
   function drawPanels(route) {
-    var legsByFloor = {};
-    (route ? route.legs : []).forEach(function (leg) { (legsByFloor[leg.floor] = legsByFloor[leg.floor] || []).push(leg.polyline); });
+    var legsByFloor = new Map();
+    (route ? route.legs : []).forEach(function (leg) {
+      if (!legsByFloor.has(leg.floor)) legsByFloor.set(leg.floor, []);
+      legsByFloor.get(leg.floor).push(leg.polyline);
+    });
     V.floors.forEach(function (f) {
       var g = overlays[f.id];
       g.textContent = "";
-      $("tab-" + f.id).textContent = f.name + (legsByFloor[f.id] ? " •" : "");
+      $("tab-" + f.id).textContent = f.name + (legsByFloor.has(f.id) ? " •" : "");
       var sw = Math.max(f.cols, f.rows) / 160;
-      (legsByFloor[f.id] || []).forEach(function (poly) {
+      (legsByFloor.get(f.id) || []).forEach(function (poly) {
         var pts = poly.map(function (rc) { return (rc[1] + 0.5) + "," + (rc[0] + 0.5); }).join(" ");
         g.appendChild(el("polyline", { "class": "route", points: pts, "stroke-width": sw }, true));
       });
