@@ -6,8 +6,11 @@ STAMP  := $(VENV)/.installed
 VENUE  ?= orio
 RENDER ?= slm
 MODEL  ?=
+WORKERS ?=
+VENUES ?= orio hospital vegalsa
+OPTS    = --render $(RENDER) $(if $(MODEL),--model $(MODEL)) $(if $(WORKERS),--workers $(WORKERS))
 
-.PHONY: venue test bench clean distclean browser lock
+.PHONY: venue venues test bench clean distclean browser lock
 
 PIP    := $(BIN)/pip install -q --disable-pip-version-check
 
@@ -29,7 +32,11 @@ lock:
 	rm -rf build/lock-venv
 
 venue: $(STAMP)
-	$(BIN)/python -m g2g_build build venues/$(VENUE) --render $(RENDER) $(if $(MODEL),--model $(MODEL))
+	$(BIN)/python -m g2g_build build venues/$(VENUE) $(OPTS)
+
+# several venues on one cluster (WORKERS=N), a report each and a summary
+venues: $(STAMP)
+	$(BIN)/python -m g2g_build build $(addprefix venues/,$(VENUES)) $(OPTS)
 
 # Debian's Chromium for the browser tests (no browser download); skipped when present.
 browser:

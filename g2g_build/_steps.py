@@ -65,12 +65,14 @@ def _turn(delta):
 
 
 @numba.njit(cache=True)
-def _landmark(grid, row0, k, r, c, poi_floor, poi_r, poi_c, skip_a, skip_b, radius):
+def _landmark(grid, row0, k, r, c, by_floor, floor_ptr, poi_r, poi_c, skip_a, skip_b, radius):
     """The nearest POI on floor k within ``radius`` cells in sight of (r, c), or -1 (first
-    in POI order on equal distance)."""
+    in POI order on equal distance). ``by_floor[floor_ptr[k]:floor_ptr[k + 1]]`` are floor
+    k's POIs in POI order."""
     best, best_d = -1, radius
-    for p in range(poi_floor.size):
-        if poi_floor[p] != k or p == skip_a or p == skip_b:
+    for q in range(floor_ptr[k], floor_ptr[k + 1]):
+        p = by_floor[q]
+        if p == skip_a or p == skip_b:
             continue
         d = math.hypot(poi_r[p] - r, poi_c[p] - c)
         if d > best_d or (d == best_d and best >= 0):
@@ -120,7 +122,7 @@ def _grow(arr, need):
 
 
 @numba.njit(cache=True, nogil=True)
-def origin_steps(grid, row0, width, corners, ptr, origin, poi_floor, poi_r, poi_c,
+def origin_steps(grid, row0, width, corners, ptr, origin, poi_floor, poi_r, poi_c, by_floor, floor_ptr,
                  hop_src, hop_dst, hop_portal, portal_kind, ordinal, cell_m, min_seg, radius):
     """Drawn legs and steps of every route from POI ``origin``.
 
@@ -199,8 +201,8 @@ def origin_steps(grid, row0, width, corners, ptr, origin, poi_floor, poi_r, poi_
                     steps[nst, :] = -1
                     if has_heading:
                         steps[nst, KIND] = TURN_STEP
-                        steps[nst, LANDMARK] = _landmark(grid, row0, k, p0 - row0[k], p1 - 1, poi_floor, poi_r,
-                                                         poi_c, origin, j, radius)
+                        steps[nst, LANDMARK] = _landmark(grid, row0, k, p0 - row0[k], p1 - 1, by_floor, floor_ptr,
+                                                         poi_r, poi_c, origin, j, radius)
                     else:
                         steps[nst, KIND] = DEPART if nst == first_step else CONTINUE
                     steps[nst, TURN], steps[nst, HEADING], steps[nst, FLOOR] = turn, _compass(h), k

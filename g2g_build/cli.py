@@ -5,11 +5,12 @@ from __future__ import annotations
 import json
 import logging
 import sys
+import time
 from pathlib import Path
 
 import click
 
-from g2g_build import export, pipeline
+from g2g_build import cluster, export, pipeline
 from g2g_build.errors import BuildError, G2GError, VenueError
 
 
@@ -22,15 +23,40 @@ def cli(verbose):
 
 
 @cli.command()
-@click.argument("venue_dir", type=click.Path(path_type=Path))
+@click.argument("venue_dirs", nargs=-1, required=True, type=click.Path(path_type=Path), metavar="VENUE_DIR...")
 @click.option("--out", type=click.Path(path_type=Path), default=Path("build"), show_default=True)
 @click.option("--render", type=click.Choice(["slm", "template"]), default="slm", show_default=True,
               help="Phrase instructions with the bundled small language model, or templates only.")
 @click.option("--model", default=None, help="Path of a local chat model (default: bundled SmolLM2).")
-def build(venue_dir, out, render, model):
-    """Build one venue's kiosk site."""
-    report = pipeline.build_venue(venue_dir, out, render=render, model=model)
-    click.echo(summary(report))
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run the per-origin tasks and SLM batches on this Dask scheduler (or $G2G_SCHEDULER).")
+@click.option("--workers", type=click.IntRange(1, 256), default=None,
+              help="Start a LocalCluster of N worker processes on this machine for the build.")
+def build(venue_dirs, out, render, model, scheduler, workers):
+    """Build venues' kiosk sites (several share one cluster; a report each, then a summary)."""
+    if scheduler and workers:
+        raise click.UsageError("--scheduler and --workers: give one (a running cluster, or one to start)")
+    reports, failed, code = [], [], 0
+    t0 = time.perf_counter()
+    with cluster.runner(scheduler, workers) as run:
+        for venue_dir in venue_dirs:
+            try:
+                reports.append(pipeline.build_venue(venue_dir, out, render=render, model=model, runner=run))
+            except G2GError as exc:
+                if len(venue_dirs) == 1:
+                    raise
+                click.echo(f"error: {exc.format_message()}", err=True)
+                failed.append(str(venue_dir))
+                code = max(code, exc.exit_code)
+                continue
+            click.echo(summary(reports[-1]))
+    if len(venue_dirs) > 1:
+        click.echo(f"{len(reports)} of {len(venue_dirs)} venues built in {time.perf_counter() - t0:.1f} s: "
+                   f"{sum(r['routes_changed'] for r in reports)} routes changed, "
+                   f"{sum(r['lines']['rendered'] for r in reports)} lines rendered"
+                   + (f"; failed: {', '.join(failed)}" if failed else ""))
+    if code:
+        sys.exit(code)
 
 
 @cli.command()

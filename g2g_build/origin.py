@@ -7,7 +7,6 @@ build's memory is the N x N tables plus one ``OriginRoutes``.
 
 from __future__ import annotations
 
-import threading
 import time
 from dataclasses import dataclass
 
@@ -16,9 +15,6 @@ import numpy as np
 from g2g_build import _kernels, _steps
 from g2g_build.model import PORTAL_KINDS, Graph, VenueSpec
 from g2g_build.routing import search_tables
-
-
-_CLOCK = threading.Lock()
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -79,9 +75,13 @@ def prepare(graph: Graph, spec: VenueSpec) -> Search:
     floors = [f.id for f in spec.floors]
     portal_pos = {p.id: i for i, p in enumerate(spec.portals)}
     cell_m = spec.cell_size_m
-    steps_args = (np.array([floors.index(p.floor) for p in spec.pois], np.int64),
+    poi_floor = np.array([floors.index(p.floor) for p in spec.pois], np.int64)
+    by_floor = np.argsort(poi_floor, kind="stable")
+    floor_ptr = np.searchsorted(poi_floor[by_floor], np.arange(len(floors) + 1))
+    steps_args = (poi_floor,
                   np.array([p.cell[0] for p in spec.pois], np.int64),
                   np.array([p.cell[1] for p in spec.pois], np.int64),
+                  by_floor.astype(np.int64), floor_ptr.astype(np.int64),
                   graph.portal_src, graph.portal_dst,
                   np.array([portal_pos[i] for i in graph.portal_id], np.int64),
                   np.array([PORTAL_KINDS.index(p.kind) for p in spec.portals], np.int64),
@@ -98,9 +98,9 @@ def _node_cells(graph: Graph, nodes: np.ndarray) -> np.ndarray:
     return np.stack([k, r - row0[k], c - 1], axis=1).astype(np.int64).reshape(-1, 3)
 
 
-def build_origin(search: Search, i: int, clock: dict | None = None) -> OriginRoutes:
-    """All routes from POI ``i``: one search, then every target's legs and steps.
-    ``clock`` ({"search", "steps"}) receives the seconds of each part."""
+def build_origin(search: Search, i: int) -> tuple[OriginRoutes, float, float]:
+    """All routes from POI ``i``: one search, then every target's legs and steps. Returns
+    them with the seconds of the search and of the steps (a task's result on a cluster)."""
     g = search.graph
     t0 = time.perf_counter()
     dist, turns, flat, ptr, _ = _kernels.sssp_routes(search.packed, search.offs, *search.csr,
@@ -110,10 +110,7 @@ def build_origin(search: Search, i: int, clock: dict | None = None) -> OriginRou
     points, point_ptr, steps, step_ptr = _steps.origin_steps(
         g.free.reshape(-1, g.width), np.array(g.row0, np.int64), g.width, corners, ptr, i,
         *search.steps_args)
-    if clock is not None:
-        with _CLOCK:
-            clock["search"] += t1 - t0
-            clock["steps"] += time.perf_counter() - t1
-    return OriginRoutes(dist=dist, turns=turns.astype(np.int32), corner_ptr=ptr.astype(np.int64),
-                        corners=corners.astype(np.int16), point_ptr=point_ptr, points=points,
-                        step_ptr=step_ptr, steps=steps)
+    res = OriginRoutes(dist=dist, turns=turns.astype(np.int32), corner_ptr=ptr.astype(np.int64),
+                       corners=corners.astype(np.int16), point_ptr=point_ptr, points=points,
+                       step_ptr=step_ptr, steps=steps)
+    return res, t1 - t0, time.perf_counter() - t1

@@ -13,9 +13,7 @@ import hashlib
 import logging
 import os
 import re
-import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import asdict
 from functools import lru_cache
@@ -26,7 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
-from g2g_build import _encode, graph, origin, phrasebook, raster, routing, site, store, venue
+from g2g_build import _encode, cluster, graph, origin, phrasebook, raster, site, store, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
 from g2g_build.model import PROFILES, Grid
 
@@ -137,19 +135,19 @@ def venue_name(venue_dir: Path) -> str:
 
 
 def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "template",
-                model: str | None = None) -> dict:
+                model: str | None = None, runner: "cluster.Runner | None" = None) -> dict:
     """Build one venue's HDF5 file and kiosk site; returns the report (also report.json).
 
     The site, the HDF5 file and the report are staged as one generation and committed
     together (``store.Generation``); routes are computed, written and dropped one
-    (profile, origin) at a time.
+    (profile, origin) at a time, in this process or on Dask (``runner``, see ``cluster``).
     """
     venue_dir = Path(venue_dir)
     name = venue_name(venue_dir)
     vout = Path(out) / name
     toml_path = venue_dir / "venue.toml"
     try:
-        return _build(venue_dir, name, vout, toml_path, render, model)
+        return _build(venue_dir, name, vout, toml_path, render, model, runner or cluster.Runner())
     except G2GError:
         raise
     except Exception as exc:
@@ -159,7 +157,7 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
         raise
 
 
-def _build(venue_dir, name, vout, toml_path, render, model):
+def _build(venue_dir, name, vout, toml_path, render, model, runner):
     with _lock(vout / ".lock"):
         t0 = time.perf_counter()
         timer = _Timer()
@@ -172,7 +170,7 @@ def _build(venue_dir, name, vout, toml_path, render, model):
         bundle = _bundle_key(toml_path, spec, hashes, render, model)
         current = store.committed(vout)
         previous = store.read_json(current / "report.json") if current else None
-        if previous and previous.get("bundle_key") == bundle and store.verify(current):
+        if previous and previous.get("bundle_key") == bundle and store.verify(current, name):
             # nothing the bundle depends on changed and it is whole: keep it, render nothing
             for stage in ("grid", "routes", "steps", "phrases", "site"):
                 timer.mark(stage, False)
@@ -194,7 +192,7 @@ def _build(venue_dir, name, vout, toml_path, render, model):
         gen = store.Generation(vout, name)
         try:
             report = _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, before,
-                                       render, model)
+                                       render, model, runner)
             report = {"venue": name, "bundle_key": bundle, **report, "stages": timer.stages,
                       "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)},
                       "cpu_seconds": {k: round(v, 3) for k, v in timer.cpu.items()}}
@@ -207,7 +205,7 @@ def _build(venue_dir, name, vout, toml_path, render, model):
         return report
 
 
-def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, before, render, model):
+def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, before, render, model, runner):
     """Fill one staged generation: per (profile, origin) routes into the HDF5 file and the
     site, then the phrasebook and the static files. Returns the report's build figures."""
     book = phrasebook.Phrasebook(before["keys"] if before else ())
@@ -216,13 +214,13 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
         store.fill_venue_h5(h5.f, spec, grids)
         changed, lost, unreachable = 0, {}, {}
         for profile in PROFILES:
-            c, l, u = _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, before)
+            c, l, u = _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, before, runner)
             changed += c
             unreachable[profile] = u
             if l:
                 lost[profile] = l
         with timer("phrases"):
-            lines = _phrase(spec, book, render, model, cache, timer)
+            lines = _phrase(spec, book, render, model, cache, timer, runner)
         store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"])
     finally:
         h5.close()
@@ -326,7 +324,7 @@ def _origin_keys(spec, profile, grid_keys):
     return table, steps
 
 
-def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, before):
+def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, before, runner):
     """Every origin of one profile: reuse or compute its routes, write its HDF5 rows and its
     site file, hand its lines to the phrasebook. Returns (routes changed, pairs newly
     unreachable, unreachable pairs)."""
@@ -335,27 +333,30 @@ def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, befor
     h5.profile(profile, n, {"speed_mps": site.speed(spec, profile)})
     keys = [cachemod.key("origin", VERSIONS["steps"], {**step_params, "origin": p.id},
                          [table_key, _code_key("steps")]) for p in spec.pois]
-    search, lock = [], threading.Lock()
+    search = []
 
-    def one(i):
+    def cached(i):
         hit = cache.get_npz("origin", keys[i], origin.OriginRoutes.FIELDS)
-        if hit is not None:
-            return origin.OriginRoutes(**hit), False
-        with lock:                                # the graph is made once, by the first miss
-            if not search:
-                gr = graph.build_graph([grids[f.id] for f in spec.floors], spec.portals, profile,
-                                       spec.cell_size_m)
-                search.append(origin.prepare(gr, spec))
-        res = origin.build_origin(search[0], i, timer.cpu)
-        cache.put_npz("origin", keys[i], res.arrays())
-        return res, True
+        return None if hit is None else origin.OriginRoutes(**hit)
+
+    def task(i):
+        """(function, arguments) that compute origin i; the graph is made at the first miss."""
+        if not search:
+            gr = graph.build_graph([grids[f.id] for f in spec.floors], spec.portals, profile, spec.cell_size_m)
+            search.append(runner.share(origin.prepare(gr, spec)))
+        return origin.build_origin, (search[0], i)
 
     changed, lost, unreachable = 0, [], 0
     old_pos = {pid: k for k, pid in enumerate(before["ids"])} if before else {}
     prof = before["profiles"].get(profile) if before else None
     ids = [p.id for p in spec.pois]
     with tqdm(total=n, desc=f"routes {profile}", unit="origin", leave=False, disable=None) as bar:
-        for i, (res, ran) in _in_order(one, n, timer):
+        for i, res, ran in runner.in_order(n, cached, task, timer):
+            if ran:
+                res, search_s, steps_s = res
+                timer.cpu["search"] += search_s
+                timer.cpu["steps"] += steps_s
+                cache.put_npz("origin", keys[i], res.arrays())
             timer.mark("routes", ran)
             timer.mark("steps", ran)
             with timer("write"):
@@ -368,22 +369,6 @@ def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, befor
         r = prof["reachable"] & ~np.eye(len(old_pos), dtype=bool)
         changed += int(r[gone, :].sum() + r[:, gone].sum() - r[np.ix_(gone, gone)].sum())
     return changed, lost, unreachable
-
-
-def _in_order(fn, n, timer):
-    """``(i, fn(i))`` for i in 0..n-1, in order, computed on the free cores (the kernels
-    release the GIL) with a few origins in flight, so memory stays at a few origins. The
-    time spent waiting for them is the "routes" stage's."""
-    threads = routing._threads()
-    with ThreadPoolExecutor(threads) as pool:
-        window = {}
-        for i in range(n):
-            while len(window) < 2 * threads and i + len(window) < n:
-                j = i + len(window)
-                window[j] = pool.submit(fn, j)
-            with timer("routes"):
-                out = window.pop(i).result()
-            yield i, out
 
 
 def _write_origin(spec, profile, i, res, book, gen, h5, prof, old_pos, ids):
@@ -418,7 +403,7 @@ def _write_origin(spec, profile, i, res, book, gen, h5, prof, old_pos, ids):
     return changed, lost, int((~np.isfinite(res.dist)).sum())
 
 
-def _phrase(spec, book, render, model, cache, timer):
+def _phrase(spec, book, render, model, cache, timer, runner):
     """The phrasebook's text: every line in every language from the templates, English
     lines from the SLM where it verifies. Returns {"text", "source", "counts", "model"}."""
     names = {"poi": [p.id for p in spec.pois], "floor": [f.id for f in spec.floors],
@@ -438,8 +423,8 @@ def _phrase(spec, book, render, model, cache, timer):
         return {"text": text, "template": template, "source": source, "counts": counts, "model": "template"}
     from g2g_build import slm
     lines, sources = [text["en"][i] for i in used], [source[i] for i in used]
-    model_id = slm.render_lines(lines, sources, [book.step(i, names)[0] for i in used], spec, poi_names,
-                                floor_names, model, cache, counts, timer)
+    model_id = slm.render_lines(lines, sources, [book.step(i, names)[0] for i in used], poi_names,
+                                floor_names, model, cache, counts, timer, runner)
     for i, line, src in zip(used, lines, sources):
         text["en"][i], source[i] = line, src
     return {"text": text, "template": template, "source": source, "counts": counts, "model": model_id}

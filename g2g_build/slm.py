@@ -30,6 +30,7 @@ log = logging.getLogger(__name__)
 PROMPT_VERSION = 3
 DECODING = {"greedy": True, "max_new_tokens": 40, "batch": 128, "opening_words": [3, 5]}
 DEFAULT_GGUF = "SmolLM2-135M-Instruct.Q4_1.gguf"
+MODEL_CACHE = Path.home() / ".cache" / "g2g_build" / "models"   # or $G2G_MODEL_CACHE
 SYSTEM = ""
 # Measured on this machine (192 orio lines, batch 96-128, bf16): a system prompt and five examples
 # (226 prefix tokens) verified 95 % at ~110 tok/s; two short examples and no system prompt
@@ -219,14 +220,13 @@ def repair(text: str, is_last: bool) -> str:
     return text
 
 
-def render_lines(lines, source, steps, spec, names, floor_names, model_path, cache, counts, timer):
+def render_lines(lines, source, steps, names, floor_names, model_path, cache, counts, timer, runner):
     """Replace the phrasebook's English template lines with verified model lines, in place.
 
     ``lines`` and ``source`` are the English lines and their sources in id order, ``steps``
     the Step each line states. A line that fails verification keeps its template text.
     Returns the model's id.
     """
-    all_pois = {p.id: p.name for p in spec.pois}
     requests = {}                     # key -> (template, is_last, step)
     uses = []                         # (line id, key)
     for i, (template, step) in enumerate(zip(lines, steps)):
@@ -246,8 +246,8 @@ def render_lines(lines, source, steps, spec, names, floor_names, model_path, cac
     timer.mark("slm", bool(todo))
     if todo:
         with timer("slm"):
-            model_id = _generate(todo, requests, known, names, floor_names, all_pois, model_path,
-                                 lambda: cache.put_json("lines", model_key, known), counts)
+            model_id = _generate(todo, requests, known, (names, floor_names), model_path,
+                                 lambda: cache.put_json("lines", model_key, known), counts, runner)
             known["__model__"] = {"text": model_id, "source": "meta"}
             cache.put_json("lines", model_key, known)
     for i, k in uses:
@@ -261,44 +261,77 @@ def render_lines(lines, source, steps, spec, names, floor_names, model_path, cac
     return model_id or str(model_path or DEFAULT_GGUF)
 
 
-def _generate(todo, requests, known, names, floor_names, all_pois, model_path, save, counts):
-    model = Model(model_path, Path.home() / ".cache" / "g2g_build" / "models")
-    log.info("model %s loaded in %.1f s", model.id, model.load_s)
+def render_batch(model, context, batch) -> tuple[dict, int]:
+    """Verified lines for one batch of unique lines ``[(key, template, is_last, step)]``:
+    each is tried with a short opening, retried with a longer one, else left to its
+    template. ``context`` is (POI names by id, floor names by id). Returns ({key: {"text",
+    "source"}}, generated tokens)."""
+    names, floor_names = context
+    templates = {k: (template, is_last, step) for k, template, is_last, step in batch}
+    got, pending, tokens = {}, list(templates), 0
+    for words in DECODING["opening_words"]:                         # try, then retry once
+        if not pending:
+            break
+        texts, produced = model.complete([(templates[k][0], opening(templates[k][0], words)) for k in pending],
+                                         DECODING["max_new_tokens"])
+        tokens += produced
+        failed = []
+        for k, text in zip(pending, texts):
+            template, is_last, step = templates[k]
+            text = repair(text, is_last)
+            # only the POI the step itself names may appear: then the line is right on
+            # every route that shares it
+            why = check_line(text, step, names=names, floor_names=floor_names,
+                             route_pois={step.landmark} - {None}, all_pois=names, is_last=is_last)
+            if why is None:
+                got[k] = {"text": text, "source": "slm"}
+            else:
+                failed.append(k)
+                log.debug("rejected %r for %r: %s", text, template, why)
+        pending = failed
+    for k in pending:
+        got[k] = {"text": templates[k][0], "source": "template"}
+    return got, tokens
+
+
+_WORKER_MODELS: dict = {}
+
+
+def worker_batch(model_path, context, batch):
+    """``render_batch`` on a Dask worker: the model is loaded once per worker process and
+    kept (the worker's equivalent of a plugin), on as many torch threads as the worker has."""
+    model = _WORKER_MODELS.get(model_path)
+    if model is None:
+        try:
+            from distributed import get_worker
+            os.environ["G2G_TORCH_THREADS"] = str(get_worker().state.nthreads)
+        except (ImportError, ValueError):
+            pass
+        model = _WORKER_MODELS[model_path] = Model(model_path, MODEL_CACHE)
+    return render_batch(model, context, batch), model.id
+
+
+def _generate(todo, requests, known, context, model_path, save, counts, runner):
     todo = sorted(todo, key=lambda k: len(requests[k][0]))          # length-bucketed batches
     size = DECODING["batch"]
-    t0, tokens, done = time.perf_counter(), 0, 0
+    batches = [[(k, *requests[k]) for k in todo[i:i + size]] for i in range(0, len(todo), size)]
+    if runner.client is None:
+        model = Model(model_path, MODEL_CACHE)
+        log.info("model %s loaded in %.1f s", model.id, model.load_s)
+        results = ((render_batch(model, context, b), model.id) for b in batches)
+    else:
+        results = runner.map_unordered(worker_batch, [(model_path, context, b) for b in batches])
+    t0, tokens, done, model_id = time.perf_counter(), 0, 0, ""
     bar = tqdm(total=len(todo), desc="SLM lines", unit="line", disable=None)
-    for start in range(0, len(todo), size):
-        keys = todo[start:start + size]
-        pending = keys
-        for words in DECODING["opening_words"]:                     # try, then retry once
-            if not pending:
-                break
-            texts, produced = model.complete([(requests[k][0], opening(requests[k][0], words)) for k in pending],
-                                             DECODING["max_new_tokens"])
-            tokens += produced
-            failed = []
-            for k, text in zip(pending, texts):
-                template, is_last, step = requests[k]
-                text = repair(text, is_last)
-                # only the POI the step itself names may appear: then the line is right on
-                # every route that shares it
-                why = check_line(text, step, names=names, floor_names=floor_names,
-                                 route_pois={step.landmark} - {None}, all_pois=all_pois, is_last=is_last)
-                if why is None:
-                    known[k] = {"text": text, "source": "slm"}
-                else:
-                    failed.append(k)
-                    log.debug("rejected %r for %r: %s", text, template, why)
-            pending = failed
-        for k in pending:
-            known[k] = {"text": requests[k][0], "source": "template"}
-        done += len(keys)
-        counts["rendered"] += len(keys)
+    for n, ((got, produced), model_id) in enumerate(results):
+        known.update(got)
+        tokens += produced
+        done += len(got)
+        counts["rendered"] += len(got)
         secs = time.perf_counter() - t0
-        bar.update(len(keys))
+        bar.update(len(got))
         bar.set_postfix_str(f"{done / secs:.1f} lines/s, {tokens / secs:.0f} tok/s")
-        if start // size % 10 == 9:
+        if n % 10 == 9:
             save()                                                   # progress survives a crash
     bar.close()
-    return model.id
+    return model_id

@@ -204,7 +204,8 @@ class Generation:
     def commit(self, report: dict, cache) -> Path:
         """Write the report and the manifest, make everything durable, swap ``current``,
         then drop old generations and the cache entries none of the kept ones used."""
-        write_json(self.dir / "manifest.json", {"site": self.manifest, "cache": sorted(cache.used)})
+        write_json(self.dir / "manifest.json", {"site": self.manifest, "h5": file_sha(self.h5),
+                                                "cache": sorted(cache.used)})
         write_json(self.dir / "report.json", report, pretty=True)
         os.sync()                                  # every staged byte is on disk first
         final = self.gens / f"g-{time.time_ns():020d}"
@@ -253,15 +254,22 @@ def link_current(vout: Path, name: str) -> None:
     shutil.rmtree(Path(vout) / "sites", ignore_errors=True)      # the older layout's bundles
 
 
-def verify(gen: Path) -> bool:
-    """Is a generation whole: every site file present with its recorded sha256?"""
+def file_sha(path: Path) -> str:
+    with open(path, "rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
+
+
+def verify(gen: Path, name: str) -> bool:
+    """Is a generation whole: its HDF5 file and every site file (no more, no fewer) with
+    their recorded sha256?"""
     try:
-        manifest = read_json(gen / "manifest.json")["site"]
+        manifest = read_json(gen / "manifest.json")
+        site = manifest["site"]
         on_disk = {str(p.relative_to(gen / "site")) for p in (gen / "site").rglob("*") if p.is_file()}
-        if on_disk != set(manifest):
+        if on_disk != set(site) or file_sha(gen / f"{name}.h5") != manifest["h5"]:
             return False
-        return all(sha((gen / "site" / rel).read_bytes()) == h for rel, h in manifest.items())
-    except (OSError, ValueError):
+        return all(sha((gen / "site" / rel).read_bytes()) == h for rel, h in site.items())
+    except (OSError, ValueError, KeyError):
         return False
 
 

@@ -17,7 +17,9 @@ def test_build_parses_options_and_calls_the_library():
         r = CliRunner().invoke(cli.cli, ["build", "venues/orio", "--out", "o", "--render", "template",
                                          "--model", "/models/tiny"])
     assert r.exit_code == 0, r.output
-    build.assert_called_once_with(Path("venues/orio"), Path("o"), render="template", model="/models/tiny")
+    build.assert_called_once_with(Path("venues/orio"), Path("o"), render="template", model="/models/tiny",
+                                  runner=mock.ANY)
+    assert build.call_args.kwargs["runner"].client is None           # in-process: no cluster
     assert "3 routes changed" in r.output and "step_free: 2" in r.output
     assert "10 requested, 4 cached, 6 rendered" in r.output
 
@@ -25,9 +27,22 @@ def test_build_parses_options_and_calls_the_library():
 def test_defaults_are_slm_and_build():
     with mock.patch.object(pipeline, "build_venue", autospec=True, return_value=REPORT) as build:
         CliRunner().invoke(cli.cli, ["build", "venues/orio"])
-    build.assert_called_once_with(Path("venues/orio"), Path("build"), render="slm", model=None)
+    build.assert_called_once_with(Path("venues/orio"), Path("build"), render="slm", model=None, runner=mock.ANY)
 
 
 def test_bad_render_choice_is_a_usage_error():
     r = CliRunner().invoke(cli.cli, ["build", "venues/orio", "--render", "gpt"])
     assert r.exit_code == 2
+
+
+def test_several_venues_report_each_and_a_summary():
+    with mock.patch.object(pipeline, "build_venue", autospec=True, return_value=REPORT) as build:
+        r = CliRunner().invoke(cli.cli, ["build", "venues/orio", "venues/hospital", "--render", "template"])
+    assert r.exit_code == 0, r.output
+    assert build.call_count == 2 and r.output.count("3 routes changed") == 2
+    assert "2 of 2 venues built" in r.output and "6 routes changed, 12 lines rendered" in r.output
+
+
+def test_scheduler_and_workers_together_is_a_usage_error():
+    r = CliRunner().invoke(cli.cli, ["build", "venues/orio", "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"])
+    assert r.exit_code == 2 and "give one" in r.output

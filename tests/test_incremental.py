@@ -164,6 +164,17 @@ def test_a_damaged_site_is_repaired_by_a_rebuild(tmp_path, mini):
     assert r["stages"]["site"] == "run" and tree_digest(site) == want
 
 
+def test_a_damaged_hdf5_file_is_rebuilt(tmp_path, mini):
+    pipeline.build_venue(mini, tmp_path / "b", render="template")
+    h5 = (tmp_path / "b" / "mini" / "mini.h5").resolve()
+    data = bytearray(h5.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    h5.write_bytes(bytes(data))
+    r = pipeline.build_venue(mini, tmp_path / "b", render="template")
+    assert r["stages"]["site"] == "run"
+    assert (tmp_path / "b" / "mini" / "mini.h5").resolve() != h5
+
+
 def test_clean_keeps_the_published_generation_and_what_it_uses(tmp_path, mini):
     from g2g_build import cli
     from click.testing import CliRunner

@@ -1,0 +1,126 @@
+"""Where the per-origin tasks and SLM line batches run: in this process, or on Dask.
+
+``Runner`` is the one interface the pipeline uses. In-process it is a thread pool over the
+free cores (the kernels release the GIL). With ``--workers N`` it starts a LocalCluster of N
+worker processes on loopback; with ``--scheduler ADDRESS`` (or ``G2G_SCHEDULER``) it joins a
+running scheduler. No shared filesystem is needed: the client scatters each profile's graph
+and venue arrays to every worker once, tasks return their compact per-origin arrays, and the
+client writes them in origin order as they complete, with a few tasks in flight per worker
+so memory stays bounded. A worker killed mid-build loses only its tasks, which the scheduler
+runs again elsewhere.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
+
+from g2g_build import routing
+from g2g_build.errors import BuildError
+
+log = logging.getLogger(__name__)
+IN_FLIGHT_PER_WORKER = 2
+
+
+class Runner:
+    """Runs (function, arguments) tasks in-process (``client`` None) or on a Dask client."""
+
+    def __init__(self, client=None):
+        self.client = client
+        self.threads = routing._threads()
+
+    @property
+    def slots(self) -> int:
+        """How many tasks run at once."""
+        if self.client is None:
+            return self.threads
+        return max(1, sum(self.client.nthreads().values()))
+
+    def share(self, obj):
+        """``obj`` as the tasks take it: itself in-process, scattered to every worker once on
+        a cluster (so it is not sent with each task)."""
+        if self.client is None:
+            return obj
+        return self.client.scatter(obj, broadcast=True, hash=False)
+
+    @contextmanager
+    def _submitter(self):
+        if self.client is None:
+            with ThreadPoolExecutor(self.threads) as pool:
+                yield lambda fn, args: pool.submit(fn, *args)
+        else:
+            yield lambda fn, args: self.client.submit(fn, *args, pure=False)
+
+    def in_order(self, n, cached, task, timer):
+        """``(i, result, ran)`` for i in 0..n-1, in order.
+
+        ``cached(i)`` is tried first (here, where the cache is); otherwise ``task(i)`` gives
+        (function, arguments) to run, and ``ran`` is True. At most ``IN_FLIGHT_PER_WORKER``
+        tasks per slot are ahead of the one being written. The time spent waiting for a
+        result is the "routes" stage's.
+        """
+        window = IN_FLIGHT_PER_WORKER * self.slots
+        ahead: dict[int, tuple] = {}
+        with self._submitter() as submit:
+            nxt = 0
+            for i in range(n):
+                while nxt < n and len(ahead) < window:
+                    hit = cached(nxt)
+                    ahead[nxt] = (hit, False) if hit is not None else (submit(*task(nxt)), True)
+                    nxt += 1
+                value, ran = ahead.pop(i)
+                if ran:
+                    with timer("routes"):
+                        value = value.result()
+                yield i, value, ran
+
+    def map_unordered(self, fn, items):
+        """``fn(*args)`` for every ``args`` in ``items``, yielded as they complete (any order),
+        a few in flight per slot; in-process, one after another here (the model uses the
+        cores itself)."""
+        if self.client is None:
+            for args in items:
+                yield fn(*args)
+            return
+        from distributed import as_completed
+        items = iter(items)
+        running = as_completed()
+        for args in items:
+            running.add(self.client.submit(fn, *args, pure=False))
+            if running.count() >= IN_FLIGHT_PER_WORKER * self.slots:
+                break
+        for fut in running:
+            yield fut.result()
+            args = next(items, None)
+            if args is not None:
+                running.add(self.client.submit(fn, *args, pure=False))
+
+
+@contextmanager
+def runner(scheduler: str | None = None, workers: int | None = None):
+    """A Runner: in-process, on a LocalCluster of ``workers`` processes (one thread each,
+    loopback only), or on the scheduler at ``scheduler`` (default ``$G2G_SCHEDULER``)."""
+    scheduler = scheduler or os.environ.get("G2G_SCHEDULER") or None
+    if not scheduler and not workers:
+        yield Runner()
+        return
+    from distributed import Client, LocalCluster
+    cluster = None
+    if workers:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise BuildError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    try:
+        log.info("running on %s (%d worker threads)", client.scheduler.address, sum(client.nthreads().values()))
+        yield Runner(client)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
