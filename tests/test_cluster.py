@@ -39,10 +39,10 @@ def same_h5(a, b):
 
 @pytest.fixture(scope="module")
 def venue(tmp_path_factory):
-    """A generated 4-floor venue big enough for a few seconds of work: 4 x 256 x 256 cells, 40 POIs."""
+    """A generated 4-floor venue big enough for a few seconds of work: 4 x 384 x 384 cells, 40 POIs."""
     from bench.scale import make_venue
     root = tmp_path_factory.mktemp("cl") / "venues" / "gen"
-    make_venue(root, n_pois=40, size=256)
+    make_venue(root, n_pois=40, size=384)
     return root
 
 
@@ -167,8 +167,9 @@ def test_slm_batches_run_on_workers_and_merge_into_the_line_cache(tmp_path, mini
     monkeypatch.setattr(slm, "Model", StubModel)
     monkeypatch.setitem(slm.DECODING, "batch", 4)              # several batches for two workers
     slm._WORKER_MODELS.clear()
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, host="127.0.0.1",
-                      dashboard_address=None) as lc, Client(lc) as client:
+    # threads, not processes, so the workers see the stub (in-process "inproc://" comms)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as lc, \
+            Client(lc) as client:
         r = pipeline.build_venue(mini, tmp_path / "b", render="slm", runner=cluster.Runner(client))
         assert StubModel.loads <= 2 and len(slm._WORKER_MODELS) == 1          # once per worker process
     assert r["model"] == "stub@2" and r["lines"]["rendered"] == r["lines"]["requested"] > 8
