@@ -1,8 +1,10 @@
 """Stage order and cache: the only module that calls stages in sequence.
 
 Each stage's output is keyed by its inputs (cache.key) and reused when the key exists, so a
-rebuild recomputes only what an edit touched; the site and the HDF5 file are swapped in
-atomically at the end, and a lock keeps two builds of one venue apart.
+rebuild recomputes only what an edit touched. Routes are made one (profile, origin) at a
+time and written as each finishes; the site, the HDF5 file and the report are staged as one
+generation and published together (``store.Generation``), and a lock keeps two builds of one
+venue apart.
 """
 
 from __future__ import annotations
@@ -19,12 +21,11 @@ from dataclasses import asdict
 from functools import lru_cache
 from pathlib import Path
 
-import h5py
 import numpy as np
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
-from g2g_build import _encode, cluster, graph, origin, phrasebook, raster, site, store, venue
+from g2g_build import _encode, changes, cluster, graph, origin, phrasebook, raster, site, store, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
 from g2g_build.model import PROFILES, Grid
 
@@ -34,14 +35,11 @@ VERSIONS = {"grid": 1, "routes": 1, "steps": 1}
 # never reuses an artefact made by older code.
 CODE = {"grid": ("raster", "imdf", "model"), "routes": ("graph", "routing", "_kernels", "model"),
         "steps": ("origin", "_steps", "_sight", "model")}
-
-
 # ... and the versions of the libraries whose results shape its output
 LIBRARIES = {"grid": ("numpy", "opencv-python-headless"), "routes": ("numpy", "numba"),
              "steps": ("numpy", "numba")}
 BUNDLE_LIBRARIES = ("numpy", "numba", "opencv-python-headless", "h5py", "jinja2", "torch", "transformers",
                     "tokenizers", "gguf")
-
 
 
 @lru_cache(maxsize=None)
@@ -72,9 +70,13 @@ def _as_os_error(exc: Exception) -> OSError | None:
     return OSError(int(m.group(1)), os.strerror(int(m.group(1))), f.group(1) if f else None)
 
 
-def _write_error(exc: OSError, fallback) -> BuildError:
-    where = exc.filename or fallback
-    return BuildError(f"{where}: cannot write: {exc.strerror or exc} (the published site is unchanged)")
+def _write_error(exc: Exception, fallback) -> BuildError | None:
+    """One line naming the path that cannot be written, when that is what ``exc`` is."""
+    os_error = _as_os_error(exc)
+    if os_error is None or os_error.errno not in _WRITE_ERRNOS:
+        return None
+    where = os_error.filename or fallback
+    return BuildError(f"{where}: cannot write: {os_error.strerror or os_error} (the published site is unchanged)")
 
 
 @contextmanager
@@ -83,9 +85,7 @@ def _lock(path: Path):
         path.parent.mkdir(parents=True, exist_ok=True)
         fh = open(path, "a")
     except OSError as exc:
-        if exc.errno in _WRITE_ERRNOS:
-            raise _write_error(exc, path) from None
-        raise
+        raise (_write_error(exc, path) or exc) from None
     with fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -110,9 +110,8 @@ class _Timer:
         except G2GError:
             raise
         except Exception as exc:
-            os_error = _as_os_error(exc)
-            if os_error is not None and os_error.errno in _WRITE_ERRNOS:
-                raise _write_error(os_error, stage) from None
+            if (err := _write_error(exc, stage)) is not None:
+                raise err from None
             log.error("stage %s failed", stage)
             raise BuildError(f"stage {stage} failed: {type(exc).__name__}: {exc}") from exc
         finally:
@@ -151,9 +150,8 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
     except G2GError:
         raise
     except Exception as exc:
-        os_error = _as_os_error(exc)
-        if os_error is not None and os_error.errno in _WRITE_ERRNOS:
-            raise _write_error(os_error, vout) from None
+        if (err := _write_error(exc, vout)) is not None:
+            raise err from None
         raise
 
 
@@ -188,7 +186,7 @@ def _build(venue_dir, name, vout, toml_path, render, model, runner):
             return report
         grids, images, grid_keys = _grids(spec, cache, hashes, timer)
         spec = venue.place_pois(spec, grids, toml_path)
-        before = _previous_routes(current, name)
+        before = changes.Previous.read(current, name)
         gen = store.Generation(vout, name)
         try:
             report = _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, before,
@@ -208,7 +206,7 @@ def _build(venue_dir, name, vout, toml_path, render, model, runner):
 def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, before, render, model, runner):
     """Fill one staged generation: per (profile, origin) routes into the HDF5 file and the
     site, then the phrasebook and the static files. Returns the report's build figures."""
-    book = phrasebook.Phrasebook(before["keys"] if before else ())
+    book = phrasebook.Phrasebook(before.keys if before else ())
     h5 = store.RouteFile(gen.h5)
     try:
         store.fill_venue_h5(h5.f, spec, grids)
@@ -267,24 +265,6 @@ def _grids(spec, cache, hashes, timer):
             timer.mark(f"grid:{f.id}", hit is None)
             grids[f.id], grid_keys[f.id] = g, k
     return grids, images, grid_keys
-
-
-def _previous_routes(current: Path | None, name: str) -> dict | None:
-    """What the committed generation's HDF5 file says, for change counts and stable line ids."""
-    if current is None:
-        return None
-    try:
-        with h5py.File(current / f"{name}.h5", "r") as f:
-            ids = [x.decode() for x in f["pois"]["id"]]
-            profiles = {p: {"hash": g["hash"][()], "reachable": np.isfinite(g["dist_m"][()])}
-                        for p, g in f["routes"].items()}
-            keys = f["phrasebook/keys"][()].tolist()
-            used = int(f["phrasebook/used"][()].sum())
-    except (OSError, KeyError):
-        return None
-    if used * 2 < len(keys):          # mostly lines no route uses any more: number afresh
-        keys = []
-    return {"ids": ids, "profiles": profiles, "keys": keys}
 
 
 def _bundle_key(toml_path: Path, spec, hashes, render: str, model: str | None) -> str:
@@ -347,8 +327,6 @@ def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, befor
         return origin.build_origin, (search[0], i)
 
     changed, lost, unreachable = 0, [], 0
-    old_pos = {pid: k for k, pid in enumerate(before["ids"])} if before else {}
-    prof = before["profiles"].get(profile) if before else None
     ids = [p.id for p in spec.pois]
     with tqdm(total=n, desc=f"routes {profile}", unit="origin", leave=False, disable=None) as bar:
         for i, res, ran in runner.in_order(n, cached, task, timer):
@@ -360,18 +338,16 @@ def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, befor
             timer.mark("routes", ran)
             timer.mark("steps", ran)
             with timer("write"):
-                c, l, u = _write_origin(spec, profile, i, res, book, gen, h5, prof, old_pos, ids)
+                c, l, u = _write_origin(spec, profile, i, res, book, gen, h5, before, ids)
             changed, unreachable = changed + c, unreachable + u
             lost += l
             bar.update(1)
-    gone = [old_pos[pid] for pid in old_pos if pid not in set(ids)]
-    if prof is not None and gone:                 # routes from or to POIs that are gone
-        r = prof["reachable"] & ~np.eye(len(old_pos), dtype=bool)
-        changed += int(r[gone, :].sum() + r[:, gone].sum() - r[np.ix_(gone, gone)].sum())
+    if before is not None:
+        changed += before.gone(profile, ids)
     return changed, lost, unreachable
 
 
-def _write_origin(spec, profile, i, res, book, gen, h5, prof, old_pos, ids):
+def _write_origin(spec, profile, i, res, book, gen, h5, before, ids):
     """One origin's HDF5 rows and site file; its change count against the last build."""
     n = len(spec.pois)
     reach = np.isfinite(res.dist) & (np.arange(n) != i)
@@ -388,18 +364,7 @@ def _write_origin(spec, profile, i, res, book, gen, h5, prof, old_pos, ids):
                                 r0, c0)
     poi = spec.pois[i].id
     gen.write(f"data/routes/{profile}/{poi}.js", site.origin_file(profile, poi, body.tobytes()), reuse=True)
-    changed = int(reach.sum())
-    lost = []
-    if prof is not None and spec.pois[i].id in old_pos:
-        oi = old_pos[spec.pois[i].id]
-        js = np.array([old_pos.get(pid, -1) for pid in ids])
-        known = js >= 0
-        old_h = np.zeros(n, np.uint64)
-        old_h[known] = prof["hash"][oi, js[known]]
-        changed = int((old_h != hashes).sum())
-        was = np.zeros(n, bool)
-        was[known] = prof["reachable"][oi, js[known]] & (js[known] != oi)
-        lost = [[ids[i], ids[j]] for j in np.flatnonzero(was & ~reach)]
+    changed, lost = before.origin(profile, ids, i, hashes, reach) if before else (int(reach.sum()), [])
     return changed, lost, int((~np.isfinite(res.dist)).sum())
 
 

@@ -1,0 +1,62 @@
+"""What an edit changed: the routes of this build against the published generation's.
+
+The published HDF5 file holds a 64-bit hash of every route and which pairs were reachable;
+a build compares each origin's routes with them as it writes the origin, so the counts are
+those of the generation that is actually published (a failed build records nothing).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+
+class Previous:
+    """The published generation's routes, by POI id: ``hash`` and ``reachable`` per profile,
+    and the phrasebook's line keys (ids are kept while most of them are still used)."""
+
+    def __init__(self, ids: list[str], profiles: dict, keys: list):
+        self.ids, self.profiles, self.keys = ids, profiles, keys
+        self.pos = {pid: k for k, pid in enumerate(ids)}
+
+    @classmethod
+    def read(cls, current: Path | None, name: str) -> "Previous | None":
+        if current is None:
+            return None
+        try:
+            with h5py.File(current / f"{name}.h5", "r") as f:
+                ids = [x.decode() for x in f["pois"]["id"]]
+                profiles = {p: {"hash": g["hash"][()], "reachable": np.isfinite(g["dist_m"][()])}
+                            for p, g in f["routes"].items()}
+                keys = f["phrasebook/keys"][()].tolist()
+                used = int(f["phrasebook/used"][()].sum())
+        except (OSError, KeyError):
+            return None
+        if used * 2 < len(keys):          # mostly lines no route uses any more: number afresh
+            keys = []
+        return cls(ids, profiles, keys)
+
+    def origin(self, profile: str, ids: list[str], i: int, hashes: np.ndarray, reach: np.ndarray):
+        """(routes changed, [origin, target] pairs newly unreachable) of origin ``i``."""
+        prof = self.profiles.get(profile)
+        if prof is None or ids[i] not in self.pos:
+            return int(reach.sum()), []
+        oi = self.pos[ids[i]]
+        js = np.array([self.pos.get(pid, -1) for pid in ids])
+        known = js >= 0
+        old = np.zeros(len(ids), np.uint64)
+        old[known] = prof["hash"][oi, js[known]]
+        was = np.zeros(len(ids), bool)
+        was[known] = prof["reachable"][oi, js[known]] & (js[known] != oi)
+        return int((old != hashes).sum()), [[ids[i], ids[j]] for j in np.flatnonzero(was & ~reach)]
+
+    def gone(self, profile: str, ids: list[str]) -> int:
+        """Routes from or to POIs that are no longer in the venue."""
+        prof = self.profiles.get(profile)
+        gone = [self.pos[pid] for pid in self.ids if pid not in set(ids)]
+        if prof is None or not gone:
+            return 0
+        r = prof["reachable"] & ~np.eye(len(self.ids), dtype=bool)
+        return int(r[gone, :].sum() + r[:, gone].sum() - r[np.ix_(gone, gone)].sum())
