@@ -10,8 +10,7 @@ from __future__ import annotations
 import math
 import numpy as np
 
-from g2g_build import _sight
-from g2g_build.routing import expand_corners
+from g2g_build import _steps
 
 COMPASS = ("east", "north-east", "north", "north-west", "west", "south-west", "south", "south-east")
 TERSE_DIR = ("East", "North-East", "North", "North-West", "West", "South-West", "South", "South-East")
@@ -94,12 +93,13 @@ def smooth_leg(free: np.ndarray, corners: np.ndarray) -> np.ndarray:
 
     Returns
     -------
-    (M, 2) int ndarray of corner cells, first and last kept.
+    (M, 2) int ndarray of corner cells, first and last kept: what the build draws, by the
+    same kernel (``_steps._leg_points``, on one floor padded as in the stacked grid).
     """
-    cells = expand_corners(corners)
-    if len(cells) <= 2:
-        return cells
-    keep = _sight.string_pull(np.ascontiguousarray(free, np.uint8), np.ascontiguousarray(cells, np.int64))
-    return cells[keep]
+    corners = np.asarray(corners, np.int64).reshape(-1, 2)
+    padded = np.zeros((free.shape[0] + 2, free.shape[1] + 2), np.uint8)
+    padded[1:-1, 1:-1] = free
+    leg = np.concatenate([np.zeros((len(corners), 1), np.int64), corners], axis=1)
+    return _steps._leg_points(padded, np.array([1], np.int64), leg, 0, len(leg)) - 1
 
 

@@ -94,22 +94,6 @@ def read_json(path: Path):
     return json.loads(Path(path).read_text("utf-8"))
 
 
-def write_h5(path: Path, fill) -> None:
-    """Write an HDF5 file through ``fill(h5py.File)`` to a temp name, then rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.fchmod(fd, _mode())
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as f:
-            fill(f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def read_imdf(path: Path) -> list:
     """IMDF features from one GeoJSON FeatureCollection or an IMDF zip (unit.geojson, …).
 

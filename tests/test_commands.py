@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from g2g_build import _steps, commands, routing
+from g2g_build import _sight, _steps, commands, routing
 from g2g_build.commands import terse_commands
 
 
@@ -76,7 +76,7 @@ def test_smoothed_polylines_never_cross_a_blocked_cell(seed, density):
 def test_smoothing_never_squeezes_between_diagonal_walls():
     free = np.ones((4, 4), bool)
     free[1, 2] = free[2, 1] = False          # two walls touching at a corner
-    los = commands._sight.line_of_sight
+    los = _sight.line_of_sight
     assert not los(free.astype(np.uint8), 0, 3, 3, 0)     # crosses the wall cells
     assert not los(free.astype(np.uint8), 0, 0, 3, 3)     # touches both at their shared corner
     assert los(np.ones((4, 4), np.uint8), 0, 0, 3, 3)
