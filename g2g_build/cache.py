@@ -13,7 +13,6 @@ import io
 import json
 import logging
 import os
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -70,7 +69,6 @@ class Cache:
     def __init__(self, root: Path):
         self.root = Path(root)
         self.used: set[str] = set()        # entries read or written by this build
-        self._lock = threading.Lock()
 
     def _path(self, stage, k, ext):
         return self.root / stage / f"{k}.{ext}"
@@ -92,8 +90,7 @@ class Cache:
         self._use(path)
 
     def _use(self, path: Path) -> None:
-        with self._lock:
-            self.used.add(str(path.relative_to(self.root)))
+        self.used.add(str(path.relative_to(self.root)))
 
     def _drop(self, path: Path, why: str) -> None:
         log.warning("%s: damaged cache entry (%s): dropped, recomputing", path, why)

@@ -66,8 +66,8 @@ class Routes:
             raise VenueError(f"--profile {profile!r}: no such profile (have {', '.join(self.profiles)})")
         return self.f[f"routes/{profile}"]
 
-    def origin_routes(self, profile: str, i: int):
-        """(target, route object) for every reachable target of origin ``i``, in POI order."""
+    def _origin(self, profile: str, i: int):
+        """Origin ``i``'s rows of every table, and ``at(j)``: the route to POI j."""
         g = self._group(profile)
         n = len(self.ids)
         distance = g["distance_m"][i]
@@ -78,21 +78,25 @@ class Routes:
         points = g["legs/points"][lo[0]:lo[-1]]
         rows = g["steps/rows"][so[0]:so[-1]]
         line = g["steps/line"][so[0]:so[-1]]
-        for j in range(n):
-            if j == i or not np.isfinite(distance[j]):
-                continue
-            yield self.ids[j], self._route(
-                float(distance[j]), speed, corners[po[j] - po[0]:po[j + 1] - po[0]],
-                points[lo[j] - lo[0]:lo[j + 1] - lo[0]], rows[so[j] - so[0]:so[j + 1] - so[0]],
-                line[so[j] - so[0]:so[j + 1] - so[0]])
+        reachable = [j for j in range(n) if j != i and np.isfinite(distance[j])]
+
+        def at(j):
+            return self._route(float(distance[j]), speed, corners[po[j] - po[0]:po[j + 1] - po[0]],
+                               points[lo[j] - lo[0]:lo[j + 1] - lo[0]], rows[so[j] - so[0]:so[j + 1] - so[0]],
+                               line[so[j] - so[0]:so[j + 1] - so[0]])
+        return reachable, at
+
+    def origin_routes(self, profile: str, i: int):
+        """(target, route object) for every reachable target of origin ``i``, in POI order."""
+        reachable, at = self._origin(profile, i)
+        for j in reachable:
+            yield self.ids[j], at(j)
 
     def route(self, profile: str, origin: str, target: str) -> dict | None:
-        i = self.index(origin)
-        self.index(target)
-        for t, r in self.origin_routes(profile, i):
-            if t == target:
-                return r
-        return None
+        """The full route, or None where the target cannot be reached (or is the origin)."""
+        j = self.index(target)
+        reachable, at = self._origin(profile, self.index(origin))
+        return at(j) if j in reachable else None
 
     def _route(self, distance, speed, corners, points, rows, line) -> dict:
         legs = []

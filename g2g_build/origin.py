@@ -47,15 +47,6 @@ class OriginRoutes:
     def arrays(self) -> dict:
         return {f: getattr(self, f) for f in self.FIELDS}
 
-    def route_steps(self, j: int) -> np.ndarray:
-        return self.steps[self.step_ptr[j]:self.step_ptr[j + 1]]
-
-    def route_points(self, j: int) -> np.ndarray:
-        return self.points[self.point_ptr[j]:self.point_ptr[j + 1]]
-
-    def route_corners(self, j: int) -> np.ndarray:
-        return self.corners[self.corner_ptr[j]:self.corner_ptr[j + 1]]
-
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Search:

@@ -75,11 +75,12 @@ class Phrasebook:
         return step_from_row(row, names), key[-1] >= 0
 
     def templates(self, lang: str, names: dict, poi_names: dict, floor_names: dict) -> list[str]:
-        """Every line as the templates of ``lang`` write it (no number)."""
+        """Every line this build uses as the templates of ``lang`` write it (no number); ""
+        for the lines of earlier builds that no route uses now."""
         phrases = phrasing.load_phrases(lang)
-        out = []
-        for i in range(len(self.keys)):
+        out = [""] * len(self.keys)
+        for i in sorted(self._used):
             step, first = self.step(i, names)
             tokens = phrasing.step_tokens(step, poi_names, floor_names, phrases["words"], first)
-            out.append(phrasing.render_step(step, tokens, phrases))
+            out[i] = phrasing.render_step(step, tokens, phrases)
         return out

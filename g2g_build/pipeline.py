@@ -376,9 +376,6 @@ def _phrase(spec, book, render, model, cache, timer, runner):
     poi_names = {p.id: p.name for p in spec.pois}
     floor_names = {f.id: f.name for f in spec.floors}
     text = {lang: book.templates(lang, names, poi_names, floor_names) for lang in spec.languages}
-    for lines in text.values():               # lines of the previous build no route uses now
-        for i in np.flatnonzero(~book.used):
-            lines[i] = ""
     template = {lang: list(lines) for lang, lines in text.items()}
     source = ["template"] * len(book)
     used = np.flatnonzero(book.used).tolist()

@@ -59,11 +59,18 @@ def read_gray(path: Path, field: str) -> np.ndarray:
     return img
 
 
-def _mode(bits: int = 0o666) -> int:
-    """``bits`` less the process umask: what ``open()`` would give (mkstemp gives 0600)."""
+def _read_umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
-    return bits & ~mask
+    return mask
+
+
+_UMASK = _read_umask()       # read once: setting it to read it is not thread-safe
+
+
+def _mode(bits: int = 0o666) -> int:
+    """``bits`` less the process umask: what ``open()`` would give (mkstemp gives 0600)."""
+    return bits & ~_UMASK
 
 
 def atomic_write(path: Path, data: bytes) -> None:
@@ -145,7 +152,8 @@ class Generation:
     """One build's site, HDF5 file and report, staged together and committed at once.
 
     ``build/<venue>/gens/<g>/`` holds ``site/``, ``<venue>.h5``, ``report.json`` and
-    ``manifest.json`` (the sha256 of every site file). ``current`` is a symbolic link to the
+    ``manifest.json`` (the sha256 of every site file and of the HDF5 file, and the cache
+    entries the build used). ``current`` is a symbolic link to the
     committed generation; ``site``, ``<venue>.h5`` and ``report.json`` are links through it.
     Committing is one rename of ``current``, after everything is on disk: a crash at any
     instant leaves the old generation or the new one, never a mix.
