@@ -27,17 +27,18 @@ def terse_commands(corners: np.ndarray, floor_names: list[str], portal_kind) -> 
     ----------
     corners : (K, 3) int array of (floor index, row, col)
     floor_names : names by floor index
-    portal_kind : callable (a, b) -> kind for a floor change between corners a and b
+    portal_kind : callable (a, b) -> the kind of the portal hop between corners a and b, or
+        None where the route walks from a to b
 
     Examples
     --------
     >>> terse_commands(np.array([[0, 0, 0], [0, 0, 3], [0, 2, 5], [1, 2, 5]]),
-    ...                ["Floor 0", "Floor 1"], lambda a, b: "escalator")
+    ...                ["Floor 0", "Floor 1"], lambda a, b: "escalator" if a[0] != b[0] else None)
     ['Go East 3 steps', 'Go South-East 2 steps', 'Take the escalator from Floor 0 to Floor 1']
     """
     runs: list[list] = []                   # [direction index or ("portal", a, b), count]
     for a, b in zip(corners[:-1], corners[1:]):
-        if a[0] != b[0]:
+        if portal_kind(a, b):
             runs.append([("portal", tuple(a), tuple(b)), 1])
             continue
         dr, dc = int(b[1] - a[1]), int(b[2] - a[2])

@@ -15,7 +15,7 @@ import numpy as np
 
 from g2g_build import commands, site
 from g2g_build.errors import VenueError
-from g2g_build.model import step_from_row
+from g2g_build.model import PROFILES, step_from_row
 
 
 class Routes:
@@ -38,13 +38,16 @@ class Routes:
         self.text = {lang: f[f"phrasebook/text/{lang}"].asstr()[()].tolist() for lang in self.languages}
         self.template = {lang: f[f"phrasebook/template/{lang}"].asstr()[()].tolist() for lang in self.languages}
         self.source = f["phrasebook/source"].asstr()[()].tolist()
-        kinds = {}
-        for p in self.portals:
-            cells = [(self.floors.index(c[0]), c[1], c[2]) for c in p["cells"]]
-            for a, b in zip(cells, cells[1:]):
-                kinds[(a, b)] = kinds[(b, a)] = p["kind"]
-        self._kind = lambda a, b: kinds[(tuple(int(v) for v in a), tuple(int(v) for v in b))]
         self.profiles = list(f["routes"])
+        self._kinds = {prof: {} for prof in self.profiles}     # (cell, cell) -> the cheapest portal's kind
+        for p in sorted(self.portals, key=lambda p: -p["cost_m"]):
+            cells = [(self.floors.index(c[0]), c[1], c[2]) for c in p["cells"]]
+            for prof in self.profiles:
+                if p["kind"] in PROFILES.get(prof, ()):
+                    for a, b in zip(cells, cells[1:]):
+                        self._kinds[prof][(a, b)] = p["kind"]
+                        if not p["one_way"]:
+                            self._kinds[prof][(b, a)] = p["kind"]
 
     def close(self):
         self.f.close()
@@ -81,7 +84,7 @@ class Routes:
         reachable = [j for j in range(n) if j != i and np.isfinite(distance[j])]
 
         def at(j):
-            return self._route(float(distance[j]), speed, corners[po[j] - po[0]:po[j + 1] - po[0]],
+            return self._route(profile, float(distance[j]), speed, corners[po[j] - po[0]:po[j + 1] - po[0]],
                                points[lo[j] - lo[0]:lo[j + 1] - lo[0]], rows[so[j] - so[0]:so[j + 1] - so[0]],
                                line[so[j] - so[0]:so[j + 1] - so[0]])
         return reachable, at
@@ -98,17 +101,19 @@ class Routes:
         reachable, at = self._origin(profile, self.index(origin))
         return at(j) if j in reachable else None
 
-    def _route(self, distance, speed, corners, points, rows, line) -> dict:
+    def _route(self, profile, distance, speed, corners, points, rows, line) -> dict:
         legs = []
         for leg_no, k, r, c in points.tolist():
             if not legs or legs[-1][0] != leg_no:
                 legs.append((leg_no, {"floor": self.floors[k], "polyline": []}))
             legs[-1][1]["polyline"].append([r, c])
         steps = [step_from_row(row, self.names).as_json() for row in rows]
+        kinds = self._kinds[profile]
         ids = line.tolist()
         return {"distance_m": distance, "time_s": site.time_s(distance, speed),
                 "legs": [leg for _, leg in legs],
-                "terse": commands.terse_commands(corners.astype(np.int64), self.floor_names, self._kind),
+                "terse": commands.terse_commands(corners.astype(np.int64), self.floor_names,
+                                                 lambda a, b: kinds.get((tuple(map(int, a)), tuple(map(int, b))))),
                 "steps": steps,
                 "text": _numbered(self.text, ids), "template": _numbered(self.template, ids),
                 "source": [self.source[k] for k in ids]}

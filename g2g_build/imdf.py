@@ -37,6 +37,19 @@ def _text(value) -> str:
     return value or ""
 
 
+def _names(value) -> tuple[tuple[str, str], ...]:
+    """An IMDF language map as (language, name) pairs for the languages the tool speaks."""
+    from g2g_build.phrasing import available_languages
+    if not isinstance(value, dict):
+        return ()
+    return tuple(sorted((lang, str(v)) for lang, v in value.items() if lang in available_languages() and v))
+
+
+def _level_name(value) -> str:
+    """A level's name as people read it: "Level_1" -> "Level 1"."""
+    return " ".join(_text(value).replace("_", " ").split())
+
+
 def _rings(geom) -> list[np.ndarray]:
     if not geom:
         return []
@@ -74,8 +87,13 @@ class Frame:
         return np.round(xy * (1 << SHIFT)).astype(np.int32).reshape(-1, 1, 2)
 
     def cell(self, lonlat) -> tuple[int, int]:
+        r, c = self.centre(lonlat)
+        return int(r), int(c)
+
+    def centre(self, lonlat) -> tuple[float, float]:
+        """(row, col) in cells, fractional, of a point: cell (r, c) spans [r, r + 1)."""
         xy = self.xy(np.asarray([lonlat], float))[0] - [self.x0, self.y0]
-        return int(xy[1]), int(xy[0])
+        return float(xy[1]), float(xy[0])
 
 
 def _checked(path: Path, features: list) -> list:
@@ -205,9 +223,12 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
     for i, lv in enumerate(levels):
         fid = _text(lv["properties"].get("short_name")) or f"L{lv['properties'].get('ordinal', i)}"
         fid = "".join(ch if ch.isalnum() or ch in "_.:-" else "_" for ch in fid)
-        floors.append(FloorSpec(id=fid, name=_text(lv["properties"].get("name")) or fid, image=None,
+        props = lv["properties"]
+        floors.append(FloorSpec(id=fid, name=_level_name(props.get("name")) or fid, image=None,
+                                names=tuple((lang, _level_name(v)) for lang, v in _names(props.get("name"))),
+                                short_name=_text(props.get("short_name")),
                                 grid=(frame.rows, frame.cols), rule="imdf", threshold=0.0,
-                                ordinal=lv["properties"]["ordinal"]))
+                                ordinal=props["ordinal"]))
         free = level_grid(path, cell_m, lv["id"])
         # 4-connected: without corner cutting, a diagonal squeeze between two walls is no way through
         n, comp = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
@@ -240,7 +261,9 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
                 closed.append(f"{name} ({fid})")
                 continue
             pid = f"{fid}-{len(pois)}"
-            pois.append(PoiSpec(id=pid, name=name, category=cat, floor=fid, cell=cell))
+            r, c = frame.centre(where)              # the kernels put cell centres on integers
+            pois.append(PoiSpec(id=pid, name=name, names=_names(props.get("name")), category=cat, floor=fid,
+                                cell=cell, anchor=(r - 0.5, c - 0.5)))
     for cat, n in counters.items():
         log.warning("%s: %d unnamed %s features named '%s 1' to '%s %d'", path, n, cat,
                     cat.capitalize(), cat.capitalize(), n)

@@ -29,6 +29,11 @@ class FloorSpec:
     crop: tuple[int, int, int, int] | None = None   # x0, y0, x1, y1 in image pixels
     masks: tuple[tuple[int, int, int, int], ...] = ()  # pixel boxes painted free (labels)
     ordinal: int = 0
+    names: tuple[tuple[str, str], ...] = ()   # (language, name) where it differs by language
+    short_name: str = ""                      # the kiosk's floor tab ("L1"), the name if empty
+
+    def name_in(self, lang: str) -> str:
+        return dict(self.names).get(lang, self.name)
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,6 +46,12 @@ class PoiSpec:
     aliases: tuple[str, ...] = ()
     kiosk: bool = False
     snap: bool = False
+    names: tuple[tuple[str, str], ...] = ()   # (language, name) where it differs by language
+    anchor: tuple[float, float] | None = None  # where the POI is (row, col cells), if not its cell
+    facing: float | None = None               # kiosks: compass bearing a reader faces, degrees
+
+    def name_in(self, lang: str) -> str:
+        return dict(self.names).get(lang, self.name)
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,6 +62,7 @@ class PortalSpec:
     one_way: bool = False                      # only cells[i] -> cells[i+1]
     cost_m: float = 10.0                       # metres-equivalent per hop
     name: str = ""
+    same_floor: bool = False                   # may join two cells of one floor
 
 
 @dataclass(frozen=True, slots=True)
@@ -161,15 +173,22 @@ class Step:
     updown: str | None = None      # up | down | None
     side: str | None = None        # arrive: left | right | ahead
     floor: str | None = None       # floor the step happens on
+    past: str | None = None        # a long walk: the POI it passes
+    ref: str | None = None         # depart: leave (the origin's door) | screen (a kiosk's facing)
+    origin: str | None = None      # depart with ref "leave": the POI left
+    span: tuple[int, int] | None = None   # the route's drawn points this step covers
 
     def as_json(self) -> dict:
-        return {k: getattr(self, k) for k in self.__slots__}
+        out = {k: getattr(self, k) for k in self.__slots__}
+        out["span"] = list(self.span) if self.span else None
+        return out
 
 
 # A step as one row of small integers (the per-origin arrays, the HDF5 file): the enum
 # columns index the tuples below, ids index the venue's POIs, floors and portals, -1 is None.
 STEP_COLUMNS = ("kind", "turn", "heading", "distance_m", "exact_cm", "landmark", "from_floor",
-                "to_floor", "portal", "portal_kind", "updown", "side", "floor")
+                "to_floor", "portal", "portal_kind", "updown", "side", "floor", "past", "ref", "origin",
+                "point0", "point1")
 STEP_ENUMS = {
     "kind": ("depart", "turn", "continue", "portal", "arrive"),
     "turn": ("straight", "slight_left", "left", "sharp_left", "slight_right", "right", "sharp_right", "uturn"),
@@ -177,8 +196,10 @@ STEP_ENUMS = {
     "portal_kind": PORTAL_KINDS,
     "updown": ("up", "down"),
     "side": ("left", "right", "ahead"),
+    "ref": ("leave", "screen"),
 }
-STEP_IDS = {"landmark": "poi", "from_floor": "floor", "to_floor": "floor", "floor": "floor", "portal": "portal"}
+STEP_IDS = {"landmark": "poi", "from_floor": "floor", "to_floor": "floor", "floor": "floor", "portal": "portal",
+            "past": "poi", "origin": "poi"}
 
 
 def step_from_row(row, names: dict) -> Step:
@@ -187,6 +208,8 @@ def step_from_row(row, names: dict) -> Step:
     for col, v in zip(STEP_COLUMNS, (int(x) for x in row)):
         if col == "exact_cm":
             out["exact_m"] = None if v < 0 else v / 100
+        elif col in ("point0", "point1"):
+            out["span"] = None if v < 0 else (*out.get("span", ()), v)
         elif v < 0:
             out[col] = None
         elif col in STEP_ENUMS:

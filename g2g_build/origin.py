@@ -29,7 +29,7 @@ class OriginRoutes:
     point_ptr     (N+1,) int64     into points
     points        (M, 4) int16     drawn legs: leg number, floor index, row, col
     step_ptr      (N+1,) int64     into steps
-    steps         (S, 13) int32    structured steps, columns ``model.STEP_COLUMNS``
+    steps         (S, 18) int32    structured steps, columns ``model.STEP_COLUMNS``
     ============  ===============  ==========================================================
     """
 
@@ -69,12 +69,17 @@ def prepare(graph: Graph, spec: VenueSpec) -> Search:
     poi_floor = np.array([floors.index(p.floor) for p in spec.pois], np.int64)
     by_floor = np.argsort(poi_floor, kind="stable")
     floor_ptr = np.searchsorted(poi_floor[by_floor], np.arange(len(floors) + 1))
+    anchors = np.array([p.anchor or p.cell for p in spec.pois], np.float64).reshape(-1, 2)
+    # a bearing (clockwise from north, up on the plan) as the kernel's heading (anticlockwise from east)
+    facing = np.array([np.nan if p.facing is None else 90.0 - p.facing for p in spec.pois], np.float64)
+    hops = np.lexsort((graph.portal_dst, graph.portal_src))
     steps_args = (poi_floor,
                   np.array([p.cell[0] for p in spec.pois], np.int64),
                   np.array([p.cell[1] for p in spec.pois], np.int64),
+                  np.ascontiguousarray(anchors[:, 0]), np.ascontiguousarray(anchors[:, 1]), facing,
                   by_floor.astype(np.int64), floor_ptr.astype(np.int64),
-                  graph.portal_src, graph.portal_dst,
-                  np.array([portal_pos[i] for i in graph.portal_id], np.int64),
+                  graph.portal_src[hops], graph.portal_dst[hops],
+                  np.array([portal_pos[graph.portal_id[h]] for h in hops], np.int64), graph.portal_cost[hops],
                   np.array([PORTAL_KINDS.index(p.kind) for p in spec.portals], np.int64),
                   np.array([f.ordinal for f in spec.floors], np.int64),
                   cell_m, spec.min_segment_m, spec.landmark_radius_m / cell_m)

@@ -15,13 +15,25 @@ from g2g_build import phrasing
 from g2g_build.model import STEP_COLUMNS, STEP_ENUMS, step_from_row
 
 _C = {c: i for i, c in enumerate(STEP_COLUMNS)}
-# the columns a line's wording depends on (exact metres, the portal's id and the floor it
-# leaves are not spoken)
+# the columns a line's wording depends on (exact metres, the points, the portal's id and the
+# floors it leaves and walks are not spoken)
 TEXT_COLUMNS = ("kind", "turn", "heading", "distance_m", "landmark", "to_floor", "portal_kind", "updown",
-                "side")
+                "side", "past", "ref", "origin")
 _TEXT = [_C[c] for c in TEXT_COLUMNS]
-_KIND, _FLOOR = _C["kind"], _C["floor"]
-_PORTAL, _CONTINUE = STEP_ENUMS["kind"].index("portal"), STEP_ENUMS["kind"].index("continue")
+_KIND, _HEADING, _LANDMARK, _REF = _C["kind"], _C["heading"], _C["landmark"], _C["ref"]
+_DEPART, _CONTINUE = STEP_ENUMS["kind"].index("depart"), STEP_ENUMS["kind"].index("continue")
+_SCREEN = STEP_ENUMS["ref"].index("screen")
+
+
+def spoken(steps: np.ndarray) -> np.ndarray:
+    """The text columns of step rows, with the compass word dropped where the line does not
+    say it: on turns, on a kiosk's screen-relative departure and on a walk out of a portal
+    that has a landmark ahead."""
+    keys = steps[:, _TEXT].astype(np.int64)
+    says_heading = (((steps[:, _KIND] == _DEPART) & (steps[:, _REF] != _SCREEN))
+                    | ((steps[:, _KIND] == _CONTINUE) & (steps[:, _LANDMARK] < 0)))
+    keys[:, TEXT_COLUMNS.index("heading")] = np.where(says_heading, steps[:, _HEADING], -1)
+    return keys
 
 
 class Phrasebook:
@@ -44,13 +56,7 @@ class Phrasebook:
 
     def ids(self, steps: np.ndarray) -> np.ndarray:
         """Line ids of step rows (one route's or one origin's, routes one after another)."""
-        keys = np.empty((len(steps), len(_TEXT) + 1), np.int64)
-        keys[:, :-1] = steps[:, _TEXT]
-        # "On First Floor, walk ..." names the floor only on the first step after a portal
-        # (a route starts with a depart, so the row before is always the same route's)
-        after_portal = np.zeros(len(steps), bool)
-        after_portal[1:] = steps[:-1, _KIND] == _PORTAL
-        keys[:, -1] = np.where((steps[:, _KIND] == _CONTINUE) & after_portal, steps[:, _FLOOR], -1)
+        keys = spoken(steps)
         if not len(keys):
             return np.zeros(0, np.int32)
         unique, inverse = np.unique(keys, axis=0, return_inverse=True)
@@ -65,22 +71,17 @@ class Phrasebook:
         return found[inverse.reshape(-1)]
 
     def step(self, i: int, names: dict):
-        """The Step a line states (exact metres and portal id left out) and whether it is
-        the first step on a floor."""
-        key = self.keys[i]
+        """The Step a line states (what it does not say left out)."""
         row = [-1] * len(STEP_COLUMNS)
-        for c, v in zip(_TEXT, key):
+        for c, v in zip(_TEXT, self.keys[i]):
             row[c] = v
-        row[_FLOOR] = key[-1]
-        return step_from_row(row, names), key[-1] >= 0
+        return step_from_row(row, names)
 
     def templates(self, lang: str, names: dict, poi_names: dict, floor_names: dict) -> list[str]:
         """Every line this build uses as the templates of ``lang`` write it (no number); ""
-        for the lines of earlier builds that no route uses now."""
-        phrases = phrasing.load_phrases(lang)
+        for the lines of earlier builds that no route uses now. ``poi_names`` and
+        ``floor_names`` are in ``lang``."""
         out = [""] * len(self.keys)
         for i in sorted(self._used):
-            step, first = self.step(i, names)
-            tokens = phrasing.step_tokens(step, poi_names, floor_names, phrases["words"], first)
-            out[i] = phrasing.render_step(step, tokens, phrases)
+            out[i] = phrasing.render(self.step(i, names), lang, poi_names, floor_names)
         return out

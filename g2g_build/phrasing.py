@@ -1,8 +1,13 @@
 """Structured steps -> text lines from data templates (``phrases/<lang>.json``).
 
-Variant precedence: for each command the variants are tried in file order and the first one
-whose ``{tokens}`` all have values is used (``landmark`` before ``default``, and so on), as in
-osrm-text-instructions. A new language is one JSON file.
+A step's command is its kind, refined by how a departure is told (``depart_leave``: out of
+the origin's door, ``depart_screen``: relative to a kiosk's screen). Variant precedence: the
+variants of a command are tried in file order and the first one whose ``{tokens}`` all have
+values is used, as in osrm-text-instructions. ``turn`` has a value only when the step turns.
+The optional parts of a sentence are clauses (``at``, ``towards``, ``past``), empty when the
+step has no such landmark. A language whose prepositions take articles lists them
+(``articles``): ``{a_to_floor}`` is "a" + the floor's article + its name, contracted ("al
+primo piano"). A new language is one JSON file.
 """
 
 from __future__ import annotations
@@ -32,32 +37,68 @@ def load_phrases(lang: str) -> dict:
     return json.loads(resources.files("g2g_build").joinpath(f"phrases/{lang}.json").read_text("utf-8"))
 
 
-def step_tokens(step: Step, names: dict[str, str], floor_names: dict[str, str], words: dict,
-                is_first_on_floor: bool = False) -> dict:
-    """Token values of one step (already translated)."""
-    w = words
+def with_article(phrases: dict, preposition: str, name: str) -> str:
+    """``preposition`` + ``name`` with the article the language's rules give it, contracted.
+
+    Examples
+    --------
+    >>> it = load_phrases("it")
+    >>> [with_article(it, "a", n) for n in ("Primo piano", "Ingresso", "Seminterrato", "Zoo")]
+    ['al Primo piano', "all'Ingresso", 'al Seminterrato', 'allo Zoo']
+    >>> with_article(load_phrases("en"), "a", "First Floor")
+    'First Floor'
+    """
+    rules = phrases.get("articles")
+    if not rules:
+        return name
+    article = next(a for pattern, a in rules["rules"] if re.match(pattern, name))
+    joined = rules["contract"][preposition][article]
+    return f"{joined}{name}" if joined.endswith("'") else f"{joined} {name}"
+
+
+def step_tokens(step: Step, names: dict[str, str], floor_names: dict[str, str], phrases: dict) -> dict:
+    """Token values of one step, in the phrase file's language; ``names`` and
+    ``floor_names`` are that language's."""
+    w = phrases["words"]
+    clause = phrases["clauses"]
+    landmark = names.get(step.landmark) if step.landmark and step.kind != "arrive" else None
+    at = landmark if step.kind == "turn" else None
+    towards = landmark if step.kind in ("depart", "continue") else None
     tok = {
         "heading": w["heading"].get(step.heading) if step.heading else None,
         "distance": str(step.distance_m) if step.distance_m is not None else None,
-        "landmark": names.get(step.landmark) if step.landmark and step.kind != "arrive" else None,
-        "turn": w["turn"].get(step.turn) if step.kind == "turn" else None,
+        "turn": w["turn"].get(step.turn) if step.turn and step.turn != "straight" else None,
         "portal": w["portal"].get(step.portal_kind) if step.portal_kind else None,
         "updown": w["updown"].get(step.updown) if step.updown else None,
         "to_floor": floor_names.get(step.to_floor) if step.to_floor else None,
-        "floor": floor_names.get(step.floor) if step.kind == "continue" and is_first_on_floor else None,
+        "origin": names.get(step.origin) if step.origin else None,
         "destination": names.get(step.landmark) if step.kind == "arrive" else None,
         "side": w["side"].get(step.side) if step.side in ("left", "right") else None,
+        "at": clause["at"].format(name=at) if at else "",
+        "towards": clause["towards"].format(name=towards) if towards else "",
+        "past": clause["past"].format(name=names[step.past]) if step.past else "",
     }
+    if tok["to_floor"]:
+        tok["a_to_floor"] = with_article(phrases, "a", tok["to_floor"])
     return {k: v for k, v in tok.items() if v is not None}
+
+
+def command(step: Step) -> str:
+    return f"{step.kind}_{step.ref}" if step.kind == "depart" and step.ref else step.kind
 
 
 def render_step(step: Step, tokens: dict, phrases: dict) -> str:
     """Fill the most specific variant of the step's command whose tokens are all present."""
-    for template in phrases[step.kind].values():
-        needed = _TOKEN.findall(template)
-        if all(t in tokens for t in needed):
+    for template in phrases[command(step)].values():
+        if all(t in tokens for t in _TOKEN.findall(template)):
             return _TOKEN.sub(lambda m: tokens[m.group(1)], template)
-    raise KeyError(f"no variant of {step.kind!r} fits tokens {sorted(tokens)}")
+    raise KeyError(f"no variant of {command(step)!r} fits tokens {sorted(tokens)}")
+
+
+def render(step: Step, lang: str, names: dict[str, str], floor_names: dict[str, str]) -> str:
+    """One step's line in ``lang`` (no number)."""
+    phrases = load_phrases(lang)
+    return render_step(step, step_tokens(step, names, floor_names, phrases), phrases)
 
 
 def template_lines(steps: tuple[Step, ...], lang: str, names: dict[str, str],
@@ -70,11 +111,4 @@ def template_lines(steps: tuple[Step, ...], lang: str, names: dict[str, str],
     >>> template_lines(s, "en", {"p": "Zara"}, {})
     ['1. Start by walking north for about 12 m.', '2. Finally, you will reach your destination, Zara, on your left.']
     """
-    phrases = load_phrases(lang)
-    lines = []
-    prev = None
-    for i, step in enumerate(steps):
-        tokens = step_tokens(step, names, floor_names, phrases["words"], prev == "portal")
-        lines.append(f"{i + 1}. {render_step(step, tokens, phrases)}")
-        prev = step.kind
-    return lines
+    return [f"{i + 1}. {render(step, lang, names, floor_names)}" for i, step in enumerate(steps)]

@@ -373,20 +373,20 @@ def _phrase(spec, book, render, model, cache, timer, runner):
     lines from the SLM where it verifies. Returns {"text", "source", "counts", "model"}."""
     names = {"poi": [p.id for p in spec.pois], "floor": [f.id for f in spec.floors],
              "portal": [p.id for p in spec.portals]}
-    poi_names = {p.id: p.name for p in spec.pois}
-    floor_names = {f.id: f.name for f in spec.floors}
-    text = {lang: book.templates(lang, names, poi_names, floor_names) for lang in spec.languages}
+    poi_names = {lang: {p.id: p.name_in(lang) for p in spec.pois} for lang in spec.languages}
+    floor_names = {lang: {f.id: f.name_in(lang) for f in spec.floors} for lang in spec.languages}
+    text = {lang: book.templates(lang, names, poi_names[lang], floor_names[lang]) for lang in spec.languages}
     template = {lang: list(lines) for lang, lines in text.items()}
     source = ["template"] * len(book)
     used = np.flatnonzero(book.used).tolist()
     counts = {"requested": len(used), "cached": 0, "rendered": 0, "slm_verified": 0, "fallback": 0}
     timer.mark("phrases", True)
-    if render == "template":
+    if render == "template" or "en" not in spec.languages:      # the model writes English
         return {"text": text, "template": template, "source": source, "counts": counts, "model": "template"}
     from g2g_build import slm
     lines, sources = [text["en"][i] for i in used], [source[i] for i in used]
-    model_id = slm.render_lines(lines, sources, [book.step(i, names)[0] for i in used], poi_names,
-                                floor_names, model, cache, counts, timer, runner)
+    model_id = slm.render_lines(lines, sources, [book.step(i, names) for i in used], poi_names["en"],
+                                floor_names["en"], model, cache, counts, timer, runner)
     for i, line, src in zip(used, lines, sources):
         text["en"][i], source[i] = line, src
     return {"text": text, "template": template, "source": source, "counts": counts, "model": model_id}

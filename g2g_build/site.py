@@ -48,14 +48,21 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str]) -> dict:
         "name": spec.name, "title": spec.title, "public_url": spec.public_url,
         "languages": list(spec.languages), "profiles": profiles, "idle_reset_s": 90,
         "speed_mps": {p: speed(spec, p) for p in profiles},
-        "floors": [{"id": f.id, "name": f.name, "image": f"floors/{f.id}.png", "ordinal": f.ordinal,
+        "floors": [{"id": f.id, "name": f.name, "names": _names(spec, f), "short_name": f.short_name or f.name,
+                    "image": f"floors/{f.id}.png", "ordinal": f.ordinal,
                     "rows": int(grids[f.id].free.shape[0]), "cols": int(grids[f.id].free.shape[1])}
                    for f in spec.floors],
-        "pois": [{"id": p.id, "name": p.name, "category": p.category, "floor": p.floor,
-                  "cell": list(p.cell), "aliases": list(p.aliases), "kiosk": p.kiosk} for p in spec.pois],
+        "pois": [{"id": p.id, "name": p.name, "names": _names(spec, p), "category": p.category, "floor": p.floor,
+                  "cell": list(p.cell), "aliases": list(p.aliases), "kiosk": p.kiosk, "facing": p.facing}
+                 for p in spec.pois],
         "portals": [{"id": p.id, "kind": p.kind, "name": p.name, "one_way": p.one_way,
                      "cells": [list(c) for c in p.cells]} for p in spec.portals],
     }
+
+
+def _names(spec: VenueSpec, item) -> dict:
+    """The item's name in each of the venue's languages."""
+    return {lang: item.name_in(lang) for lang in spec.languages}
 
 
 _ALPHABET = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_"

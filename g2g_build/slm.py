@@ -282,7 +282,7 @@ def render_batch(model, context, batch) -> tuple[dict, int]:
             # only the POI the step itself names may appear: then the line is right on
             # every route that shares it
             why = check_line(text, step, names=names, floor_names=floor_names,
-                             route_pois={step.landmark} - {None}, all_pois=names, is_last=is_last)
+                             route_pois={step.landmark, step.past, step.origin} - {None}, all_pois=names, is_last=is_last)
             if why is None:
                 got[k] = {"text": text, "source": "slm"}
             else:

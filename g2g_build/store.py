@@ -16,6 +16,7 @@ import numpy as np
 
 from g2g_build import limits
 from g2g_build.errors import VenueError
+from g2g_build.model import STEP_COLUMNS
 
 
 def read_text(path: Path) -> str:
@@ -304,11 +305,11 @@ class RouteFile:
     unreachable), ``distance_m`` (float64, as spoken in the route), ``turns``, ``hash``
     (uint64 per route, for change counts), and ``paths``, ``legs``, ``steps`` each with
     ``offsets`` (N*N + 1, route (i, j) at i*N + j) into ``corners`` (K x 3: floor, row, col),
-    ``points`` (M x 4: leg, floor, row, col), and ``rows`` (S x 13, ``model.STEP_COLUMNS``)
+    ``points`` (M x 4: leg, floor, row, col), and ``rows`` (S x len(STEP_COLUMNS), ``model.STEP_COLUMNS``)
     with ``line`` (S, the phrasebook id of each step).
     """
 
-    _APPEND = {"paths": ("corners", 3, np.int16), "legs": ("points", 4, np.int16), "steps": ("rows", 13, np.int32)}
+    _APPEND = {"paths": ("corners", 3, np.int16), "legs": ("points", 4, np.int16), "steps": ("rows", len(STEP_COLUMNS), np.int32)}
 
     def __init__(self, path: Path):
         self.f = h5py.File(path, "w")
@@ -368,9 +369,9 @@ def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
         ds.attrs.update(attrs)
         f[f"floors/{fl.id}"].attrs.update(attrs)
     dt = np.dtype([("id", "S64"), ("name", h5py.string_dtype("utf-8")), ("category", "S32"), ("floor", "S64"),
-                   ("row", "i4"), ("col", "i4")])
-    pois = np.array([(p.id.encode(), p.name, p.category.encode()[:32], p.floor.encode(), p.cell[0], p.cell[1])
-                     for p in spec.pois], dtype=dt)
+                   ("row", "i4"), ("col", "i4"), ("anchor_row", "f8"), ("anchor_col", "f8")])
+    pois = np.array([(p.id.encode(), p.name, p.category.encode()[:32], p.floor.encode(), p.cell[0], p.cell[1],
+                      *(p.anchor or p.cell)) for p in spec.pois], dtype=dt)
     f.create_dataset("pois", data=pois)
     portals = [json.dumps({"id": p.id, "kind": p.kind, "name": p.name, "one_way": p.one_way, "cost_m": p.cost_m,
                            "cells": [list(c) for c in p.cells]}) for p in spec.portals]

@@ -29,10 +29,10 @@ _ID = re.compile(rf"^[A-Za-z0-9][A-Za-z0-9_.:-]{{0,{limits.MAX_ID - 1}}}$")
 TOP_KEYS = {"name", "title", "cell_size_m", "public_url", "walking_speed_mps", "step_free_speed_mps",
             "min_segment_m", "landmark_radius_m", "languages", "source", "imdf", "floors",
             "pois", "portals"}
-FLOOR_KEYS = {"id", "name", "image", "grid", "rule", "threshold", "ink_below", "crop", "mask",
-              "ordinal"}
-POI_KEYS = {"id", "name", "category", "floor", "cell", "aliases", "kiosk", "snap"}
-PORTAL_KEYS = {"id", "kind", "name", "cells", "one_way", "cost_m"}
+FLOOR_KEYS = {"id", "name", "names", "short_name", "image", "grid", "rule", "threshold", "ink_below", "crop",
+              "mask", "ordinal"}
+POI_KEYS = {"id", "name", "names", "category", "floor", "cell", "aliases", "kiosk", "snap", "facing"}
+PORTAL_KEYS = {"id", "kind", "name", "cells", "one_way", "cost_m", "same_floor"}
 
 
 class _Checker:
@@ -78,6 +78,18 @@ class _Checker:
         if bad is not None:
             self.fail(field, value, f"control character U+{ord(bad):04X}: names are one line of text")
         return value
+
+    def names(self, table: dict, where: str) -> tuple[tuple[str, str], ...]:
+        """``names = {en = "First Floor", it = "Primo piano"}``: a name per language."""
+        from g2g_build.phrasing import available_languages
+        value = self.get(table, "names", where, dict, {})
+        for lang, name in value.items():
+            if lang not in available_languages():
+                self.fail(f"{where}.names.{lang}", name, f"no such language (have {', '.join(available_languages())})")
+            if not isinstance(name, str) or not name.strip():
+                self.fail(f"{where}.names.{lang}", name, "expected a name")
+            self.text(f"{where}.names.{lang}", name)
+        return tuple(sorted(value.items()))
 
     def ident(self, table: dict, where: str) -> str:
         value = self.get(table, "id", where, str, required=True)
@@ -134,13 +146,45 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
     if source == "imdf":
         from g2g_build import imdf  # the IMDF importer makes floors, POIs and portals
         rel = ck.get(doc, "imdf", "", str, required=True)
-        return check_venue(imdf.venue_from_imdf(inside(ck, "imdf", rel, root), common, doc, ck), ck)
+        return check_venue(_overlay(ck, imdf.venue_from_imdf(inside(ck, "imdf", rel, root), common, doc, ck), doc), ck)
     floors = tuple(_floor(ck, t, i, root) for i, t in enumerate(_tables(ck, doc, "floors")))
     if not floors:
         ck.fail("floors", [], "a venue needs at least one [[floors]] table")
     pois = tuple(_poi(ck, t, i) for i, t in enumerate(_tables(ck, doc, "pois")))
     portals = tuple(_portal(ck, t, i) for i, t in enumerate(_tables(ck, doc, "portals")))
     return check_venue(VenueSpec(floors=floors, pois=pois, portals=portals, **common), ck)
+
+
+OVERLAY_FLOOR_KEYS = {"id", "name", "names", "short_name"}
+OVERLAY_POI_KEYS = {"id", "name", "names", "category", "aliases", "kiosk", "facing"}
+
+
+def _overlay(ck: _Checker, spec: VenueSpec, doc: dict) -> VenueSpec:
+    """What venue.toml adds to an IMDF venue: floor names, POIs renamed or made kiosks (by
+    id), new POIs (with floor and cell) and portals, checked like those of any venue."""
+    floors = {f.id: f for f in spec.floors}
+    for i, t in enumerate(_tables(ck, doc, "floors")):
+        where = f"floors[{i}]"
+        ck.keys(t, OVERLAY_FLOOR_KEYS, where)
+        fid = ck.ident(t, where)
+        if fid not in floors:
+            ck.fail(f"{where}.id", fid, f"no such IMDF level (have {', '.join(map(repr, floors))})")
+        f = floors[fid]
+        floors[fid] = replace(f, name=ck.get(t, "name", where, str, f.name), names=ck.names(t, where) or f.names,
+                              short_name=ck.get(t, "short_name", where, str, f.short_name))
+    pois = {p.id: p for p in spec.pois}
+    for i, t in enumerate(_tables(ck, doc, "pois")):
+        where = f"pois[{i}]"
+        pid = ck.ident(t, where)
+        if pid not in pois:                       # a new POI, given like any venue's
+            pois[pid] = _poi(ck, t, i)
+            continue
+        ck.keys(t, OVERLAY_POI_KEYS, where)
+        p = pois[pid]
+        given = _poi(ck, {"floor": p.floor, "cell": list(p.cell), "name": p.name, **t}, i)
+        pois[pid] = replace(p, **{k: getattr(given, k) for k in t if k != "id"})
+    portals = spec.portals + tuple(_portal(ck, t, i) for i, t in enumerate(_tables(ck, doc, "portals")))
+    return replace(spec, floors=tuple(floors.values()), pois=tuple(pois.values()), portals=portals)
 
 
 def _tables(ck: _Checker, doc: dict, key: str) -> list:
@@ -173,7 +217,8 @@ def _floor(ck: _Checker, t: dict, i: int, root: Path) -> FloorSpec:
             ck.fail(f"{where}.crop", list(crop), "expected [x0, y0, x1, y1] with x0 < x1, y0 < y1")
     masks = tuple(ck.ints(m, 4, f"{where}.mask[{j}]")
                   for j, m in enumerate(ck.get(t, "mask", where, list, [])))
-    return FloorSpec(id=fid, name=ck.get(t, "name", where, str, fid), image=image,
+    return FloorSpec(id=fid, name=ck.get(t, "name", where, str, fid), names=ck.names(t, where),
+                     short_name=ck.get(t, "short_name", where, str, ""), image=image,
                      grid=(rows, cols), rule=rule, threshold=threshold,
                      ink_below=ck.get(t, "ink_below", where, int, 128), crop=crop, masks=masks,
                      ordinal=ck.get(t, "ordinal", where, int, i))
@@ -190,11 +235,17 @@ def _poi(ck: _Checker, t: dict, i: int) -> PoiSpec:
     name = ck.get(t, "name", where, str, required=True)
     if not name.strip():
         ck.fail(f"{where}.name", name, "must not be empty")
-    return PoiSpec(id=ck.ident(t, where), name=name,
+    kiosk = ck.get(t, "kiosk", where, bool, False)
+    facing = ck.get(t, "facing", where, (int, float))
+    if facing is not None and not (kiosk and 0 <= facing < 360):
+        ck.fail(f"{where}.facing", facing, "a kiosk's compass bearing in degrees, 0 to 360 (0 = up on the plan)"
+                if kiosk else "only a kiosk (kiosk = true) has a facing")
+    return PoiSpec(id=ck.ident(t, where), name=name, names=ck.names(t, where),
+                   facing=None if facing is None else float(facing),
                    category=ck.get(t, "category", where, str, "other"),
                    floor=ck.get(t, "floor", where, str, required=True),
                    cell=ck.ints(ck.get(t, "cell", where, list, required=True), 2, f"{where}.cell"),
-                   aliases=tuple(aliases), kiosk=ck.get(t, "kiosk", where, bool, False),
+                   aliases=tuple(aliases), kiosk=kiosk,
                    snap=ck.get(t, "snap", where, bool, False))
 
 
@@ -220,7 +271,8 @@ def _portal(ck: _Checker, t: dict, i: int) -> PortalSpec:
         ck.fail(f"{where}.cost_m", cost, "expected a positive number of metres")
     pid = ck.ident(t, where)
     return PortalSpec(id=pid, kind=kind, cells=tuple(cells), one_way=ck.get(t, "one_way", where, bool, False),
-                      cost_m=cost, name=ck.get(t, "name", where, str, ""))
+                      cost_m=cost, name=ck.get(t, "name", where, str, ""),
+                      same_floor=ck.get(t, "same_floor", where, bool, False))
 
 
 def inside(ck: _Checker, field: str, rel: str, root: Path) -> Path:
@@ -263,7 +315,8 @@ def _public_url(ck: _Checker, url: str) -> str:
 
 def check_venue(spec: VenueSpec, ck: _Checker) -> VenueSpec:
     """Cross-field checks: counts, unique ids (ignoring case: the ids name files), known
-    floors, distinct ordinals, cells inside their grids."""
+    floors, distinct ordinals, cells inside their grids, portals within one floor only when
+    declared. Floors come back in ordinal order."""
     for group, items, most in (("floors", spec.floors, limits.MAX_FLOORS), ("pois", spec.pois, limits.MAX_POIS),
                                ("portals", spec.portals, limits.MAX_PORTALS)):
         if len(items) > most:
@@ -279,6 +332,7 @@ def check_venue(spec: VenueSpec, ck: _Checker) -> VenueSpec:
             ck.fail(f"floors[{i}].ordinal", f.ordinal,
                     f"the same as floors[{ordinals[f.ordinal]}]: floors need distinct ordinals for up and down")
         ordinals[f.ordinal] = i
+    spec = replace(spec, floors=tuple(sorted(spec.floors, key=lambda f: f.ordinal)))   # tabs, lists, up/down
     floors = {f.id: f for f in spec.floors}
     ck.text("title", spec.title)
     for group, items in (("floors", spec.floors), ("pois", spec.pois)):      # IMDF names too
@@ -307,6 +361,10 @@ def check_venue(spec: VenueSpec, ck: _Checker) -> VenueSpec:
     for i, portal in enumerate(spec.portals):
         for j, (fid, r, c) in enumerate(portal.cells):
             cell_ok(f"portals[{i}].cells[{j}]", fid, r, c)
+            if j and fid == portal.cells[j - 1][0] and not portal.same_floor:
+                ck.fail(f"portals[{i}].cells[{j}]", [fid, r, c],
+                        f"'{portal.id}' joins two cells of floor '{fid}': set same_floor = true if it should "
+                        "(stairs to a mezzanine drawn on one plan, a lift through a wall)")
     return spec
 
 

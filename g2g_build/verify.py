@@ -67,32 +67,24 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
     if not is_last and step.kind != "arrive" and ARRIVAL.search(text):
         return "claims arrival before the last line"
     compass = _compass_in(residue)
-    if step.kind in ("depart", "continue"):
-        if compass != {step.heading}:
-            return f"direction {sorted(compass)} but the step heads {step.heading}"
-    elif compass:
-        return f"direction words {sorted(compass)} the step does not have"
-    left, right = _has(residue, "left"), _has(residue, "right")
-    if step.kind == "turn":
-        side = "left" if "left" in step.turn else "right" if "right" in step.turn else None
-        if side and not _has(residue, side):
-            return f"does not say {side}"
-        if side and _has(residue, "right" if side == "left" else "left"):
-            return "says both left and right"
+    if compass != ({step.heading} if step.heading else set()):
+        return f"direction words {sorted(compass)} but the step says {step.heading or 'none'}"
+    turn_side = None
+    if step.turn and step.turn != "straight":
+        turn_side = "left" if "left" in step.turn else "right" if "right" in step.turn else None
         if step.turn.startswith("slight") and not re.search(r"\bslight", residue, re.I):
             return "drops 'slightly'"
         if step.turn.startswith("sharp") and not re.search(r"\bsharp", residue, re.I):
             return "drops 'sharply'"
         if step.turn == "uturn" and not re.search(r"\b(around|u-turn)\b", residue, re.I):
             return "does not say to turn around"
-    elif step.kind == "arrive":
-        if step.side in ("left", "right"):
-            if not _has(residue, step.side) or _has(residue, "right" if step.side == "left" else "left"):
-                return f"destination side is not {step.side}"
-        elif left or right:
-            return "gives a side the destination is not on"
-    elif left or right:
-        return "mentions a side the step does not have"
+    sides = {turn_side, step.side if step.side in ("left", "right") else None} - {None}
+    for side in sides:
+        if not _has(residue, side):
+            return f"does not say {side}"
+    for side in ("left", "right"):
+        if side not in sides and _has(residue, side):
+            return f"says {side}, which the step does not"
     if step.kind == "portal":
         if not any(_has(text, w) for w in PORTAL_WORDS[step.portal_kind]):
             return f"does not name the {step.portal_kind}"
@@ -101,8 +93,9 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
             return "names another kind of portal"
         if step.updown and not _has(text, step.updown):
             return f"does not say {step.updown}"
-        if floor_names[step.to_floor] not in text:
+        if step.updown and floor_names[step.to_floor] not in text:
             return f"does not name {floor_names[step.to_floor]!r}"
-    if step.landmark and names[step.landmark] not in text:
-        return f"does not name {names[step.landmark]!r}"
+    for poi in (step.landmark, step.past, step.origin):
+        if poi and names[poi] not in text:
+            return f"does not name {names[poi]!r}"
     return None

@@ -10,7 +10,7 @@ from g2g_build.commands import terse_commands
 
 def test_terse_commands_run_length_and_floors():
     corners = np.array([[0, 5, 0], [0, 5, 4], [0, 2, 7], [1, 2, 7], [1, 2, 2]])
-    out = terse_commands(corners, ["Floor 0", "Floor 1"], lambda a, b: "escalator")
+    out = terse_commands(corners, ["Floor 0", "Floor 1"], lambda a, b: "escalator" if a[0] != b[0] else None)
     assert out == ["Go East 4 steps", "Go North-East 3 steps",
                    "Take the escalator from Floor 0 to Floor 1", "Go West 5 steps"]
 
@@ -22,7 +22,7 @@ def test_diagonal_collapse_of_a_zigzag():
         pts += [(pts[-1][0], pts[-1][1] + 1), (pts[-1][0] - 1, pts[-1][1] + 1)]
     pts.append((pts[-1][0] + 3, pts[-1][1]))
     corners = np.array([[0, r, c] for r, c in pts])
-    assert terse_commands(corners, ["F"], None) == ["Go North-East 3 steps", "Go South 3 steps"]
+    assert terse_commands(corners, ["F"], lambda a, b: None) == ["Go North-East 3 steps", "Go South 3 steps"]
 
 
 @pytest.mark.parametrize("m, said", [(0.2, 1), (4.4, 4), (9.6, 10), (12, 10), (13, 15), (48, 50), (104, 100), (230, 250)])

@@ -1,5 +1,7 @@
-"""Golden files: tests/golden/<case>.json = {"steps", "names", "floors", "expected": {lang: lines}}.
-Regenerate on purpose with ``UPDATE=1 pytest tests/test_phrasing.py`` and review ``git diff``."""
+"""Golden files, one per step kind x modifier, as osrm-text-instructions keeps them:
+tests/golden/<case>.json = {"steps", "names": {lang: {poi: name}}, "floors": {lang: {floor: name}},
+"expected": {lang: lines}}. Regenerate on purpose with ``UPDATE=1 pytest tests/test_phrasing.py``
+and review ``git diff``."""
 
 import json
 import os
@@ -18,7 +20,7 @@ CASES = sorted(GOLDEN.glob("*.json"))
 def test_golden(case):
     doc = json.loads(case.read_text())
     steps = tuple(Step(**s) for s in doc["steps"])
-    got = {lang: template_lines(steps, lang, doc["names"], doc["floors"]) for lang in ("en", "it")}
+    got = {lang: template_lines(steps, lang, doc["names"][lang], doc["floors"][lang]) for lang in ("en", "it")}
     if os.environ.get("UPDATE"):
         doc["expected"] = got
         case.write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n")
@@ -29,15 +31,19 @@ def test_every_language_has_every_command_and_word():
     en = load_phrases("en")
     for lang in ("it",):
         other = load_phrases(lang)
-        for command in ("depart", "continue", "turn", "portal", "arrive"):
-            assert "default" in other[command]
+        for command in ("depart", "depart_leave", "depart_screen", "continue", "turn", "portal", "arrive"):
+            assert list(other[command]) == list(en[command]), (lang, command)
+        assert set(other["clauses"]) == set(en["clauses"])
         for group, words in en["words"].items():
             assert set(other["words"][group]) == set(words), (lang, group)
 
 
 def test_most_specific_variant_wins():
     phrases = load_phrases("en")
-    s = Step("turn", turn="left", distance_m=20, landmark="z")
-    assert render_step(s, {"turn": "turn left", "distance": "20", "landmark": "Zara"}, phrases) == \
-        "Then turn left at Zara and walk about 20 m."
-    assert render_step(s, {"turn": "turn left", "distance": "20"}, phrases) == "Then turn left and walk about 20 m."
+    s = Step("arrive", turn="right", landmark="z", side="right")
+    assert render_step(s, {"turn": "turn right", "destination": "Zara", "side": "right"}, phrases) == \
+        "Then turn right: Zara is there, on your right."
+    assert render_step(s, {"destination": "Zara", "side": "right"}, phrases) == \
+        "Finally, you will reach your destination, Zara, on your right."
+    assert render_step(s, {"destination": "Zara"}, phrases) == \
+        "Finally, you will reach your destination, Zara, straight ahead."

@@ -9,59 +9,10 @@ import h5py
 import numpy as np
 import pytest
 
-from g2g_build import commands, pipeline
+from g2g_build import pipeline
 from tests.conftest import ROOT, routes_of, site_routes
+from tests.instructions import check_route
 from tests.test_commands import exact_segment_clear
-
-TURN_RANGE = {"straight": (0, 20), "slight": (20, 45), "plain": (45, 135), "sharp": (135, 170), "uturn": (170, 181)}
-
-
-def _heading(p, q):
-    return math.degrees(math.atan2(-(q[0] - p[0]), q[1] - p[1]))
-
-
-def replay(route, pois, free):
-    """Follow the structured steps along the drawn legs and return where the walker ends.
-
-    Each walking step covers the polyline segments its metres add up to; its main direction
-    is its longest segment: depart / continue name that compass heading, a turn's side and
-    size agree with the change from the previous step's main direction (20 degrees of slack
-    for bends folded in as straight or short)."""
-    legs = [(leg["floor"], [tuple(p) for p in leg["polyline"]]) for leg in route["legs"]]
-    li, seg, prev = 0, 0, None
-    for s in route["steps"]:
-        if s["kind"] == "portal":
-            assert legs[li][0] == s["from_floor"] or s["portal_kind"] == "elevator"
-            li, seg, prev = li + 1, 0, None
-            while legs[li][0] != s["to_floor"]:
-                li += 1
-            continue
-        if s["kind"] == "arrive":
-            break
-        floor, poly = legs[li]
-        assert s["floor"] == floor
-        left, covered = s["exact_m"], []
-        while left > 0.02 and seg < len(poly) - 1:
-            p, q = poly[seg], poly[seg + 1]
-            covered.append((math.dist(p, q), _heading(p, q)))
-            left -= covered[-1][0] * route["_cell_m"]
-            seg += 1
-        assert left < 0.02, "a step walks past the end of its leg"
-        main = max(covered)[1] if covered else prev
-        if s["kind"] in ("depart", "continue") and covered:
-            assert commands.COMPASS[int(round(main / 45.0)) % 8] == s["heading"], (s, main)
-        elif s["kind"] == "turn" and prev is not None:
-            delta = (main - prev + 180) % 360 - 180
-            kind = "uturn" if s["turn"] == "uturn" else s["turn"].split("_")[0]
-            lo, hi = TURN_RANGE["plain" if kind in ("left", "right") else kind]
-            assert lo - 20 <= abs(delta) < hi + 20, (s, delta)
-            if abs(delta) > 20 and s["turn"] != "uturn":
-                assert ("left" in s["turn"]) == (delta > 0), (s, delta)
-        prev = main
-    floor, poly = legs[li]
-    assert seg == len(poly) - 1, "steps stop short of the destination"
-    return floor, poly[-1]
-
 
 def check_bundle(vout: Path, name: str):
     """The data-contract and instruction checks shared by the mini and orio builds."""
@@ -71,6 +22,7 @@ def check_bundle(vout: Path, name: str):
     with h5py.File(vout / f"{name}.h5") as f:
         free = {fl: f[f"floors/{fl}/free"][()].astype(bool) for fl in f["floors"]}
         ids = [x.decode() for x in f["pois"]["id"]]
+        anchors = {x["id"].decode(): (x["anchor_row"], x["anchor_col"]) for x in f["pois"][()]}
         dist = f["routes/default/dist_m"][()]
     assert ids == list(pois)
     turns = named = 0
@@ -83,12 +35,12 @@ def check_bundle(vout: Path, name: str):
         kiosk = decoded[(profile, origin)].pop(target)       # what the page shows equals the export
         assert kiosk["legs"] == r["legs"] and kiosk["text"] == r["text"]
         assert kiosk["distance_m"] == r["distance_m"] and kiosk["floors"] == [s["floor"] for s in r["steps"]]
-        r["_cell_m"] = CELL_M[name]
         for leg in r["legs"]:
             for a, b in zip(leg["polyline"][:-1], leg["polyline"][1:]):
                 assert exact_segment_clear(free[leg["floor"]], a, b), (origin, target, leg["floor"], a, b)
-        floor, end = replay(r, pois, free)
-        assert floor == pois[target]["floor"] and list(end) == pois[target]["cell"]
+        assert check_route(r, anchors[target], CELL_M[name], 2.0) == 0, (origin, target)
+        end = r["legs"][-1]
+        assert end["floor"] == pois[target]["floor"] and end["polyline"][-1] == pois[target]["cell"]
         assert r["legs"][0]["polyline"][0] == pois[origin]["cell"]
         assert len(r["source"]) == len(r["steps"])
         for lang, lines in r["text"].items():
@@ -97,10 +49,11 @@ def check_bundle(vout: Path, name: str):
                 assert line.startswith(f"{i + 1}. ")
                 if s["distance_m"] is not None:
                     assert f" {s['distance_m']} m" in line, (line, s)
-                if s["landmark"]:
-                    assert pois[s["landmark"]]["name"] in line
-                if s["kind"] in ("portal",) and s["to_floor"]:
-                    assert venue_floor_name(venue, s["to_floor"]) in line
+                for poi in (s["landmark"], s["past"], s["origin"]):
+                    if poi:
+                        assert pois[poi]["names"][lang] in line, (line, s)
+                if s["kind"] == "portal" and s["updown"]:
+                    assert venue_floor_name(venue, s["to_floor"], lang) in line
         if profile == "default":
             i, j = ids.index(origin), ids.index(target)
             assert r["distance_m"] == pytest.approx(dist[i, j], abs=0.06)
@@ -116,8 +69,8 @@ def check_bundle(vout: Path, name: str):
 CELL_M = {"mini": 1.0, "orio": 0.5}
 
 
-def venue_floor_name(venue, fid):
-    return next(f["name"] for f in venue["floors"] if f["id"] == fid)
+def venue_floor_name(venue, fid, lang):
+    return next(f["names"][lang] for f in venue["floors"] if f["id"] == fid)
 
 
 def test_mini_build_follows_the_contract(mini_build):

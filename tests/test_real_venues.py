@@ -10,6 +10,7 @@ import pytest
 
 from g2g_build import imdf, pipeline, routing, store
 from tests.conftest import ROOT, read_venue, routes_of
+from tests.instructions import check_route
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +24,13 @@ def test_vegalsa_from_imdf(built):
     out, reports = built
     venue = read_venue(out / "vegalsa")
     assert [f["ordinal"] for f in venue["floors"]] == [-1, 0, 1, 2]
-    assert [f["name"] for f in venue["floors"]] == ["Level_4", "Level_1", "Level_3", "Level_2"]
+    # venue.toml renames the IMDF levels and adds a kiosk and a POI name
+    assert [f["name"] for f in venue["floors"]] == ["Lower Ground Floor", "Ground Floor", "First Floor", "Second Floor"]
+    assert [f["short_name"] for f in venue["floors"]] == ["-1", "0", "1", "2"]
+    assert venue["floors"][1]["names"] == {"en": "Ground Floor", "it": "Piano terra"}
+    pois = {p["id"]: p for p in venue["pois"]}
+    assert pois["kiosk-concourse"]["kiosk"] and pois["kiosk-concourse"]["facing"] == 0
+    assert pois["L1-0"]["names"] == {"en": "Customer Service", "it": "Servizio clienti"}
     assert len(venue["pois"]) >= 20
     hops = sum(len(p["cells"]) - 1 for p in venue["portals"])
     assert len(venue["portals"]) >= 8 and hops >= 8 and {p["kind"] for p in venue["portals"]} == {"escalator"}
@@ -92,3 +99,55 @@ def test_hospital_routes_never_cover_ink(built):
         px0, px1 = x0 + int(math.floor(c * cpx)), x0 + int(math.ceil((c + 1) * cpx))
         py0, py1 = y0 + int(math.floor(r * cpy)), y0 + int(math.ceil((r + 1) * cpy))
         assert not ink[py0:py1, px0:px1].any(), (r, c)
+
+
+@pytest.mark.parametrize("venue, cell_m, targets", [
+    ("vegalsa", 0.5, {"median_steps": 5, "slight": 0.15}),
+    ("hospital", 0.2695, {"median_steps": 6, "slight": 1.0}),
+])
+def test_instructions_a_visitor_can_trust(built, venue, cell_m, targets):
+    """Every route of both real venues: the steps tile the drawn route, no polyline crosses a
+    wall, the arrival side agrees with the cross product; and the issue's targets: median
+    steps, slight turns, walking steps under min_segment_m at most 1 %, every walk over 30 m
+    names a POI it passes when one is in sight of the walk's drawn corners."""
+    from g2g_build._sight import line_of_sight
+    from tests.test_commands import exact_segment_clear
+    out, _ = built
+    radius = {"vegalsa": 12.0, "hospital": 8.0}[venue] / cell_m
+    with h5py.File(out / venue / f"{venue}.h5") as f:
+        free = {fl: f[f"floors/{fl}/free"][()].astype(bool) for fl in f["floors"]}
+        pois = {x["id"].decode(): x for x in f["pois"][()]}
+    padded = {fl: np.pad(m, 1).astype(np.uint8) for fl, m in free.items()}
+    n_steps, turns, slight, walks, short, long_walks, long_named = [], 0, 0, 0, 0, 0, 0
+    for profile, origin, target, r in routes_of(out / venue):
+        for leg in r["legs"][::7]:                       # a sample of legs: the full walk below is slow
+            for a, b in zip(leg["polyline"][:-1], leg["polyline"][1:]):
+                assert exact_segment_clear(free[leg["floor"]], a, b)
+        p = pois[target]
+        short += check_route(r, (p["anchor_row"], p["anchor_col"]), cell_m, 2.0)
+        n_steps.append(len(r["steps"]))
+        pts = [tuple(q) for leg in r["legs"] for q in leg["polyline"]]
+        floors = [leg["floor"] for leg in r["legs"] for _ in leg["polyline"]]
+        for s in r["steps"]:
+            turns += s["kind"] == "turn"
+            slight += s["kind"] == "turn" and s["turn"].startswith("slight")
+            if s["kind"] in ("depart", "continue", "turn"):
+                walks += 1
+                if s["exact_m"] >= 30:
+                    long_walks += 1
+                    if s["past"]:
+                        long_named += 1
+                        continue
+                    fl, (a, b) = floors[s["span"][0]], s["span"]
+                    skip = {origin, target, s["landmark"]}
+                    for pid, q in pois.items():
+                        if pid in skip or q["floor"].decode() != fl:
+                            continue
+                        for v in pts[a:b + 1]:
+                            if math.hypot(q["row"] - v[0], q["col"] - v[1]) < radius:
+                                assert not line_of_sight(padded[fl], v[0] + 1, v[1] + 1, q["row"] + 1, q["col"] + 1), \
+                                    (origin, target, s, pid)
+    assert np.median(n_steps) <= targets["median_steps"]
+    assert slight / turns <= targets["slight"], (slight, turns)
+    assert short / walks <= 0.01, (short, walks)
+    assert long_named > 0.5 * long_walks

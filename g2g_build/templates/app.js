@@ -14,6 +14,9 @@
   window.G2G_DATA = window.G2G_DATA || {};
   var $ = function (id) { return document.getElementById(id); };
 
+  function nm(item) { return (item.names && item.names[state.lang]) || item.name; }
+  function tabLabel(f) { return f.short_name || nm(f); }
+
   function fold(s) { return s.normalize("NFD").replace(/[\u0300-\u036f]/g, "").toLowerCase(); }
 
   var ALPHABET = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
@@ -67,12 +70,12 @@
     var out = V.pois.filter(function (p) {
       if (p.id === exclude) return false;
       if (!f) return true;
-      var hay = [p.name, p.category].concat(p.aliases || []).map(fold);
+      var hay = [nm(p), p.name, p.category].concat(p.aliases || []).map(fold);
       return hay.some(function (h) { return h.indexOf(f) !== -1; });
     });
     out.sort(function (a, b) {
-      var sa = fold(a.name).indexOf(f) === 0 ? 0 : 1, sb = fold(b.name).indexOf(f) === 0 ? 0 : 1;
-      return sa - sb || a.name.localeCompare(b.name);
+      var sa = fold(nm(a)).indexOf(f) === 0 ? 0 : 1, sb = fold(nm(b)).indexOf(f) === 0 ? 0 : 1;
+      return sa - sb || nm(a).localeCompare(nm(b));
     });
     return out.slice(0, 12);
   }
@@ -88,9 +91,9 @@
         li.id = list.id + "-" + i;
         li.setAttribute("role", "option");
         li.dataset.poi = p.id;
-        li.appendChild(document.createTextNode(p.name));
+        li.appendChild(document.createTextNode(nm(p)));
         var small = document.createElement("small");
-        small.textContent = p.category + " · " + floorById.get(p.floor).name;
+        small.textContent = p.category + " · " + nm(floorById.get(p.floor));
         li.appendChild(small);
         li.addEventListener("mousedown", function (e) { e.preventDefault(); pick(i); });
         list.appendChild(li);
@@ -102,7 +105,7 @@
       Array.prototype.forEach.call(list.children, function (li, i) { li.setAttribute("aria-selected", String(i === active)); });
       if (active >= 0) input.setAttribute("aria-activedescendant", list.id + "-" + active);
     }
-    function pick(i) { var p = items[i]; if (!p) return; input.value = p.name; close(); onPick(p); }
+    function pick(i) { var p = items[i]; if (!p) return; input.value = nm(p); close(); onPick(p); }
     input.addEventListener("input", show);
     input.addEventListener("focus", show);
     input.addEventListener("blur", function () { setTimeout(close, 100); });
@@ -122,23 +125,55 @@
 
   var overlays = {};
 
+  function forwardUp() {
+    /* On a kiosk with a facing, the maps turn so that up is the way the reader faces. */
+    var o = kiosk && byId.get(kiosk);
+    return o && typeof o.facing === "number" ? o.facing : null;
+  }
+
   function buildPanels() {
-    /* Floor panels and their images are made once; a route only redraws the overlays. */
-    var panels = $("panels"), tabs = $("tabs");
+    /* Floor panels and their images are made once; a route only redraws the overlays. The
+       tabs go in ordinal order (the venue lists floors so). */
+    var panels = $("panels"), tabs = $("tabs"), turn = forwardUp();
     V.floors.forEach(function (f) {
       var tab = el("button", { type: "button", role: "tab", id: "tab-" + f.id, "aria-controls": "panel-" + f.id });
-      tab.textContent = f.name;
       tab.addEventListener("click", function () { showFloor(f.id); });
       tabs.appendChild(tab);
       var panel = el("div", { "class": "panel", id: "panel-" + f.id, role: "tabpanel", "aria-labelledby": "tab-" + f.id });
-      var h = el("h2"); h.textContent = f.name; panel.appendChild(h);
-      var svg = el("svg", { viewBox: "0 0 " + f.cols + " " + f.rows, role: "img", "aria-label": "Map of " + f.name }, true);
-      svg.appendChild(el("image", { href: f.image, x: 0, y: 0, width: f.cols, height: f.rows, preserveAspectRatio: "none" }, true));
+      var h = el("h2", { id: "title-" + f.id }); panel.appendChild(h);
+      var cx = f.cols / 2, cy = f.rows / 2, box = [0, 0, f.cols, f.rows];
+      if (turn !== null) {
+        var a = turn * Math.PI / 180, w = Math.abs(f.cols * Math.cos(a)) + Math.abs(f.rows * Math.sin(a)),
+            hh = Math.abs(f.cols * Math.sin(a)) + Math.abs(f.rows * Math.cos(a));
+        box = [cx - w / 2, cy - hh / 2, w, hh];
+      }
+      var svg = el("svg", { viewBox: box.join(" "), role: "img", id: "map-" + f.id }, true);
+      var map = el("g", { "class": "map", transform: turn !== null ? "rotate(" + (-turn) + " " + cx + " " + cy + ")" : "" }, true);
+      map.appendChild(el("image", { href: f.image, x: 0, y: 0, width: f.cols, height: f.rows, preserveAspectRatio: "none" }, true));
       overlays[f.id] = el("g", { "class": "overlay" }, true);
-      svg.appendChild(overlays[f.id]);
+      map.appendChild(overlays[f.id]);
+      svg.appendChild(map);
       panel.appendChild(svg);
       panels.appendChild(panel);
     });
+    relabel();
+  }
+
+  function relabel() {
+    V.floors.forEach(function (f) {
+      $("title-" + f.id).textContent = nm(f);
+      $("map-" + f.id).setAttribute("aria-label", "Map of " + nm(f) + (forwardUp() !== null ? ", turned so that up is the way you face" : ""));
+    });
+    if (state.origin) { $("origin").value = nm(state.origin); $("here").textContent = "You are here: " + nm(state.origin); }
+    if (state.dest) $("dest").value = nm(state.dest);
+  }
+
+  function youAreHere(g, p, r) {
+    /* An arrow at the kiosk pointing the way the reader faces: up, once the map is turned. */
+    var x = p.cell[1] + 0.5, y = p.cell[0] + 0.5;
+    g.appendChild(el("polygon", { "class": "you-are-here", fill: "#1b7f3b", stroke: "#fff", "stroke-width": r / 3,
+                                  points: [x, y - 2 * r, x + r, y + r, x, y + 0.4 * r, x - r, y + r].join(" "),
+                                  transform: "rotate(" + forwardUp() + " " + x + " " + y + ")" }, true));
   }
 
   function drawPanels(route) {
@@ -150,7 +185,7 @@
     V.floors.forEach(function (f) {
       var g = overlays[f.id];
       g.textContent = "";
-      $("tab-" + f.id).textContent = f.name + (legsByFloor.has(f.id) ? " •" : "");
+      $("tab-" + f.id).textContent = tabLabel(f) + (legsByFloor.has(f.id) ? " •" : "");
       var sw = Math.max(f.cols, f.rows) / 160;
       (legsByFloor.get(f.id) || []).forEach(function (poly) {
         var pts = poly.map(function (rc) { return (rc[1] + 0.5) + "," + (rc[0] + 0.5); }).join(" ");
@@ -164,9 +199,10 @@
           if (i > 0) marker(g, first, "#6a1b9a", sw * 2.2, "portal-marker");
           if (i < route.legs.length - 1) marker(g, last, "#6a1b9a", sw * 2.2, "portal-marker");
         });
-        if (a.floor === f.id) marker(g, [a.cell[0], a.cell[1]], "#1b7f3b", sw * 2.6, "start-marker");
+        if (a.floor === f.id && forwardUp() === null) marker(g, [a.cell[0], a.cell[1]], "#1b7f3b", sw * 2.6, "start-marker");
         if (b.floor === f.id) marker(g, [b.cell[0], b.cell[1]], "#d1341f", sw * 2.6, "end-marker");
       }
+      if (forwardUp() !== null && byId.get(kiosk).floor === f.id) youAreHere(g, byId.get(kiosk), sw * 2.6);
     });
   }
 
@@ -198,8 +234,8 @@
       state.route = route;
       if (!route) {
         var warn = el("span", { "class": "warn" });
-        warn.textContent = profile === "step_free" ? "No step-free route to " + dest.name + ". Turn off “Step-free route” or ask at the information desk."
-                                                  : "No route to " + dest.name + " from here.";
+        warn.textContent = profile === "step_free" ? "No step-free route to " + nm(dest) + ". Turn off “Step-free route” or ask at the information desk."
+                                                  : "No route to " + nm(dest) + " from here.";
         summary.appendChild(warn);
         drawPanels(null); showFloor(dest.floor);
         return;
@@ -264,7 +300,7 @@
     document.title = V.title + " — wayfinding";
     buildPanels();
     var langSel = $("lang");
-    langSel.addEventListener("change", function () { state.lang = langSel.value; showRoute(); });
+    langSel.addEventListener("change", function () { state.lang = langSel.value; relabel(); showRoute(); });
     var sf = $("stepfree");
     sf.checked = state.profile === "step_free";
     sf.addEventListener("change", function () { state.profile = sf.checked ? "step_free" : "default"; updateUrl(); showRoute(); });
@@ -284,19 +320,20 @@
     if (kiosk && byId.has(kiosk)) {
       state.origin = byId.get(kiosk);
       $("origin-box").hidden = true;
-      var here = $("here"); here.hidden = false; here.textContent = "You are here: " + state.origin.name;
+      $("here").hidden = false;
       var idle;
       var arm = function () { clearTimeout(idle); idle = setTimeout(reset, (V.idle_reset_s || 90) * 1000); };
       ["pointerdown", "keydown", "input"].forEach(function (ev) { document.addEventListener(ev, arm, true); });
       arm();
     } else if (byId.has(params.get("from"))) {
-      state.origin = byId.get(params.get("from")); $("origin").value = state.origin.name;
+      state.origin = byId.get(params.get("from"));
     }
     var to = params.get("to");
-    if (byId.has(to)) { state.dest = byId.get(to); $("dest").value = state.dest.name; }
+    if (byId.has(to)) state.dest = byId.get(to);
+    relabel();
     showRoute();
   }
-  window.G2G = { setDest: function (id) { $("dest").value = byId.get(id).name; return setDest(byId.get(id)); },
+  window.G2G = { setDest: function (id) { $("dest").value = nm(byId.get(id)); return setDest(byId.get(id)); },
                  setOrigin: function (id) { return setOrigin(byId.get(id)); },
                  route: function () { return state.route && { legs: state.route.legs, distance_m: state.route.distance_m,
                                                               time_s: state.route.time_s, text: routeText(state.route, state.lang) }; } };
