@@ -138,3 +138,52 @@ def test_cli_exit_codes(tmp_path, mini):
     assert not (tmp_path / "out" / "mini" / "site").exists()
     r = run(str(tmp_path / "venues" / ".." / "x"), "--render", "template")
     assert r.returncode == 2 and "venue" in r.stderr
+
+
+SAME_FLOOR = '''
+[[portals]]
+id = "wall-stairs"
+kind = "stairs"
+cells = [["A", 8, 3], ["A", 12, 3]]
+cost_m = 4
+same_floor = true
+
+[[portals]]
+id = "wall-lift"
+kind = "elevator"
+cells = [["A", 8, 3], ["A", 12, 3]]
+cost_m = 6
+same_floor = true
+'''
+
+
+def test_same_floor_portals_are_steps(mini, tmp_path):
+    """Level A's wall closed: the only ways through it are a stair and a lift sharing two cells
+    of one floor. Each route takes the cheapest its profile may use, says so as a step, and
+    its drawn legs never cross the wall."""
+    import cv2
+    img = cv2.imread(str(mini / "a.png"), cv2.IMREAD_GRAYSCALE)
+    img[10, :] = 0
+    cv2.imwrite(str(mini / "a.png"), img)
+    toml = mini / "venue.toml"
+    toml.write_text(toml.read_text() + SAME_FLOOR)
+    pipeline.build_venue(mini, tmp_path, render="template")
+    by = {(p, o, t): r for p, o, t, r in routes_of(tmp_path / "mini")}
+    with h5py.File(tmp_path / "mini" / "mini.h5") as f:
+        free = f["floors/A/free"][()].astype(bool)
+    for profile, kind in (("default", "stairs"), ("step_free", "elevator")):
+        r = by[(profile, "desk", "cafe")]
+        portals = [s for s in r["steps"] if s["kind"] == "portal"]
+        assert [(s["portal_kind"], s["from_floor"], s["to_floor"], s["updown"]) for s in portals] == [(kind, "A", "A", None)]
+        assert [leg["floor"] for leg in r["legs"]] == ["A", "A"]
+        assert r["legs"][0]["polyline"][-1] == [8, 3] and r["legs"][1]["polyline"][0] == [12, 3]
+        for leg in r["legs"]:
+            for a, b in zip(leg["polyline"][:-1], leg["polyline"][1:]):
+                assert exact_segment_clear(free, a, b)
+        assert check_route(r, (16, 3), 1.0, 2.0) == 0
+        line = r["template"]["en"][r["steps"].index(portals[0])]
+        assert line.endswith(f"Take the {kind}.")
+        assert any(c.startswith(f"Take the {kind}") for c in r["terse"])
+    toml.write_text(toml.read_text().replace("same_floor = true\n", ""))
+    with pytest.raises(Exception, match=r"portals\[2\]\.cells\[1\].*joins two cells of floor 'A'.*same_floor = true"):
+        pipeline.build_venue(mini, tmp_path / "again", render="template")

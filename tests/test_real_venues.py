@@ -2,6 +2,7 @@
 
 import json
 import math
+import os
 
 import cv2
 import h5py
@@ -16,7 +17,8 @@ from tests.instructions import check_route
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     out = tmp_path_factory.mktemp("real")
-    reports = {v: pipeline.build_venue(ROOT / "venues" / v, out, render="template") for v in ("hospital", "vegalsa")}
+    reports = {v: pipeline.build_venue(ROOT / "venues" / v, out, render="template")
+               for v in ("hospital", "vegalsa", "orio")}
     return out, reports
 
 
@@ -151,3 +153,21 @@ def test_instructions_a_visitor_can_trust(built, venue, cell_m, targets):
     assert slight / turns <= targets["slight"], (slight, turns)
     assert short / walks <= 0.01, (short, walks)
     assert long_named > 0.5 * long_walks
+
+
+ITALIAN = ROOT / "tests" / "fixtures" / "italian_lines.txt"
+
+
+def test_every_italian_line_is_reviewed(built):
+    """Every distinct Italian line the shipped venues use, in one file a reader can review
+    (``UPDATE=1`` rewrites it; read ``git diff``)."""
+    out, _ = built
+    lines = set()
+    for venue in ("hospital", "orio", "vegalsa"):
+        with h5py.File(out / venue / f"{venue}.h5") as f:
+            lines.update(x for x in f["phrasebook/template/it"].asstr()[()] if x)
+    got = "".join(f"{x}\n" for x in sorted(lines))
+    if os.environ.get("UPDATE"):
+        ITALIAN.write_text(got, "utf-8")
+    assert got == ITALIAN.read_text("utf-8")
+    assert "First Floor" not in got and " al First" not in got

@@ -245,3 +245,46 @@ def test_ids_that_are_javascript_builtins(tmp_path, browser):
     assert_route_shown(pg, vout, "hasOwnProperty", "constructor")
     assert not errors
     pg.close()
+
+
+def test_kiosk_with_facing_turns_the_map_forward_up(browser, orio_site):
+    """The west entrance's reader faces east (facing = 90): the first line is relative to the
+    screen, every floor's map is turned by -90 degrees about its centre with a you-are-here
+    arrow at the kiosk, and the drawn route is still the export's polyline. Without facing
+    (the information desk) the map stays north-up and the first line keeps its compass word."""
+    pg = browser.new_page()
+    pg.goto(f"{url(orio_site)}/index.html?kiosk=entrance-west&to=f-09")
+    assert_route_shown(pg, orio_site, "entrance-west", "f-09")
+    first = pg.locator("#steps li").first.inner_text()
+    assert first.startswith("1. With the screen in front of you, ")
+    full = route_json(orio_site, "entrance-west", "f-09")
+    assert full["steps"][0]["ref"] == "screen"
+    venue = pg.evaluate("G2G_VENUE")
+    for f in venue["floors"]:
+        g = pg.locator(f"#map-{f['id']} > g.map")
+        assert g.get_attribute("transform") == f"rotate(-90 {f['cols'] / 2:g} {f['rows'] / 2:g})"
+        x, y, w, h = (float(v) for v in pg.locator(f"#map-{f['id']}").get_attribute("viewBox").split())
+        assert (round(w, 6), round(h, 6)) == (f["rows"], f["cols"])      # turned a quarter: the box swaps
+    arrow = pg.locator("#panel-L0 polygon.you-are-here")
+    assert arrow.count() == 1 and arrow.get_attribute("transform").startswith("rotate(90 ")
+    leg0 = full["legs"][0]
+    pts = pg.locator(f"#panel-{leg0['floor']} polyline.route").first.get_attribute("points")
+    assert pts == " ".join(f"{c + 0.5:g},{r + 0.5:g}" for r, c in leg0["polyline"])
+    # on screen, the route sets off up the map (the reader's forward) where it heads east
+    screen = pg.evaluate("""f => { const pl = document.querySelector('#panel-' + f + ' polyline.route');
+        const m = pl.getScreenCTM(), pts = pl.points, out = [];
+        for (let i = 0; i < 2; i++) { const p = pts.getItem(i); out.push([m.a * p.x + m.c * p.y + m.e, m.b * p.x + m.d * p.y + m.f]); }
+        return out; }""", leg0["floor"])
+    (r0, c0), (r1, c1) = leg0["polyline"][:2]
+    assert c1 - c0 > abs(r1 - r0)                                  # east on the plan ...
+    assert screen[0][1] - screen[1][1] > abs(screen[1][0] - screen[0][0])   # ... is up on the screen
+    pg.goto(f"{url(orio_site)}/index.html?kiosk=info&to=f-09")
+    assert_route_shown(pg, orio_site, "info", "f-09")
+    assert pg.locator("#map-L0 > g.map").get_attribute("transform") == ""
+    assert pg.locator("#panel-L0 polygon.you-are-here").count() == 0
+    assert not pg.locator("#steps li").first.inner_text().startswith("1. With the screen")
+    pg.select_option("#lang", "it")
+    pg.wait_for_function("document.querySelector('#steps li') && document.querySelector('#steps li').textContent.startsWith('1. ')")
+    assert pg.locator("#title-L1").inner_text() == "Primo piano"
+    assert pg.locator("#here").inner_text() == "You are here: Punto informazioni"
+    pg.close()
