@@ -67,24 +67,27 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
     if not is_last and step.kind != "arrive" and ARRIVAL.search(text):
         return "claims arrival before the last line"
     compass = _compass_in(residue)
-    if compass != ({step.heading} if step.heading else set()):
-        return f"direction words {sorted(compass)} but the step says {step.heading or 'none'}"
+    heading = step.heading if step.kind in ("depart", "continue") else None    # turns speak relative
+    if compass != ({heading} if heading else set()):
+        return f"direction words {sorted(compass)} but the step says {heading or 'none'}"
     turn_side = None
     if step.turn and step.turn != "straight":
         turn_side = "left" if "left" in step.turn else "right" if "right" in step.turn else None
+        if turn_side and not _has(residue, turn_side):
+            return f"does not say {turn_side}"
         if step.turn.startswith("slight") and not re.search(r"\bslight", residue, re.I):
             return "drops 'slightly'"
         if step.turn.startswith("sharp") and not re.search(r"\bsharp", residue, re.I):
             return "drops 'sharply'"
         if step.turn == "uturn" and not re.search(r"\b(around|u-turn)\b", residue, re.I):
             return "does not say to turn around"
-    sides = {turn_side, step.side if step.side in ("left", "right") else None} - {None}
-    for side in sides:
-        if not _has(residue, side):
-            return f"does not say {side}"
-    for side in ("left", "right"):
-        if side not in sides and _has(residue, side):
-            return f"says {side}, which the step does not"
+    dest_side = step.side if step.side in ("left", "right") else None
+    if dest_side and not _has(residue, dest_side):
+        return f"destination side is not {dest_side}"
+    sides = {turn_side, dest_side} - {None}
+    wrong = [w for w in ("left", "right") if w not in sides and _has(residue, w)]
+    if wrong:
+        return "says both left and right" if sides else f"mentions a side ({wrong[0]}) the step does not have"
     if step.kind == "portal":
         if not any(_has(text, w) for w in PORTAL_WORDS[step.portal_kind]):
             return f"does not name the {step.portal_kind}"

@@ -122,7 +122,7 @@ def test_instructions_a_visitor_can_trust(built, venue, cell_m, targets):
     padded = {fl: np.pad(m, 1).astype(np.uint8) for fl, m in free.items()}
     n_steps, turns, slight, walks, short, long_walks, long_named = [], 0, 0, 0, 0, 0, 0
     for profile, origin, target, r in routes_of(out / venue):
-        for leg in r["legs"][::7]:                       # a sample of legs: the full walk below is slow
+        for leg in r["legs"]:
             for a, b in zip(leg["polyline"][:-1], leg["polyline"][1:]):
                 assert exact_segment_clear(free[leg["floor"]], a, b)
         p = pois[target]
