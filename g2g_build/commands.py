@@ -1,8 +1,7 @@
 """A route's corner cells -> the paper's terse commands, and the drawn (smoothed) legs.
 
-The structured human steps are made per origin by the ``_steps`` kernel. Its turn
-thresholds (degrees of heading change, left positive) follow Valhalla's: ``< 20`` straight,
-``20-45`` slight, ``45-135`` plain, ``135-170`` sharp, ``>= 170`` u-turn.
+The structured human steps are made per origin by the ``_steps`` kernel (its module
+docstring says how).
 """
 
 from __future__ import annotations
