@@ -12,6 +12,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from g2g_build.phrasebook import TEXT_COLUMNS
+
 
 class Previous:
     """The published generation's routes, by POI id: ``hash`` and ``reachable`` per profile,
@@ -34,8 +36,8 @@ class Previous:
                 used = int(f["phrasebook/used"][()].sum())
         except (OSError, KeyError):
             return None
-        if used * 2 < len(keys):          # mostly lines no route uses any more: number afresh
-            keys = []
+        if used * 2 < len(keys) or any(len(k) != len(TEXT_COLUMNS) for k in keys[:1]):
+            keys = []                     # mostly unused lines, or an older key layout: number afresh
         return cls(ids, profiles, keys)
 
     def origin(self, profile: str, ids: list[str], i: int, hashes: np.ndarray, reach: np.ndarray):

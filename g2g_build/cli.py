@@ -53,7 +53,7 @@ def build(venue_dirs, out, render, model, scheduler, workers):
     if len(venue_dirs) > 1:
         click.echo(f"{len(reports)} of {len(venue_dirs)} venues built in {time.perf_counter() - t0:.1f} s: "
                    f"{sum(r['routes_changed'] for r in reports)} routes changed, "
-                   f"{sum(r['lines']['rendered'] for r in reports)} lines rendered"
+                   f"{sum(r['lines']['rendered'] for r in reports)} patterns rendered"
                    + (f"; failed: {', '.join(failed)}" if failed else ""))
     if code:
         sys.exit(code)
@@ -116,8 +116,10 @@ def summary(r: dict) -> str:
             f"{'; reused ' + ', '.join(reused) if reused else ''}\n"
             f"  {r['routes_changed']} routes changed ({r['origin_files']['written']} origin files written, "
             f"{r['origin_files']['kept']} kept); unreachable pairs {unreach}\n"
-            f"  lines: {ln['requested']} requested, {ln['cached']} cached, {ln['rendered']} rendered, "
-            f"{ln['slm_verified']} verified, {ln['fallback']} fell back (model: {r['model']})")
+            f"  lines: {ln['requested']} unique ({ln['patterns']} patterns: {ln['cached']} cached, "
+            f"{ln['rendered']} rendered; model: {r['model']})"
+            + "".join(f"\n    {lang}: " + ", ".join(f"{n} {src.replace('_', ' ')}" for src, n in c.items())
+                      for lang, c in ln.items() if isinstance(c, dict)))
 
 
 def main():

@@ -9,6 +9,9 @@ import numpy as np
 
 PORTAL_KINDS = ("stairs", "escalator", "elevator", "ramp")
 PROFILES = {"default": PORTAL_KINDS, "step_free": ("elevator", "ramp")}
+# where a published line's wording comes from: the templates; the model, reworded or the
+# template's very words; the template because no model wording verified
+LINE_SOURCES = ("template", "slm_rephrased", "slm_copied", "fallback")
 
 
 def _frozen_array(obj, name, dtype):

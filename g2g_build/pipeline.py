@@ -27,7 +27,7 @@ from tqdm import tqdm
 from g2g_build import cache as cachemod
 from g2g_build import _encode, changes, cluster, graph, origin, phrasebook, raster, site, store, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
-from g2g_build.model import PROFILES, Grid
+from g2g_build.model import LINE_SOURCES, PROFILES, Grid
 
 log = logging.getLogger(__name__)
 VERSIONS = {"grid": 1, "routes": 1, "steps": 1}
@@ -175,11 +175,10 @@ def _build(venue_dir, name, vout, toml_path, render, model, runner):
             if render == "slm":
                 timer.mark("slm", False)
             store.link_current(vout, name)
-            n = previous["lines"]["requested"]
             report = {**previous, "stages": timer.stages, "routes_changed": 0, "newly_unreachable": {},
                       "origin_files": {"written": 0, "kept": previous["origin_files"]["written"]
                                        + previous["origin_files"]["kept"]},
-                      "lines": {**previous["lines"], "cached": n, "rendered": 0},
+                      "lines": {**previous["lines"], "cached": previous["lines"]["patterns"], "rendered": 0},
                       "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)}}
             store.write_json(current / "report.json", report, pretty=True)
             hashes.save()
@@ -370,7 +369,8 @@ def _write_origin(spec, profile, i, res, book, gen, h5, before, ids):
 
 def _phrase(spec, book, render, model, cache, timer, runner):
     """The phrasebook's text: every line in every language from the templates, English
-    lines from the SLM where it verifies. Returns {"text", "source", "counts", "model"}."""
+    lines from the SLM where it verifies. Returns {"text", "template", "source" (per
+    English line: template, slm_rephrased, slm_copied or fallback), "counts", "model"}."""
     names = {"poi": [p.id for p in spec.pois], "floor": [f.id for f in spec.floors],
              "portal": [p.id for p in spec.portals]}
     poi_names = {lang: {p.id: p.name_in(lang) for p in spec.pois} for lang in spec.languages}
@@ -379,14 +379,16 @@ def _phrase(spec, book, render, model, cache, timer, runner):
     template = {lang: list(lines) for lang, lines in text.items()}
     source = ["template"] * len(book)
     used = np.flatnonzero(book.used).tolist()
-    counts = {"requested": len(used), "cached": 0, "rendered": 0, "slm_verified": 0, "fallback": 0}
+    counts = {"requested": len(used), "patterns": 0, "cached": 0, "rendered": 0,
+              **{lang: {s: len(used) if s == "template" else 0 for s in LINE_SOURCES} for lang in spec.languages}}
     timer.mark("phrases", True)
-    if render == "template" or "en" not in spec.languages:      # the model writes English
+    if render == "template" or "en" not in spec.languages:      # the model writes English only
         return {"text": text, "template": template, "source": source, "counts": counts, "model": "template"}
     from g2g_build import slm
-    lines, sources = [text["en"][i] for i in used], [source[i] for i in used]
-    model_id = slm.render_lines(lines, sources, [book.step(i, names) for i in used], poi_names["en"],
-                                floor_names["en"], model, cache, counts, timer, runner)
+    counts["en"]["template"] = 0
+    lines, sources, model_id = slm.render_lines([text["en"][i] for i in used], [book.step(i, names) for i in used],
+                                                poi_names["en"], floor_names["en"], model, cache, counts, timer,
+                                                runner)
     for i, line, src in zip(used, lines, sources):
         text["en"][i], source[i] = line, src
     return {"text": text, "template": template, "source": source, "counts": counts, "model": model_id}

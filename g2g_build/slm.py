@@ -1,11 +1,14 @@
-"""Phrase template lines with a small local chat model, one verified line at a time.
+"""The model writes the English phrasebook: a few verified variants per line pattern.
 
-The code writes each line's opening words and the model completes the sentence (measured on
-this machine: whole-route prompts fail, per-line completion verifies). Lines are batched by
-length after a shared few-shot prefix whose KV cache is computed once; greedy decoding; a
-failed line is retried once with a longer opening, then falls back to its template. Results
-are cached by (template line, position, model, prompt version, decoding), so identical lines
-across routes and rebuilds are generated once.
+For each pattern (``wording``) the model is prompted with the step's facts and samples
+several sentences; those that verify against the step (``verify``) and differ from the
+template are kept, up to ``DECODING["variants"]``. A pattern whose samples all fail is tried
+once more at a lower temperature; each line then takes the first of its pattern's variants
+(in an order fixed by the line) that verifies for its own step, else its template
+(``fallback``). Patterns are generated in batches after a shared few-shot prefix whose KV
+cache is computed once, in the model's own chat template. Results are cached by pattern,
+model, prompt, decoding and the source of the modules that render and verify, so a rebuild
+with no new pattern generates nothing.
 """
 
 from __future__ import annotations
@@ -13,31 +16,47 @@ from __future__ import annotations
 import copy
 import hashlib
 import importlib.util
+import inspect
 import json
 import logging
 import os
-import re
 import time
 from pathlib import Path
 
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
+from g2g_build import phrasing, verify, wording
 from g2g_build.errors import BuildError, VenueError
 from g2g_build.verify import check_line
 
 log = logging.getLogger(__name__)
-PROMPT_VERSION = 3
-DECODING = {"greedy": True, "max_new_tokens": 40, "batch": 128, "opening_words": [3, 5]}
+DECODING = {"samples": 8, "temperature": 0.7, "retry_temperature": 0.4, "top_p": 0.9, "max_new_tokens": 48,
+            "batch": 96, "variants": 3, "seed": 1234}
 DEFAULT_GGUF = "SmolLM2-135M-Instruct.Q4_1.gguf"
 MODEL_CACHE = Path.home() / ".cache" / "g2g_build" / "models"   # or $G2G_MODEL_CACHE
-SYSTEM = ""
-# Measured on this machine (192 orio lines, batch 96-128, bf16): a system prompt and five examples
-# (226 prefix tokens) verified 95 % at ~110 tok/s; two short examples and no system prompt
-# (70 tokens) verified 100 % at ~260 tok/s: every prefix token is attended by every new token.
-SHOTS = [("Then turn left at Zara and walk about 20 m.", "Then turn left at Zara and keep going for about 20 m."),
-         ("Take the escalator up to First Floor.", "Take the escalator up to First Floor.")]
-_EARLY_END = re.compile(r",? and (then )?you will (reach|arrive at) your destination", re.I)
+SYSTEM = ("You write walking directions for visitors of a building. Given facts, write one short "
+          "sentence that uses every fact, in your own words.")
+# two worked examples per step kind: a short prefix per kind, its KV cache computed once
+# (names no venue has: a model that copies them fails the check)
+SHOTS = {
+    "depart": [("walk: north\ndistance: about 12 m", "Head north for about 12 m."),
+               ("start: leave Lumen Books\nthen: turn left\nwalk: east\ntowards: Kiva Cafe\ndistance: about 25 m",
+                "Come out of Lumen Books, turn left and head east towards Kiva Cafe for about 25 m.")],
+    "continue": [("start: leave the elevator\nwalk: west\ndistance: about 8 m",
+                  "Step out of the elevator and head west for about 8 m."),
+                 ("start: leave the escalator\ntowards: Kiva Cafe\ndistance: about 15 m\npassing: Lumen Books",
+                  "Off the escalator, go towards Kiva Cafe for about 15 m, passing Lumen Books.")],
+    "turn": [("turn: turn left\nat: Kiva Cafe\ndistance: about 20 m",
+              "At Kiva Cafe, go left and keep walking for about 20 m."),
+             ("turn: bear slightly right\ndistance: about 35 m\npassing: Lumen Books",
+              "Keep slightly right and carry on for about 35 m, passing Lumen Books.")],
+    "portal": [("take: the escalator\ngo: up to Upper Deck", "Ride the escalator up to Upper Deck."),
+               ("take: the stairs\ngo: down to Lower Deck", "Use the stairs to go down to Lower Deck.")],
+    "arrive": [("destination: Kiva Cafe\nwhere: on your right", "You have arrived: Kiva Cafe is on your right."),
+               ("turn: turn left\ndestination: Lumen Books\nwhere: straight ahead",
+                "Turn left and you will find Lumen Books straight ahead.")],
+}
 
 
 def free_cores() -> int:
@@ -113,7 +132,7 @@ class Model:
                 stop[i] = True
         self.stop = stop
         self.pad = self.tok.pad_token_id if self.tok.pad_token_id is not None else 0
-        self._prefix = None
+        self._prefix = {}
 
     @staticmethod
     def _convert(gguf: Path, out: Path, tdtype):
@@ -136,38 +155,52 @@ class Model:
             shutil.rmtree(out)
         os.replace(tmp, out)
 
-    def prompt_prefix(self) -> str:
-        turns = "".join(f"<|im_start|>user\n{u}<|im_end|>\n<|im_start|>assistant\n{a}<|im_end|>\n" for u, a in SHOTS)
-        system = f"<|im_start|>system\n{SYSTEM}<|im_end|>\n" if SYSTEM else ""
-        return system + turns
+    def _chat(self, turns: list[tuple[str, str]], user: str | None) -> str:
+        """The conversation in the model's chat template (ChatML when it has none)."""
+        msgs = [{"role": "system", "content": SYSTEM}]
+        for u, a in turns:
+            msgs += [{"role": "user", "content": u}, {"role": "assistant", "content": a}]
+        if user is not None:
+            msgs.append({"role": "user", "content": user})
+        if getattr(self.tok, "chat_template", None):
+            return self.tok.apply_chat_template(msgs, tokenize=False, add_generation_prompt=user is not None)
+        text = "".join(f"<|im_start|>{m['role']}\n{m['content']}<|im_end|>\n" for m in msgs)
+        return text + ("<|im_start|>assistant\n" if user is not None else "")
 
-    def complete(self, items: list[tuple[str, str]], max_new_tokens: int) -> tuple[list[str], int]:
-        """Greedy completions of (template line, opening words) pairs in one batch.
+    def complete(self, prompts: list[str], shots: list[tuple[str, str]], max_new_tokens: int,
+                 temperature: float = 0.0, top_p: float = 1.0, seed: int = 0) -> tuple[list[str], int]:
+        """One completion of each user message after the worked examples ``shots``, in one
+        batch: greedy, or sampled (nucleus ``top_p``) at ``temperature`` from a generator
+        seeded with ``seed``.
 
-        The few-shot prefix is encoded once and its KV cache copied per batch; each row is
-        [prefix][padding][its own suffix], with position ids that skip the padding.
-        Returns the texts (opening included) and the number of generated tokens.
+        The system prompt and examples are encoded once per set of examples and their KV
+        cache copied per batch; each row is [prefix][padding][its own suffix], with
+        position ids that skip the padding. Returns the texts and the generated tokens.
         """
         torch = self.torch
         with torch.inference_mode():
-            if self._prefix is None:
-                ids = self.tok(self.prompt_prefix(), return_tensors="pt").input_ids
-                self._prefix = (ids.shape[1], self.lm(ids, use_cache=True, logits_to_keep=1).cache)
-            p_len, p_cache = self._prefix
-            suffixes = [self.tok(f"<|im_start|>user\n{line}<|im_end|>\n<|im_start|>assistant\n{opening}",
-                                 add_special_tokens=False).input_ids for line, opening in items]
-            b, width = len(items), max(len(s) for s in suffixes)
+            prefix_text = self._chat(shots, None)
+            if prefix_text not in self._prefix:
+                ids = self.tok(prefix_text, return_tensors="pt", add_special_tokens=False).input_ids
+                self._prefix[prefix_text] = (ids.shape[1], self.lm(ids, use_cache=True, logits_to_keep=1).cache)
+            p_len, p_cache = self._prefix[prefix_text]
+            suffixes = []
+            for prompt in prompts:
+                full = self._chat(shots, prompt)
+                assert full.startswith(prefix_text), "the chat template does not extend its prefix"
+                suffixes.append(self.tok(full[len(prefix_text):], add_special_tokens=False).input_ids)
+            b, width = len(prompts), max(len(x) for x in suffixes)
             ids = torch.full((b, width), self.pad, dtype=torch.long)
             mask = torch.zeros((b, p_len + width), dtype=torch.long)
             mask[:, :p_len] = 1
             pos = torch.zeros((b, width), dtype=torch.long)
-            for i, s in enumerate(suffixes):
-                ids[i, width - len(s):] = torch.tensor(s)
-                mask[i, p_len + width - len(s):] = 1
-                pos[i, width - len(s):] = torch.arange(p_len, p_len + len(s))
+            for i, x in enumerate(suffixes):
+                ids[i, width - len(x):] = torch.tensor(x)
+                mask[i, p_len + width - len(x):] = 1
+                pos[i, width - len(x):] = torch.arange(p_len, p_len + len(x))
             cache = copy.deepcopy(p_cache)
             cache.batch_repeat_interleave(b)
-            nxt = torch.tensor([p_len + len(s) for s in suffixes])
+            nxt = torch.tensor([p_len + len(x) for x in suffixes])
             # logits only for the last position: the vocabulary projection of every prompt
             # token was most of the prompt's cost
             out = self.lm(input_ids=ids, attention_mask=mask, position_ids=pos, cache=cache, use_cache=True,
@@ -177,8 +210,9 @@ class Model:
             produced = 0
             full = torch.cat([mask, torch.ones((b, max_new_tokens), dtype=torch.long)], dim=1)
             used = mask.shape[1]
+            rng = torch.Generator().manual_seed(seed)
             for _ in range(max_new_tokens):
-                tokens = out.logits[:, -1, :].argmax(-1)
+                tokens = self._next(out.logits[:, -1, :].float(), temperature, top_p, rng)
                 live = ~self.stop[tokens]
                 for r, t in zip(rows[live].tolist(), tokens[live].tolist()):
                     gen[r].append(t)
@@ -194,7 +228,17 @@ class Model:
                 out = self.lm(input_ids=tokens[:, None], attention_mask=full[:, :used], position_ids=nxt[:, None],
                               cache=cache, use_cache=True)
                 nxt = nxt + 1
-        return [opening + self.tok.decode(g) for (_, opening), g in zip(items, gen)], produced
+        return [self.tok.decode(g) for g in gen], produced
+
+    def _next(self, logits, temperature, top_p, rng):
+        if temperature <= 0:
+            return logits.argmax(-1)
+        probs = self.torch.softmax(logits / temperature, dim=-1)
+        sorted_p, order = probs.sort(dim=-1, descending=True)
+        drop = sorted_p.cumsum(-1) - sorted_p > top_p          # keep the smallest set reaching top_p
+        sorted_p[drop] = 0
+        pick = self.torch.multinomial(sorted_p, 1, generator=rng).squeeze(1)
+        return order.gather(1, pick[:, None]).squeeze(1)
 
 
 def _file_id(path: Path) -> str:
@@ -204,93 +248,113 @@ def _file_id(path: Path) -> str:
     return hashlib.sha256(json.dumps(sig).encode()).hexdigest()[:12]
 
 
-def opening(template: str, words: int) -> str:
-    """The first ``words`` words of a template line, which the model then completes (no
-    trailing space: the model's next token carries its own)."""
-    return " ".join(template.split(" ")[:words])
-
-
-def repair(text: str, is_last: bool) -> str:
-    """The one fix worth making: a premature arrival clause on a middle line."""
-    text = text.strip()
-    if not is_last:
-        text = _EARLY_END.sub("", text).rstrip(" ,")
+def tidy(text: str) -> str:
+    """One sentence as the model wrote it: trimmed, ending in a full stop."""
+    text = text.strip().strip('"').strip()
     if text and text[-1] not in ".!?":
         text += "."
     return text
 
 
-def render_lines(lines, source, steps, names, floor_names, model_path, cache, counts, timer, runner):
-    """Replace the phrasebook's English template lines with verified model lines, in place.
+def code_version() -> str:
+    """The source of what renders and verifies lines: a change to either regenerates."""
+    src = "".join(inspect.getsource(m) for m in (verify, wording)) + inspect.getsource(Model) \
+        + inspect.getsource(render_batch) + SYSTEM + json.dumps(SHOTS)
+    return hashlib.sha256(src.encode()).hexdigest()[:16]
 
-    ``lines`` and ``source`` are the English lines and their sources in id order, ``steps``
-    the Step each line states. A line that fails verification keeps its template text.
-    Returns the model's id.
+
+def render_lines(lines, steps, names, floor_names, model_path, cache, counts, timer, runner):
+    """The English lines as the model words them, verified, and the source of each.
+
+    ``lines`` are the template lines in id order and ``steps`` the Step each states.
+    Returns (texts, sources, model id); ``counts`` gets ``patterns``, ``cached`` and
+    ``rendered`` (patterns), and the English counts by source.
     """
-    requests = {}                     # key -> (template, is_last, step)
-    uses = []                         # (line id, key)
-    for i, (template, step) in enumerate(zip(lines, steps)):
-        is_last = step.kind == "arrive"
-        k = hashlib.sha256(json.dumps([template, is_last]).encode()).hexdigest()[:24]
-        requests.setdefault(k, (template, is_last, step))
-        uses.append((i, k))
+    words = phrasing.load_phrases("en")["words"]
+    values = [wording.facts(step, names, floor_names) for step in steps]
+    pats = [wording.pattern_of(t, v) or t for t, v in zip(lines, values)]
+    requests = {}                            # pattern -> (template pattern, facts prompt, step, values)
+    for pat, step, v in zip(pats, steps, values):
+        if _for_model(step):
+            requests.setdefault(pat, (pat, wording.describe(step, v, words), step, v))
     src = Path(model_path) if model_path else bundled_gguf()
     revision = _file_id(src) if src.exists() else "missing"
-    model_key = hashlib.sha256(json.dumps([str(src), revision, PROMPT_VERSION, DECODING,
+    model_key = hashlib.sha256(json.dumps([str(src), revision, DECODING, code_version(),
                                            cachemod.library_versions(("torch", "transformers", "tokenizers", "gguf"))]
                                           ).encode()).hexdigest()[:16]
-    known = cache.get_json("lines", model_key) or {}
-    todo = [k for k in requests if k not in known]
-    counts["cached"] = len(uses) - sum(1 for _, k in uses if k in todo)
-    model_id = known.get("__model__", {}).get("text", "")
+    known = cache.get_json("patterns", model_key) or {}
+    todo = [p for p in requests if p not in known]
+    counts.update(patterns=len(requests), cached=len(requests) - len(todo), rendered=len(todo))
+    model_id = known.get("__model__", {}).get("id", "")
     timer.mark("slm", bool(todo))
     if todo:
         with timer("slm"):
             model_id = _generate(todo, requests, known, (names, floor_names), model_path,
-                                 lambda: cache.put_json("lines", model_key, known), counts, runner)
-            known["__model__"] = {"text": model_id, "source": "meta"}
-            cache.put_json("lines", model_key, known)
-    for i, k in uses:
-        got = known[k]
-        if got["source"] == "slm":
-            lines[i] = got["text"]
-            source[i] = "slm"
-            counts["slm_verified"] += 1
-        else:
-            counts["fallback"] += 1
-    return model_id or str(model_path or DEFAULT_GGUF)
+                                 lambda: cache.put_json("patterns", model_key, known), runner)
+            known["__model__"] = {"id": model_id}
+            cache.put_json("patterns", model_key, known)
+    texts, sources = [], []
+    for template, pat, step, v in zip(lines, pats, steps, values):
+        if not _for_model(step):
+            texts.append(template)
+            sources.append("template")
+            counts["en"]["template"] += 1
+            continue
+        got = known[pat]
+        text, source = template, "slm_copied" if got["copied"] else "fallback"
+        for variant in wording.ordered(got["variants"], template):
+            filled = wording.fill(variant, v)
+            if _check(filled, step, names, floor_names) is None:
+                text, source = filled, "slm_rephrased" if filled != template else "slm_copied"
+                break
+        texts.append(text)
+        sources.append(source)
+        counts["en"][source] += 1
+    return texts, sources, model_id or str(model_path or DEFAULT_GGUF)
+
+
+def _for_model(step) -> bool:
+    """A kiosk's screen-relative departure keeps its template: the small model turned it into
+    walking at the screen more often than not."""
+    return step.ref != "screen"
+
+
+def _check(text, step, names, floor_names):
+    # only the POIs the step itself names may appear: then the line is right on every
+    # route that shares it
+    return check_line(text, step, names=names, floor_names=floor_names,
+                      route_pois={step.landmark, step.past, step.origin} - {None}, all_pois=names,
+                      is_last=step.kind == "arrive")
 
 
 def render_batch(model, context, batch) -> tuple[dict, int]:
-    """Verified lines for one batch of unique lines ``[(key, template, is_last, step)]``:
-    each is tried with a short opening, retried with a longer one, else left to its
-    template. ``context`` is (POI names by id, floor names by id). Returns ({key: {"text",
-    "source"}}, generated tokens)."""
+    """Variants for one batch of patterns ``[(pattern, template pattern, prompt, step,
+    values)]`` of one step kind: ``samples`` sentences each, kept when they verify for the pattern's step
+    and can be turned back into a pattern; patterns with none are sampled again at the
+    retry temperature. Returns ({pattern: {"variants", "copied"}}, generated tokens)."""
     names, floor_names = context
-    templates = {k: (template, is_last, step) for k, template, is_last, step in batch}
-    got, pending, tokens = {}, list(templates), 0
-    for words in DECODING["opening_words"]:                         # try, then retry once
-        if not pending:
+    n = DECODING["samples"]
+    got = {p: {"variants": [], "copied": False} for p, *_ in batch}
+    todo, tokens = list(batch), 0
+    for temperature in (DECODING["temperature"], DECODING["retry_temperature"]):
+        if not todo:
             break
-        texts, produced = model.complete([(templates[k][0], opening(templates[k][0], words)) for k in pending],
-                                         DECODING["max_new_tokens"])
+        prompts = [prompt for _, _, prompt, _, _ in todo for _ in range(n)]
+        texts, produced = model.complete(prompts, SHOTS[todo[0][3].kind], DECODING["max_new_tokens"], temperature,
+                                         DECODING["top_p"], DECODING["seed"])
         tokens += produced
-        failed = []
-        for k, text in zip(pending, texts):
-            template, is_last, step = templates[k]
-            text = repair(text, is_last)
-            # only the POI the step itself names may appear: then the line is right on
-            # every route that shares it
-            why = check_line(text, step, names=names, floor_names=floor_names,
-                             route_pois={step.landmark, step.past, step.origin} - {None}, all_pois=names, is_last=is_last)
-            if why is None:
-                got[k] = {"text": text, "source": "slm"}
-            else:
-                failed.append(k)
-                log.debug("rejected %r for %r: %s", text, template, why)
-        pending = failed
-    for k in pending:
-        got[k] = {"text": templates[k][0], "source": "template"}
+        for i, (pat, template, _, step, values) in enumerate(todo):
+            for text in texts[i * n:(i + 1) * n]:
+                text = tidy(text)
+                why = _check(text, step, names, floor_names)
+                variant = wording.pattern_of(text, values) if why is None else None
+                if variant is None:
+                    log.debug("rejected %r for %r: %s", text, template, why or "not one of each fact")
+                elif variant == template:
+                    got[pat]["copied"] = True
+                elif variant not in got[pat]["variants"] and len(got[pat]["variants"]) < DECODING["variants"]:
+                    got[pat]["variants"].append(variant)
+        todo = [t for t in todo if not got[t[0]]["variants"]]
     return got, tokens
 
 
@@ -311,10 +375,12 @@ def worker_batch(model_path, context, batch):
     return render_batch(model, context, batch), model.id
 
 
-def _generate(todo, requests, known, context, model_path, save, counts, runner):
-    todo = sorted(todo, key=lambda k: len(requests[k][0]))          # length-bucketed batches
-    size = DECODING["batch"]
-    batches = [[(k, *requests[k]) for k in todo[i:i + size]] for i in range(0, len(todo), size)]
+def _generate(todo, requests, known, context, model_path, save, runner):
+    size = max(1, DECODING["batch"] // DECODING["samples"])
+    batches = []                                # one step kind a batch (its examples), by length
+    for kind in ("depart", "continue", "turn", "portal", "arrive"):
+        mine = sorted((p for p in todo if requests[p][2].kind == kind), key=lambda p: len(requests[p][1]))
+        batches += [[(p, *requests[p]) for p in mine[i:i + size]] for i in range(0, len(mine), size)]
     if runner.client is None:
         model = Model(model_path, MODEL_CACHE)
         log.info("model %s loaded in %.1f s", model.id, model.load_s)
@@ -322,15 +388,14 @@ def _generate(todo, requests, known, context, model_path, save, counts, runner):
     else:
         results = runner.map_unordered(worker_batch, [(model_path, context, b) for b in batches])
     t0, tokens, done, model_id = time.perf_counter(), 0, 0, ""
-    bar = tqdm(total=len(todo), desc="SLM lines", unit="line", disable=None)
+    bar = tqdm(total=len(todo), desc="SLM patterns", unit="pattern", disable=None)
     for n, ((got, produced), model_id) in enumerate(results):
         known.update(got)
         tokens += produced
         done += len(got)
-        counts["rendered"] += len(got)
         secs = time.perf_counter() - t0
         bar.update(len(got))
-        bar.set_postfix_str(f"{done / secs:.1f} lines/s, {tokens / secs:.0f} tok/s")
+        bar.set_postfix_str(f"{done / secs:.1f} patterns/s, {tokens / secs:.0f} tok/s")
         if n % 10 == 9:
             save()                                                   # progress survives a crash
     bar.close()

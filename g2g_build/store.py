@@ -17,6 +17,7 @@ import numpy as np
 from g2g_build import limits
 from g2g_build.errors import VenueError
 from g2g_build.model import STEP_COLUMNS
+from g2g_build.phrasebook import TEXT_COLUMNS
 
 
 def read_text(path: Path) -> str:
@@ -381,11 +382,11 @@ def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
 
 
 def fill_phrasebook_h5(f: h5py.File, book, text: dict, template: dict, source: list) -> None:
-    """``/phrasebook/keys`` (L x 10 int32, what each line states), ``/phrasebook/used``
+    """``/phrasebook/keys`` (L x len(TEXT_COLUMNS) int32, what each line states), ``/phrasebook/used``
     (L bool, used by a route of this build), ``/phrasebook/text/<lang>`` (its text in each
     language, "" where unused), ``/phrasebook/source`` (of the English line) and
     ``/phrasebook/template/<lang>`` (the template wording, for comparison)."""
-    width = len(book.keys[0]) if len(book) else 10
+    width = len(book.keys[0]) if len(book) else len(TEXT_COLUMNS)
     f.create_dataset("phrasebook/keys", data=np.array(book.keys, np.int32).reshape(-1, width))
     f.create_dataset("phrasebook/used", data=book.used)
     strings = h5py.string_dtype("utf-8")

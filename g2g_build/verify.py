@@ -2,13 +2,14 @@
 
 A line passes when it says what the step says and nothing else: the same distance and no
 other number, the same compass word or turn (side and size), the portal kind, direction and
-floor, the landmark or destination, no POI that is not on the route, no early arrival, one
-sentence on one line.
+floor, the landmark, the POI passed, the origin left or destination, no POI that is not on
+the route, no floor the step does not go to, no early arrival, one sentence on one line.
 """
 
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 
 from g2g_build.model import Step
 
@@ -17,6 +18,45 @@ PORTAL_WORDS = {"escalator": ("escalator",), "elevator": ("elevator", "lift"), "
                 "ramp": ("ramp",)}
 ARRIVAL = re.compile(r"\b(destination|arriv\w*)\b|\byou('ll| will) (reach|get to|find)\b", re.I)
 _NUM = re.compile(r"\d+(?:[.,]\d+)?")
+# an instruction says what to do: a verb of its kind
+VERBS = {
+    "depart": r"walk|head|go|set off|start|leave|come out|step out|exit|continue|carry on|make your way|proceed",
+    "continue": r"walk|head|go|leave|step out|get off|come off|off the|exit|continue|carry on|make your way|proceed",
+    "turn": r"turn|bear|go|keep|head|veer",
+    "portal": r"take|ride|use|go|head|climb|step on",
+    "arrive": r"arriv|reach|find|see|you.ll|is|are|will be|be there",
+}
+# each name a step carries, in its role: the words that may come just before it
+ROLES = {"origin": r"leave|out of|from|exit|exiting|leaving",
+         "towards": r"towards?|to|for|in the direction of|heading for",
+         "at": r"at|by|near|reach|reaching|beside|after",
+         "past": r"past|passing|pass|by|beside|alongside"}
+# the words a line may use besides its names and number: the English templates' own and these
+# plain synonyms; anything else ("the top floor", "over your shoulder") is content the step
+# does not have
+SYNONYMS = """a about after ahead along alongside an and approximately are around arrive arrived arriving as
+at away be bear bearing by carry come coming continue continuing destination direction down end exit exiting
+far find follow following for from get go going goal have head heading here in into is it just keep
+keeping leave leaving left look make metre metres meter meters more move near now of off on once onto
+or out over pass passing past proceed reach reaching ride riding right roughly see set sharp sharply short
+slight slightly start starting step stop straight take taking that the then there this through to toward
+towards turn turning until up use using veer walk walking way when will with within you you'll your""".split()
+_CAPITAL = re.compile(r"(?<![:.!?]\s)(?<!^)\b[A-Z][\w'-]*")
+
+
+@lru_cache(maxsize=1)
+def _vocabulary() -> frozenset:
+    from g2g_build.phrasing import load_phrases
+    words = set(SYNONYMS)
+
+    def walk(node):
+        if isinstance(node, dict):
+            for v in node.values():
+                walk(v)
+        elif isinstance(node, str):
+            words.update(re.findall(r"[a-z']+", re.sub(r"\{\w+\}", " ", node.lower())))
+    walk({k: v for k, v in load_phrases("en").items() if not k.startswith("_")})
+    return frozenset(words)
 
 
 def _has(text: str, word: str) -> bool:
@@ -52,20 +92,33 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
         return "carries its own number"
     if re.search(r"[.!?]\s+\S", text.rstrip(".!? ")):
         return "more than one sentence"
-    # names: what must appear and what must not
-    allowed_names = [all_pois[p] for p in route_pois if p in all_pois] + list(floor_names.values())
+    # names: what must appear and what must not (a floor only where a portal goes to it)
+    allowed_names = [all_pois[p] for p in route_pois if p in all_pois]
+    floor = floor_names.get(step.to_floor) if step.kind == "portal" and step.updown else None
     residue = text
-    for nm in sorted(allowed_names, key=len, reverse=True):
+    for nm in sorted(allowed_names + ([floor] if floor else []), key=len, reverse=True):
         residue = residue.replace(nm, " ")
     for pid, nm in all_pois.items():
         if pid not in route_pois and len(nm) > 2 and nm in residue:
             return f"names {nm!r}, which is not on this route"
+    for nm in floor_names.values():
+        if nm.lower() in residue.lower():
+            return f"names the floor {nm!r}, which the step does not go to"
     numbers = set(_NUM.findall(residue))
     want = {str(step.distance_m)} if step.distance_m is not None else set()
     if numbers != want:
         return f"numbers {sorted(numbers)} but the step says {sorted(want)}"
     if not is_last and step.kind != "arrive" and ARRIVAL.search(text):
         return "claims arrival before the last line"
+    vocabulary = _vocabulary() if step.ref == "screen" else _vocabulary() - {"screen", "front"}
+    extra = sorted({w for w in re.findall(r"[a-z']+", residue.lower()) if w not in vocabulary})
+    if extra:
+        return f"says {extra[0]!r}, which is not a fact of the step"
+    invented = _CAPITAL.findall(residue.strip())
+    if invented:
+        return f"names {invented[0]!r}, which is not a fact of the step"
+    if not re.search(rf"\b({VERBS[step.kind]})", residue, re.I):
+        return f"has no verb a {step.kind} step needs"
     compass = _compass_in(residue)
     heading = step.heading if step.kind in ("depart", "continue") else None    # turns speak relative
     if compass != ({heading} if heading else set()):
@@ -81,6 +134,8 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
             return "drops 'sharply'"
         if step.turn == "uturn" and not re.search(r"\b(around|u-turn)\b", residue, re.I):
             return "does not say to turn around"
+    if step.kind == "arrive" and turn_side and not re.search(rf"\b({VERBS['turn']})", residue, re.I):
+        return "does not say to turn"
     dest_side = step.side if step.side in ("left", "right") else None
     if dest_side and not _has(residue, dest_side):
         return f"destination side is not {dest_side}"
@@ -88,7 +143,13 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
     wrong = [w for w in ("left", "right") if w not in sides and _has(residue, w)]
     if wrong:
         return "says both left and right" if sides else f"mentions a side ({wrong[0]}) the step does not have"
-    if step.kind == "portal":
+    roles = [("origin", step.origin), ("past", step.past),
+             ("at" if step.kind == "turn" else "towards", step.landmark if step.kind != "arrive" else None)]
+    for role, poi in roles:
+        if poi and names[poi] in text and not re.search(
+                rf"\b({ROLES[role]})\W+(?:\w+\W+){{0,2}}{re.escape(names[poi])}", text, re.I):
+            return f"does not put {names[poi]!r} in its place ({role})"
+    if step.portal_kind and step.kind in ("portal", "continue"):
         if not any(_has(text, w) for w in PORTAL_WORDS[step.portal_kind]):
             return f"does not name the {step.portal_kind}"
         others = [w for k, ws in PORTAL_WORDS.items() if k != step.portal_kind for w in ws]
@@ -96,6 +157,8 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
             return "names another kind of portal"
         if step.updown and not _has(text, step.updown):
             return f"does not say {step.updown}"
+        if step.updown and _has(text, "down" if step.updown == "up" else "up"):
+            return "says both up and down"
         if step.updown and floor_names[step.to_floor] not in text:
             return f"does not name {floor_names[step.to_floor]!r}"
     for poi in (step.landmark, step.past, step.origin):

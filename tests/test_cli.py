@@ -8,7 +8,8 @@ from g2g_build import cli, pipeline
 REPORT = {"venue": "orio", "stages": {"venue": "run", "grid": "reused"}, "routes_changed": 3,
           "origin_files": {"written": 2, "kept": 66},
           "unreachable": {"default": 0, "step_free": 2},
-          "lines": {"requested": 10, "cached": 4, "rendered": 6, "slm_verified": 6, "fallback": 0},
+          "lines": {"requested": 10, "patterns": 6, "cached": 4, "rendered": 2,
+                    "en": {"template": 0, "slm_rephrased": 7, "slm_copied": 1, "fallback": 2}},
           "model": "template", "seconds": {"total": 1.5}}
 
 
@@ -21,7 +22,8 @@ def test_build_parses_options_and_calls_the_library():
                                   runner=mock.ANY)
     assert build.call_args.kwargs["runner"].client is None           # in-process: no cluster
     assert "3 routes changed" in r.output and "step_free: 2" in r.output
-    assert "10 requested, 4 cached, 6 rendered" in r.output
+    assert "10 unique (6 patterns: 4 cached, 2 rendered" in r.output
+    assert "en: 0 template, 7 slm rephrased, 1 slm copied, 2 fallback" in r.output
 
 
 def test_defaults_are_slm_and_build():
@@ -40,7 +42,7 @@ def test_several_venues_report_each_and_a_summary():
         r = CliRunner().invoke(cli.cli, ["build", "venues/orio", "venues/hospital", "--render", "template"])
     assert r.exit_code == 0, r.output
     assert build.call_count == 2 and r.output.count("3 routes changed") == 2
-    assert "2 of 2 venues built" in r.output and "6 routes changed, 12 lines rendered" in r.output
+    assert "2 of 2 venues built" in r.output and "6 routes changed, 4 patterns rendered" in r.output
 
 
 def test_scheduler_and_workers_together_is_a_usage_error():

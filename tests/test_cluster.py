@@ -17,6 +17,7 @@ import pytest
 from g2g_build import cluster, pipeline, slm
 from g2g_build.errors import BuildError
 from tests.conftest import ROOT
+from tests.stub_model import RewritingModel
 from tests.test_incremental import _edit, tree_digest
 
 pytest.importorskip("distributed")
@@ -149,32 +150,20 @@ def test_a_client_killed_mid_build_leaves_the_published_site(venue, in_process, 
     assert tree_digest(out / venue.name / "site") != want
 
 
-class StubModel:
-    """Rewrites every line recognisably; loaded once per worker (counted)."""
-
-    loads = 0
-
-    def __init__(self, path, cache_dir):
-        StubModel.loads += 1
-        self.id = "stub@2"
-
-    def complete(self, items, max_new_tokens):
-        return [opening + template[len(opening):] for template, opening in items], 3 * len(items)
-
-
 def test_slm_batches_run_on_workers_and_merge_into_the_line_cache(tmp_path, mini, monkeypatch):
     from distributed import Client, LocalCluster
-    monkeypatch.setattr(slm, "Model", StubModel)
+    RewritingModel.loads = 0
+    monkeypatch.setattr(slm, "Model", RewritingModel)
     monkeypatch.setitem(slm.DECODING, "batch", 4)              # several batches for two workers
     slm._WORKER_MODELS.clear()
     # threads, not processes, so the workers see the stub (in-process "inproc://" comms)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as lc, \
             Client(lc) as client:
         r = pipeline.build_venue(mini, tmp_path / "b", render="slm", runner=cluster.Runner(client))
-        assert StubModel.loads <= 2 and len(slm._WORKER_MODELS) == 1          # once per worker process
-    assert r["model"] == "stub@2" and r["lines"]["rendered"] == r["lines"]["requested"] > 8
-    assert r["lines"]["slm_verified"] == r["lines"]["requested"]
+        assert RewritingModel.loads <= 2 and len(slm._WORKER_MODELS) == 1      # once per worker process
+    assert r["model"] == "stub@1" and r["lines"]["rendered"] == r["lines"]["patterns"] > 8
+    assert r["lines"]["en"]["slm_rephrased"] > 0
     _edit(mini, 'title = "Mini Mall"', 'title = "Mini Mall II"')             # a rebuild, in-process:
     again = pipeline.build_venue(mini, tmp_path / "b", render="slm")          # every line from the cache
     assert again["stages"]["site"] == "run" and again["lines"]["rendered"] == 0
-    assert again["lines"]["cached"] == again["lines"]["requested"]
+    assert again["lines"]["cached"] == again["lines"]["patterns"]

@@ -41,7 +41,7 @@ def test_faithful_lines_pass(line, step, last):
     ("Start by heading north-east for about 15 m, and you will reach your destination.", DEPART, "arrival"),
     ("Take the elevator up to First Floor.", PORTAL, "does not name the escalator"),
     ("Take the escalator down to First Floor.", PORTAL, "does not say up"),
-    ("Take the escalator up to Ground Floor.", PORTAL, "does not name 'First Floor'"),
+    ("Take the escalator up to Ground Floor.", PORTAL, "names the floor 'Ground Floor'"),
     ("Finally, Caffè Centrale will be on your left.", ARRIVE, "side"),
     ("Then turn right and walk about 8 m.", SLIGHT, "slightly"),
     ("2. Then turn left at Zara and walk about 20 m.", TURN, "number"),
@@ -55,3 +55,17 @@ def test_names_with_digits_are_not_numbers():
     step = Step("turn", turn="right", heading="east", distance_m=30, landmark="gate12", floor="L0")
     assert check("Then turn right at Gate 12 and walk about 30 m.", step, route=("gate12",)) is None
     assert "numbers" in check("Then turn right at Gate 12 and walk about 12 m.", step, route=("gate12",))
+
+
+@pytest.mark.parametrize("line, step, reason", [
+    ("Then turn right at First Floor and walk about 20 m.", Step("turn", turn="right", distance_m=20), "floor"),
+    ("Go to the first floor, then turn left at Zara and walk about 20 m.", TURN, "floor"),
+    ("Your destination is Caffè Centrale, San Sebastian, on your right.", ARRIVE, "'san'"),
+    ("Straighten north-east, 15 m.", DEPART, "'straighten'"),
+    ("Then turn left and walk to the top floor for about 20 m.", Step("turn", turn="left", distance_m=20), "'floor'"),
+    ("Then turn left at Zara, over your shoulder, for about 20 m.", TURN, "'shoulder'"),
+    ("Go left, towards Zara, for about 20 m.", TURN, "in its place"),
+])
+def test_what_the_old_verifier_let_through_fails(line, step, reason):
+    why = check(line, step, is_last=step.kind == "arrive")
+    assert why is not None and reason in why, why

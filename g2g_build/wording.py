@@ -1,0 +1,113 @@
+"""The model's part of the phrasebook: line patterns, the facts it is prompted with, and the
+choice of a verified variant per line.
+
+A line's *pattern* is its template text with the step's names, number and compass word
+replaced by placeholders ("Then turn left at {landmark} and walk about {distance} m."), so
+every line of one shape shares one generation: cost grows with patterns, not lines or pairs.
+The model is prompted with the step's facts (``describe``), never with the template
+sentence; what it writes is verified against the step, turned back into a pattern and kept as
+a *variant*. Each line then takes its pattern's variants in an order fixed by a hash of the
+line, and uses the first whose filled text verifies for its own step.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+
+from g2g_build.model import Step
+
+# placeholder -> what it holds; names first (longest values are replaced first anyway)
+FACTS = ("origin", "landmark", "past", "destination", "to_floor", "heading", "distance")
+_PLACEHOLDER = re.compile(r"\{(" + "|".join(FACTS) + r")\}")
+
+
+def facts(step: Step, names: dict[str, str], floor_names: dict[str, str]) -> dict[str, str]:
+    """The values a line of ``step`` must carry, by placeholder (English names)."""
+    out = {
+        "origin": names.get(step.origin) if step.origin else None,
+        "landmark": names.get(step.landmark) if step.landmark and step.kind != "arrive" else None,
+        "past": names.get(step.past) if step.past else None,
+        "destination": names.get(step.landmark) if step.kind == "arrive" else None,
+        "to_floor": floor_names.get(step.to_floor) if step.kind == "portal" and step.updown else None,
+        "heading": step.heading,
+        "distance": str(step.distance_m) if step.distance_m is not None else None,
+    }
+    return {k: v for k, v in out.items() if v}
+
+
+def _where(text: str, value: str) -> list[int]:
+    """Start offsets of ``value`` in ``text`` as a whole word or name."""
+    return [m.start() for m in re.finditer(rf"(?<![\w-]){re.escape(value)}(?![\w-])", text)]
+
+
+def pattern_of(text: str, values: dict[str, str]) -> str | None:
+    """``text`` with each value replaced by its placeholder, or None unless every value
+    occurs exactly once and no two overlap (then the text cannot be abstracted safely).
+
+    >>> pattern_of("Then turn left at Zara and walk about 20 m.", {"landmark": "Zara", "distance": "20"})
+    'Then turn left at {landmark} and walk about {distance} m.'
+    >>> pattern_of("Go 20 m to Gate 20.", {"landmark": "Gate 20", "distance": "20"}) is None
+    True
+    """
+    spans = []
+    for key, value in sorted(values.items(), key=lambda kv: -len(kv[1])):
+        hits = [s for s in _where(text, value)
+                if not any(a <= s < b or a < s + len(value) <= b for a, b, _ in spans)]
+        if len(hits) != 1:
+            return None
+        spans.append((hits[0], hits[0] + len(value), key))
+    out, last = [], 0
+    for a, b, key in sorted(spans):
+        out += [text[last:a], "{" + key + "}"]
+        last = b
+    pattern = "".join(out) + text[last:]
+    return pattern if "{" not in text and "}" not in text else None
+
+
+def fill(pattern: str, values: dict[str, str]) -> str:
+    return _PLACEHOLDER.sub(lambda m: values[m.group(1)], pattern)
+
+
+def placeholders(pattern: str) -> list[str]:
+    return _PLACEHOLDER.findall(pattern)
+
+
+def ordered(variants: list[str], line_key: str) -> list[str]:
+    """The variants in an order fixed by the line (a rebuild picks the same one)."""
+    return sorted(variants, key=lambda v: hashlib.sha256(f"{line_key}\0{v}".encode()).hexdigest())
+
+
+def describe(step: Step, values: dict[str, str], words: dict) -> str:
+    """The step's facts as the model is asked for them, one "name: value" line each.
+
+    >>> describe(Step("turn", turn="left", landmark="z", distance_m=20), {"landmark": "Zara", "distance": "20"},
+    ...          {"turn": {"left": "turn left"}, "portal": {}, "updown": {}})
+    'turn: turn left\nat: Zara\ndistance: about 20 m'
+    """
+    turn = words["turn"].get(step.turn) if step.turn and step.turn != "straight" else None
+    portal = words["portal"].get(step.portal_kind) if step.portal_kind else None
+    v = values
+    rows = []
+    if step.kind == "depart":
+        if step.ref == "screen":
+            rows += [("start", "facing the screen of this kiosk"), ("then", turn or "walk straight ahead")]
+        elif step.ref == "leave":
+            rows += [("start", f"leave {v['origin']}"), ("then", turn)]
+        rows += [("walk", f"{v['heading']}" if "heading" in v else None)]
+    elif step.kind == "continue":
+        rows += [("start", f"leave the {portal}" if portal else None), ("walk", v.get("heading"))]
+    elif step.kind == "turn":
+        rows += [("turn", turn), ("at", v.get("landmark"))]
+    elif step.kind == "portal":
+        rows += [("take", f"the {portal}"),
+                 ("go", f"{words['updown'][step.updown]} to {v['to_floor']}" if step.updown else None)]
+    elif step.kind == "arrive":
+        side = {"left": "on your left", "right": "on your right"}.get(step.side, "straight ahead")
+        rows += [("turn", turn), ("destination", v["destination"]), ("where", side)]
+    if step.kind in ("depart", "continue"):
+        rows += [("towards", v.get("landmark"))]
+    if "distance" in v:
+        rows += [("distance", f"about {v['distance']} m")]
+    rows += [("passing", v.get("past"))]
+    return "\n".join(f"{k}: {val}" for k, val in rows if val)
