@@ -45,6 +45,47 @@ def measure(model, batch, names, floors, size):
     return time.perf_counter() - t, tokens, written
 
 
+TINYLLAMA = dict(vocab_size=32000, hidden_size=2048, intermediate_size=5632, num_hidden_layers=22,
+                 num_attention_heads=32, num_key_value_heads=4, max_position_embeddings=2048)
+
+
+def generate_rate(lm, batch, prompt=120, new=32):
+    """Generated tokens/s of ``lm`` (greedy, KV cache, every row runs ``new`` tokens) for
+    ``batch`` random prompts of ``prompt`` tokens: the work one pattern batch does."""
+    import torch
+    ids = torch.randint(3, 3000, (batch, prompt))
+    with torch.inference_mode():
+        lm.generate(ids[:, :16], max_new_tokens=2, min_new_tokens=2, do_sample=False)          # warm up
+        t = time.perf_counter()
+        lm.generate(ids, max_new_tokens=new, min_new_tokens=new, do_sample=False, pad_token_id=0)
+    return batch * new / (time.perf_counter() - t)
+
+
+def model_cost(cache):
+    """SmolLM2-135M (the bundled model) beside a random-weight model of TinyLlama-1.1B-Chat's
+    exact shape (the paper's model), bf16, same prompts and run."""
+    import torch
+    from transformers import LlamaConfig, LlamaForCausalLM
+    rows = []
+    smol = slm.Model(None, cache).lm
+    default = torch.get_default_dtype()
+    torch.set_default_dtype(torch.bfloat16)
+    try:
+        t = time.perf_counter()
+        tiny = LlamaForCausalLM(LlamaConfig(**TINYLLAMA)).eval()
+        made = time.perf_counter() - t
+    finally:
+        torch.set_default_dtype(default)
+    for name, lm in (("SmolLM2-135M-Instruct", smol), ("TinyLlama-1.1B shape, random weights", tiny)):
+        params = sum(p.numel() for p in lm.parameters()) / 1e6
+        r1, r16 = generate_rate(lm, 1), generate_rate(lm, 16)
+        rows.append([name, f"{params:.0f} M", f"{r1:.1f}", f"**{r16:.0f}**"])
+    ratio = float(rows[0][3].strip("*")) / float(rows[1][3].strip("*"))
+    return table(f"Model cost on this machine: generated tok/s, bf16, 120-token prompts, 32 new tokens "
+                 f"(the 1.1B model was built in {made:.0f} s; SmolLM2 is {ratio:.1f}x faster batched)",
+                 ["model", "parameters", "batch 1", "batch 16"], rows)
+
+
 def run(quick=False):
     batch, names, floors = orio_patterns(16 if quick else 48)
     cache = __import__("pathlib").Path.home() / ".cache" / "g2g_build" / "models"
@@ -62,6 +103,7 @@ def run(quick=False):
                  f"{slm.DECODING['samples']} samples a pattern and one retry round",
                  ["dtype", "rows a batch", "patterns", "generated tok/s", "patterns/s", "patterns with a variant",
                   "load"], rows)]
+    out.append(model_cost(cache))
     venues = ("orio",) if quick else ("orio", "hospital", "vegalsa")
     vrows = []
     for v in venues:

@@ -4,7 +4,7 @@ The route encoding: signed integers as base64url characters (zigzag, then 5 bits
 character, the sixth bit saying another follows: |v| < 16 takes one character, < 512 two).
 A route is: distance in decimetres, step count n, n line ids, n step floor indices, leg
 count, then per leg its floor index, its point count and its points as row/col deltas from
-the previous point (starting at the origin's cell). ``app.js``' ``decodeRoute`` reads it.
+the previous point (starting at the origin's cell), then the route's summary id. ``app.js``' ``decodeRoute`` reads it.
 """
 
 import numba
@@ -26,7 +26,7 @@ def _put(buf, n, v):
 
 
 @numba.njit(cache=True, nogil=True)
-def routes_array(decimetres, reach, lines, points, point_ptr, steps, step_ptr, r0, c0):
+def routes_array(decimetres, reach, lines, points, point_ptr, steps, step_ptr, summaries, r0, c0):
     """The body of a JS array of one string per target ("" where ``reach`` is False), as
     ASCII bytes: ``"…","",…``."""
     n = reach.size
@@ -65,6 +65,7 @@ def routes_array(decimetres, reach, lines, points, point_ptr, steps, step_ptr, r
                     k = _put(buf, k, points[x, 3] - c)
                     r, c = points[x, 2], points[x, 3]
                 p = q
+            k = _put(buf, k, summaries[j])
         buf[k] = 34
         k += 1
     return buf[:k].copy()

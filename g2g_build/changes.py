@@ -7,6 +7,7 @@ those of the generation that is actually published (a failed build records nothi
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import h5py
@@ -17,10 +18,11 @@ from g2g_build.phrasebook import TEXT_COLUMNS
 
 class Previous:
     """The published generation's routes, by POI id: ``hash`` and ``reachable`` per profile,
-    and the phrasebook's line keys (ids are kept while most of them are still used)."""
+    the phrasebook's line keys (ids are kept while most of them are still used) and the
+    summary keys."""
 
-    def __init__(self, ids: list[str], profiles: dict, keys: list):
-        self.ids, self.profiles, self.keys = ids, profiles, keys
+    def __init__(self, ids: list[str], profiles: dict, keys: list, summary_keys: list):
+        self.ids, self.profiles, self.keys, self.summary_keys = ids, profiles, keys, summary_keys
         self.pos = {pid: k for k, pid in enumerate(ids)}
 
     @classmethod
@@ -34,11 +36,12 @@ class Previous:
                             for p, g in f["routes"].items()}
                 keys = f["phrasebook/keys"][()].tolist()
                 used = int(f["phrasebook/used"][()].sum())
+                summary_keys = [json.loads(k) for k in f["summaries/keys"].asstr()[()]]
         except (OSError, KeyError):
             return None
         if used * 2 < len(keys) or any(len(k) != len(TEXT_COLUMNS) for k in keys[:1]):
             keys = []                     # mostly unused lines, or an older key layout: number afresh
-        return cls(ids, profiles, keys)
+        return cls(ids, profiles, keys, summary_keys)
 
     def origin(self, profile: str, ids: list[str], i: int, hashes: np.ndarray, reach: np.ndarray):
         """(routes changed, [origin, target] pairs newly unreachable) of origin ``i``."""

@@ -13,7 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from g2g_build import commands, site
+from g2g_build import commands, site, summary
 from g2g_build.errors import VenueError
 from g2g_build.model import PROFILES, step_from_row
 
@@ -38,6 +38,8 @@ class Routes:
         self.text = {lang: f[f"phrasebook/text/{lang}"].asstr()[()].tolist() for lang in self.languages}
         self.template = {lang: f[f"phrasebook/template/{lang}"].asstr()[()].tolist() for lang in self.languages}
         self.source = f["phrasebook/source"].asstr()[()].tolist()
+        self.summaries = {lang: f[f"summaries/text/{lang}"].asstr()[()].tolist() for lang in self.languages}
+        self.poi_names = {lang: dict(zip(self.ids, json.loads(f.attrs["poi_names"])[lang])) for lang in self.languages}
         self.profiles = list(f["routes"])
         self._kinds = {prof: {} for prof in self.profiles}     # (cell, cell) -> the cheapest portal's kind
         for p in sorted(self.portals, key=lambda p: -p["cost_m"]):
@@ -82,9 +84,10 @@ class Routes:
         rows = g["steps/rows"][so[0]:so[-1]]
         line = g["steps/line"][so[0]:so[-1]]
         reachable = [j for j in range(n) if j != i and np.isfinite(distance[j])]
+        summaries = g["summary"][i]
 
         def at(j):
-            return self._route(profile, float(distance[j]), speed, corners[po[j] - po[0]:po[j + 1] - po[0]],
+            return self._route(profile, j, int(summaries[j]), float(distance[j]), speed, corners[po[j] - po[0]:po[j + 1] - po[0]],
                                points[lo[j] - lo[0]:lo[j + 1] - lo[0]], rows[so[j] - so[0]:so[j + 1] - so[0]],
                                line[so[j] - so[0]:so[j + 1] - so[0]])
         return reachable, at
@@ -101,7 +104,7 @@ class Routes:
         reachable, at = self._origin(profile, self.index(origin))
         return at(j) if j in reachable else None
 
-    def _route(self, profile, distance, speed, corners, points, rows, line) -> dict:
+    def _route(self, profile, target, summary_id, distance, speed, corners, points, rows, line) -> dict:
         legs = []
         for leg_no, k, r, c in points.tolist():
             if not legs or legs[-1][0] != leg_no:
@@ -116,7 +119,10 @@ class Routes:
                                                  lambda a, b: kinds.get((tuple(map(int, a)), tuple(map(int, b))))),
                 "steps": steps,
                 "text": _numbered(self.text, ids), "template": _numbered(self.template, ids),
-                "source": [self.source[k] for k in ids]}
+                "source": [self.source[k] for k in ids],
+                "summary": {lang: summary.fill(book[summary_id], self.poi_names[lang][self.ids[target]], distance,
+                                               site.time_s(distance, speed)) for lang, book in self.summaries.items()},
+                "summary_source": {lang: "template" for lang in self.languages}}
 
 
 def _numbered(book: dict, ids: list) -> dict:

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from g2g_build import cache as cachemod
+from g2g_build import cache as cachemod, summary
 from g2g_build import _encode, changes, cluster, graph, origin, phrasebook, raster, site, store, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
 from g2g_build.model import LINE_SOURCES, PROFILES, Grid
@@ -206,28 +206,35 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
     """Fill one staged generation: per (profile, origin) routes into the HDF5 file and the
     site, then the phrasebook and the static files. Returns the report's build figures."""
     book = phrasebook.Phrasebook(before.keys if before else ())
+    sbook = summary.SummaryBook(before.summary_keys if before else ())
     h5 = store.RouteFile(gen.h5)
     try:
         store.fill_venue_h5(h5.f, spec, grids)
         changed, lost, unreachable = 0, {}, {}
         for profile in PROFILES:
-            c, l, u = _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, before, runner)
+            c, l, u = _origins(spec, profile, grids, grid_keys, cache, timer, (book, sbook), gen, h5, before, runner)
             changed += c
             unreachable[profile] = u
             if l:
                 lost[profile] = l
         with timer("phrases"):
             lines = _phrase(spec, book, render, model, cache, timer, runner)
+            summaries = {lang: sbook.templates(lang, {f.id: f.name_in(lang) for f in spec.floors},
+                                               [f.id for f in spec.floors]) for lang in spec.languages}
         store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"])
+        store.fill_summaries_h5(h5.f, sbook, summaries)
     finally:
         h5.close()
     with timer("site"):
-        for rel, data in site.static_files(spec, grids, images, list(PROFILES), lines["text"]).items():
+        for rel, data in site.static_files(spec, grids, images, list(PROFILES), lines["text"], summaries).items():
             gen.write(rel, data)
     timer.mark("site", True)
     return {"routes_changed": changed, "newly_unreachable": lost, "unreachable": unreachable,
             "origin_files": {"written": gen.rewritten, "kept": gen.kept},
-            "lines": lines["counts"], "model": lines["model"]}
+            "lines": lines["counts"], "model": lines["model"],
+            "summaries": {"requested": int(sbook.used.sum()),
+                          **{lang: {s: int(sbook.used.sum()) if s == "template" else 0 for s in LINE_SOURCES}
+                             for lang in spec.languages}}}
 
 
 def clean(vout: Path, keep: int = 2) -> dict:
@@ -346,21 +353,23 @@ def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, befor
     return changed, lost, unreachable
 
 
-def _write_origin(spec, profile, i, res, book, gen, h5, before, ids):
+def _write_origin(spec, profile, i, res, books, gen, h5, before, ids):
     """One origin's HDF5 rows and site file; its change count against the last build."""
     n = len(spec.pois)
     reach = np.isfinite(res.dist) & (np.arange(n) != i)
     distance = np.where(reach, np.round(res.dist * spec.cell_size_m, 1), np.where(np.arange(n) == i, 0.0, np.inf))
     decimetres = np.where(reach, np.round(distance * 10), 0).astype(np.int64)
+    book, sbook = books
     lines = book.ids(res.steps)
+    summaries = sbook.ids(res.steps, res.step_ptr, reach)
     hashes = _encode.route_hashes(decimetres, reach, res.points, res.point_ptr, res.steps, res.step_ptr)
     h5.origin(profile, i, dist_m=(res.dist * spec.cell_size_m).astype(np.float32), distance_m=distance,
-              turns=res.turns, hashes=hashes, lines=lines,
+              turns=res.turns, hashes=hashes, lines=lines, summary=summaries,
               tables={"paths": (res.corner_ptr, res.corners), "legs": (res.point_ptr, res.points),
                       "steps": (res.step_ptr, res.steps)})
     r0, c0 = spec.pois[i].cell
     body = _encode.routes_array(decimetres, reach, lines, res.points, res.point_ptr, res.steps, res.step_ptr,
-                                r0, c0)
+                                summaries, r0, c0)
     poi = spec.pois[i].id
     gen.write(f"data/routes/{profile}/{poi}.js", site.origin_file(profile, poi, body.tobytes()), reuse=True)
     changed, lost = before.origin(profile, ids, i, hashes, reach) if before else (int(reach.sum()), [])

@@ -91,9 +91,10 @@ def origin_file(profile: str, origin: str, body: bytes) -> bytes:
 
 
 def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str],
-                 phrases: dict[str, list[str]]) -> dict[str, bytes]:
+                 phrases: dict[str, list[str]], summaries: dict[str, list[str]]) -> dict[str, bytes]:
     """Everything but the origin files: index.html, app.js, style.css, the vendored QR
-    encoder and its license, data/venue.js, data/phrases.js and floors/<id>.png."""
+    encoder and its license, data/venue.js, data/phrases.js, data/summaries.js and
+    floors/<id>.png."""
     tpl = resources.files("g2g_build").joinpath("templates")
     env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
     html = env.from_string(tpl.joinpath("index.html.j2").read_text("utf-8")).render(
@@ -104,6 +105,7 @@ def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str]
     venue = venue_json(spec, grids, profiles)
     files["data/venue.js"] = f"window.G2G_VENUE={_js_literal(venue)};\n".encode()
     files["data/phrases.js"] = f"window.G2G_PHRASES={_js_literal(phrases)};\n".encode()
+    files["data/summaries.js"] = f"window.G2G_SUMMARIES={_js_literal(summaries)};\n".encode()
     for f in spec.floors:
         files[f"floors/{f.id}.png"] = floor_png(images.get(f.id), grids[f.id].free, grids[f.id].crop)
     return files

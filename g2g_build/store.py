@@ -304,7 +304,8 @@ class RouteFile:
 
     Per profile, under ``/routes/<profile>/``: ``dist_m`` (N x N float32 metres, inf where
     unreachable), ``distance_m`` (float64, as spoken in the route), ``turns``, ``hash``
-    (uint64 per route, for change counts), and ``paths``, ``legs``, ``steps`` each with
+    (uint64 per route, for change counts), ``summary`` (int32 summary id, -1 where
+    unreachable), and ``paths``, ``legs``, ``steps`` each with
     ``offsets`` (N*N + 1, route (i, j) at i*N + j) into ``corners`` (K x 3: floor, row, col),
     ``points`` (M x 4: leg, floor, row, col), and ``rows`` (S x len(STEP_COLUMNS), ``model.STEP_COLUMNS``)
     with ``line`` (S, the phrasebook id of each step).
@@ -327,6 +328,7 @@ class RouteFile:
         g.create_dataset("distance_m", (n, n), np.float64)
         g.create_dataset("turns", (n, n), np.int32)
         g.create_dataset("hash", (n, n), np.uint64)
+        g.create_dataset("summary", (n, n), np.int32)
         for grp, (name, width, dtype) in self._APPEND.items():
             off = g.create_dataset(f"{grp}/offsets", (n * n + 1,), np.int64, chunks=True)
             off[0] = 0
@@ -337,13 +339,15 @@ class RouteFile:
         self.n[profile] = n
         self.used[profile] = {grp: 0 for grp in self._APPEND}
 
-    def origin(self, profile: str, i: int, *, dist_m, distance_m, turns, hashes, tables: dict, lines) -> None:
+    def origin(self, profile: str, i: int, *, dist_m, distance_m, turns, hashes, tables: dict, lines,
+               summary) -> None:
         """Row ``i``: ``tables`` maps paths/legs/steps to (local offsets (N+1,), rows)."""
         g, n = self.f[f"routes/{profile}"], self.n[profile]
         g["dist_m"][i] = dist_m
         g["distance_m"][i] = distance_m
         g["turns"][i] = turns
         g["hash"][i] = hashes
+        g["summary"][i] = summary
         for grp, (name, _, _) in self._APPEND.items():
             ptr, rows = tables[grp]
             base = self.used[profile][grp]
@@ -378,7 +382,19 @@ def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
                            "cells": [list(c) for c in p.cells]}) for p in spec.portals]
     f.create_dataset("portals", data=np.array(portals, dtype=h5py.string_dtype("utf-8")).reshape(-1))
     f.attrs.update({"venue": spec.name, "cell_size_m": spec.cell_size_m, "languages": list(spec.languages),
-                    "floor_order": [fl.id for fl in spec.floors]})
+                    "floor_order": [fl.id for fl in spec.floors],
+                    "poi_names": json.dumps({lang: [p.name_in(lang) for p in spec.pois] for lang in spec.languages})})
+
+
+def fill_summaries_h5(f: h5py.File, book, text: dict) -> None:
+    """``/summaries/keys`` (JSON per entry: the floor-changing portals and the side),
+    ``/summaries/used`` and ``/summaries/text/<lang>`` (placeholders {destination},
+    {distance}, {minutes} kept; "" where unused)."""
+    strings = h5py.string_dtype("utf-8")
+    f.create_dataset("summaries/keys", data=np.array([json.dumps(k) for k in book.keys], dtype=object), dtype=strings)
+    f.create_dataset("summaries/used", data=book.used)
+    for lang, entries in text.items():
+        f.create_dataset(f"summaries/text/{lang}", data=np.array(entries, dtype=object), dtype=strings)
 
 
 def fill_phrasebook_h5(f: h5py.File, book, text: dict, template: dict, source: list) -> None:

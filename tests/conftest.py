@@ -1,5 +1,7 @@
 import json
+import math
 import shutil
+from decimal import ROUND_HALF_UP, Decimal
 from pathlib import Path
 
 import pytest
@@ -62,10 +64,11 @@ def read_venue(vout: Path) -> dict:
 
 def site_routes(vout: Path, profile: str, origin: str) -> dict:
     """The kiosk's routes from one origin file, decoded here independently of the page:
-    {target: {"distance_m", "legs", "text": {lang: numbered lines}, "floors"}}."""
+    {target: {"distance_m", "legs", "text": {lang: numbered lines}, "floors", "summary": {lang: text}}}."""
     site = vout / "site"
     venue = _read_js(site / "data" / "venue.js", "G2G_VENUE")
     book = _read_js(site / "data" / "phrases.js", "G2G_PHRASES")
+    summaries = _read_js(site / "data" / "summaries.js", "G2G_SUMMARIES")
     encoded = _read_js(site / "data" / "routes" / profile / f"{origin}.js", "]")
     pois = venue["pois"]
     start = next(p["cell"] for p in pois if p["id"] == origin)
@@ -93,7 +96,16 @@ def site_routes(vout: Path, profile: str, origin: str) -> dict:
                 r, c = r + next(it), c + next(it)
                 poly.append([r, c])
             legs.append({"floor": floor, "polyline": poly})
-        out[poi["id"]] = {"distance_m": dm / 10, "legs": legs, "floors": floors,
+        sid = next(it)
+        distance = dm / 10
+        time_s = float(Decimal(distance / venue["speed_mps"][profile]).quantize(Decimal("0.1"), ROUND_HALF_UP))
+        unit = 1 if distance < 10 else 5 if distance < 50 else 10 if distance < 200 else 50
+        values = {"distance": str(max(1, int(unit * math.floor(distance / unit + 0.5)))),
+                  "minutes": str(max(1, math.floor(time_s / 60 + 0.5)))}
+        out[poi["id"]] = {"distance_m": distance, "legs": legs, "floors": floors,
+                          "summary": {lang: entries[sid].replace("{destination}", poi["names"][lang])
+                                      .replace("{distance}", values["distance"]).replace("{minutes}", values["minutes"])
+                                      for lang, entries in summaries.items()},
                           "text": {lang: [f"{i + 1}. {lines[k]}" for i, k in enumerate(ids)]
                                    for lang, lines in book.items()}}
     return out

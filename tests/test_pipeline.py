@@ -32,7 +32,7 @@ def check_bundle(vout: Path, name: str):
         if (profile, origin) not in decoded:
             decoded[(profile, origin)] = site_routes(vout, profile, origin)
         kiosk = decoded[(profile, origin)].pop(target)       # what the page shows equals the export
-        assert kiosk["legs"] == r["legs"] and kiosk["text"] == r["text"]
+        assert kiosk["legs"] == r["legs"] and kiosk["text"] == r["text"] and kiosk["summary"] == r["summary"]
         assert kiosk["distance_m"] == r["distance_m"] and kiosk["floors"] == [s["floor"] for s in r["steps"]]
         for leg in r["legs"]:
             for a, b in zip(leg["polyline"][:-1], leg["polyline"][1:]):
@@ -42,6 +42,15 @@ def check_bundle(vout: Path, name: str):
         assert end["floor"] == pois[target]["floor"] and end["polyline"][-1] == pois[target]["cell"]
         assert r["legs"][0]["polyline"][0] == pois[origin]["cell"]
         assert len(r["source"]) == len(r["steps"])
+        # the summary names every floor-changing portal in order, the destination and its side
+        text, at = r["summary"]["en"], 0
+        for s in r["steps"]:
+            if s["kind"] == "portal" and s["updown"]:
+                said = f"take the {s['portal_kind']} {s['updown']} to {venue_floor_name(venue, s['to_floor'], 'en')}"
+                at = text.lower().index(said.lower(), at) + len(said)
+        side = {"left": "on your left", "right": "on your right", "ahead": "straight ahead"}[r["steps"][-1]["side"]]
+        assert pois[target]["names"]["en"] in text and side in text[at:]
+        assert r["summary_source"] == {lang: "template" for lang in r["text"]}
         for lang, lines in r["text"].items():
             assert len(lines) == len(r["steps"])
             for i, (line, s) in enumerate(zip(lines, r["steps"])):
@@ -78,7 +87,10 @@ def test_mini_build_follows_the_contract(mini_build):
     assert seen == 2 * 4 * 3
     assert report["unreachable"] == {"default": 0, "step_free": 0}
     assert set(report["stages"]) >= {"venue", "grid", "routes", "steps", "phrases", "site"}
-    assert report["model"] == "template" and report["lines"]["fallback"] == 0
+    assert report["model"] == "template"
+    for lang in ("en", "it"):
+        assert report["lines"][lang]["template"] == report["lines"]["requested"]
+        assert report["summaries"][lang]["template"] == report["summaries"]["requested"] > 0
     with h5py.File(vout / "mini.h5") as f:
         ds = f["floors/A/free"]
         assert ds.shape == (20, 20) and ds.dtype == np.uint8

@@ -83,6 +83,7 @@ def assert_route_shown(page, vout, origin, target, profile="default", lang="en")
     assert lines == full["text"][lang]
     shown = page.evaluate("G2G.route()")                   # what the page decoded
     assert shown["legs"] == full["legs"] and shown["text"] == full["text"][lang]
+    assert shown["summary"] == full["summary"][lang] == page.locator("#route-summary").inner_text()
     assert shown["distance_m"] == full["distance_m"] and shown["time_s"] == full["time_s"]
     assert page.locator(".panel:not([hidden]) polyline.route").count() >= 1
     pts = page.locator(".panel:not([hidden]) polyline.route").first.get_attribute("points")

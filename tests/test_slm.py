@@ -154,3 +154,54 @@ def test_blocked_corridor_rerenders_only_new_lines(tmp_path, mini, stub):
     r = pipeline.build_venue(mini, tmp_path / "out", render="slm")
     assert r["routes_changed"] > 0 and r["stages"]["grid:A"] == "run"
     assert r["lines"]["rendered"] < r["lines"]["patterns"] and r["lines"]["cached"] > 0
+
+
+ZEPHYR = ("{% for message in messages %}\n{% if message['role'] == 'user' %}\n{{ '<|user|>\n' + message['content'] + "
+          "eos_token }}\n{% elif message['role'] == 'system' %}\n{{ '<|system|>\n' + message['content'] + eos_token }}\n"
+          "{% elif message['role'] == 'assistant' %}\n{{ '<|assistant|>\n'  + message['content'] + eos_token }}\n"
+          "{% endif %}\n{% if loop.last and add_generation_prompt %}\n{{ '<|assistant|>' }}\n{% endif %}\n{% endfor %}")
+
+
+def tiny_llama(folder):
+    """A Llama-architecture checkpoint as TinyLlama-1.1B-Chat is laid out (its Zephyr chat
+    template, a byte-level BPE tokenizer trained here with ``tokenizers``), tiny and random."""
+    import torch
+    from tokenizers import Tokenizer, decoders, models, pre_tokenizers, trainers
+    from transformers import LlamaConfig, LlamaForCausalLM, PreTrainedTokenizerFast
+    from g2g_build import phrasing
+    tok = Tokenizer(models.BPE(unk_token="<unk>"))
+    tok.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
+    tok.decoder = decoders.ByteLevel()
+    corpus = [v for cmd in phrasing.load_phrases("en").values() if isinstance(cmd, dict)
+              for v in cmd.values() if isinstance(v, str)] + [u + a for shots in slm.SHOTS.values() for u, a in shots]
+    tok.train_from_iterator(corpus * 5, trainers.BpeTrainer(vocab_size=300, special_tokens=["<unk>", "<s>", "</s>"],
+                                                         initial_alphabet=pre_tokenizers.ByteLevel.alphabet()))
+    fast = PreTrainedTokenizerFast(tokenizer_object=tok, bos_token="<s>", eos_token="</s>", unk_token="<unk>",
+                                   pad_token="</s>")
+    fast.chat_template = ZEPHYR
+    fast.save_pretrained(folder)
+    torch.manual_seed(0)
+    cfg = LlamaConfig(vocab_size=len(fast), hidden_size=64, intermediate_size=128, num_hidden_layers=2,
+                      num_attention_heads=4, num_key_value_heads=2, max_position_embeddings=1024,
+                      bos_token_id=1, eos_token_id=2, pad_token_id=2)
+    LlamaForCausalLM(cfg).save_pretrained(folder)
+    return folder
+
+
+def test_a_llama_checkpoint_by_path_runs_the_whole_way(tmp_path, mini):
+    """``--model`` with a Llama folder: loaded, prompted in its own (Zephyr) chat template,
+    batched sampling with the shared KV prefix, every sentence verified; random weights write
+    nothing that verifies, so every English line falls back to its template and the counts
+    say so."""
+    folder = tiny_llama(tmp_path / "tiny-llama")
+    model = slm.Model(folder, tmp_path / "models")
+    prompt = model._chat(slm.SHOTS["turn"], "turn: turn left")
+    assert prompt.startswith("<|system|>\n") and "<|user|>\nturn: turn left</s>\n<|assistant|>" in prompt
+    texts, produced = model.complete(["turn: turn left\ndistance: about 20 m"] * 3, slm.SHOTS["turn"], 8, 0.7, 0.9, 1)
+    assert len(texts) == 3 and produced > 0
+    report = pipeline.build_venue(mini, tmp_path / "out", render="slm", model=str(folder))
+    en = report["lines"]["en"]
+    assert report["model"].startswith("tiny-llama@")
+    assert en["fallback"] == report["lines"]["requested"] > 0 and en["slm_rephrased"] == 0
+    for _, _, _, r in routes_of(tmp_path / "out" / "mini"):
+        assert r["text"]["en"] == r["template"]["en"] and set(r["source"]) == {"fallback"}

@@ -7,7 +7,7 @@
   var kiosk = params.get("kiosk");
   var state = { origin: null, dest: null, profile: params.get("profile") === "step_free" ? "step_free" : "default",
                 lang: V.languages[0], floor: null, route: null };
-  var P = window.G2G_PHRASES;
+  var P = window.G2G_PHRASES, S = window.G2G_SUMMARIES;
   var byId = new Map(), floorById = new Map();
   V.pois.forEach(function (p) { byId.set(p.id, p); });
   V.floors.forEach(function (f) { floorById.set(f.id, f); });
@@ -40,10 +40,23 @@
       for (i = 0; i < np; i++) { r += next(); c += next(); poly.push([r, c]); }
       legs.push({ floor: floor, polyline: poly });
     }
-    var distance = dm / 10;
+    var distance = dm / 10, summary = next();
     return { origin: origin.id, target: target.id, distance_m: distance,
              time_s: Number((distance / V.speed_mps[profile]).toFixed(1)),
-             legs: legs, lines: lines, floors: floors };
+             legs: legs, lines: lines, floors: floors, summary: summary };
+  }
+
+  function spoken(m) {
+    /* Metres as the steps say them (_steps.spoken). */
+    var u = m < 10 ? 1 : m < 50 ? 5 : m < 200 ? 10 : 50;
+    return Math.max(1, u * Math.floor(m / u + 0.5));
+  }
+
+  function routeSummary(route, lang) {
+    var book = S[lang] || S[V.languages[0]], dest = byId.get(route.target);
+    var values = { destination: (dest.names && dest.names[lang]) || dest.name, distance: String(spoken(route.distance_m)),
+                   minutes: String(Math.max(1, Math.floor(route.time_s / 60 + 0.5))) };
+    return book[route.summary].replace(/\{(destination|distance|minutes)\}/g, function (_, k) { return values[k]; });
   }
 
   function routeText(route, lang) {
@@ -223,7 +236,7 @@
   function showRoute() {
     var t0 = performance.now();
     var summary = $("summary"), steps = $("steps");
-    steps.textContent = ""; summary.textContent = "";
+    steps.textContent = ""; summary.textContent = ""; $("route-summary").textContent = "";
     $("qr").hidden = true;
     if (!state.origin || !state.dest) { drawPanels(null); showFloor((state.origin || V.pois[0]).floor); return Promise.resolve(); }
     var origin = state.origin, dest = state.dest, profile = state.profile;
@@ -241,6 +254,7 @@
         return;
       }
       summary.textContent = "About " + Math.round(route.distance_m) + " m · " + fmtTime(route.time_s);
+      $("route-summary").textContent = routeSummary(route, state.lang);
       routeText(route, state.lang).forEach(function (line, i) {
         var li = el("li", { tabindex: "0", "data-floor": route.floors[i] });
         li.textContent = line;
@@ -311,7 +325,8 @@
     if ("speechSynthesis" in window) {
       var sp = $("speak"); sp.hidden = false;
       sp.addEventListener("click", function () {
-        var text = Array.prototype.map.call($("steps").children, function (li) { return li.textContent; }).join(" ");
+        var text = [$("route-summary").textContent].concat(Array.prototype.map.call($("steps").children,
+          function (li) { return li.textContent; })).join(" ").trim();
         if (!text) return;
         window.speechSynthesis.cancel();
         var u = new SpeechSynthesisUtterance(text); u.lang = state.lang; window.speechSynthesis.speak(u);
@@ -336,6 +351,7 @@
   window.G2G = { setDest: function (id) { $("dest").value = nm(byId.get(id)); return setDest(byId.get(id)); },
                  setOrigin: function (id) { return setOrigin(byId.get(id)); },
                  route: function () { return state.route && { legs: state.route.legs, distance_m: state.route.distance_m,
-                                                              time_s: state.route.time_s, text: routeText(state.route, state.lang) }; } };
+                                                              time_s: state.route.time_s, text: routeText(state.route, state.lang),
+                                                              summary: routeSummary(state.route, state.lang) }; } };
   init();
 })();
