@@ -117,12 +117,15 @@ def run(quick=False):
         noop = time.perf_counter() - t
         ln, en = report["lines"], report["lines"]["en"]
         pct = lambda k: f"{100 * en[k] / ln['requested']:.1f} %"
+        sm = report["summaries"]
         vrows.append([v, ln["requested"], ln["patterns"], pct("slm_rephrased"), pct("slm_copied"), pct("fallback"),
-                      pct("template"), f"{report['seconds'].get('slm', 0):.0f} s", f"{secs:.0f} s",
-                      f"{noop:.2f} s", again["lines"]["rendered"]])
+                      pct("template"), f"{sm['en']['slm_rephrased']} of {sm['requested']}",
+                      f"{report['seconds'].get('slm', 0):.0f} s", f"{secs:.0f} s", f"{noop:.2f} s",
+                      again["lines"]["rendered"]])
     out.append(table("Cold SLM builds (fresh pattern cache, converted model reused) and a no-op rebuild; "
                      "English lines by source",
                      ["venue", "unique lines", "patterns", "slm_rephrased", "slm_copied", "fallback",
-                      "template (screen departures)", "slm stage", "cold build", "no-op rebuild",
+                      "template (screen departures)", "summaries the model wrote", "slm stage", "cold build",
+                      "no-op rebuild",
                       "patterns rendered on rebuild"], vrows))
     return out

@@ -39,6 +39,7 @@ class Routes:
         self.template = {lang: f[f"phrasebook/template/{lang}"].asstr()[()].tolist() for lang in self.languages}
         self.source = f["phrasebook/source"].asstr()[()].tolist()
         self.summaries = {lang: f[f"summaries/text/{lang}"].asstr()[()].tolist() for lang in self.languages}
+        self.summary_source = f["summaries/source"].asstr()[()].tolist()
         self.poi_names = {lang: dict(zip(self.ids, json.loads(f.attrs["poi_names"])[lang])) for lang in self.languages}
         self.profiles = list(f["routes"])
         self._kinds = {prof: {} for prof in self.profiles}     # (cell, cell) -> the cheapest portal's kind
@@ -122,7 +123,8 @@ class Routes:
                 "source": [self.source[k] for k in ids],
                 "summary": {lang: summary.fill(book[summary_id], self.poi_names[lang][self.ids[target]], distance,
                                                site.time_s(distance, speed)) for lang, book in self.summaries.items()},
-                "summary_source": {lang: "template" for lang in self.languages}}
+                "summary_source": {lang: "slm" if lang == "en" and self.summary_source[summary_id].startswith("slm")
+                                   else "template" for lang in self.languages}}
 
 
 def _numbered(book: dict, ids: list) -> dict:

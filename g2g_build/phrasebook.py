@@ -9,10 +9,12 @@ more than half of the book.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from g2g_build import phrasing
-from g2g_build.model import STEP_COLUMNS, STEP_ENUMS, step_from_row
+from g2g_build.model import STEP_COLUMNS, STEP_ENUMS, Step, step_from_row
 
 _C = {c: i for i, c in enumerate(STEP_COLUMNS)}
 # the columns a line's wording depends on (exact metres, the points, the portal's id and the
@@ -25,15 +27,27 @@ _DEPART, _CONTINUE = STEP_ENUMS["kind"].index("depart"), STEP_ENUMS["kind"].inde
 _SCREEN = STEP_ENUMS["ref"].index("screen")
 
 
-def spoken(steps: np.ndarray) -> np.ndarray:
-    """The text columns of step rows, with the compass word dropped where the line does not
-    say it: on turns, on a kiosk's screen-relative departure and on a walk out of a portal
+def says_heading(kind, ref, landmark):
+    """Whether a line says its step's compass word (enum values; arrays work elementwise):
+    not on turns, not on a kiosk's screen-relative departure, not on a walk out of a portal
     that has a landmark ahead."""
+    return ((kind == _DEPART) & (ref != _SCREEN)) | ((kind == _CONTINUE) & (landmark < 0))
+
+
+def spoken(steps: np.ndarray) -> np.ndarray:
+    """The text columns of step rows, the compass word dropped where the line does not say it."""
     keys = steps[:, _TEXT].astype(np.int64)
-    says_heading = (((steps[:, _KIND] == _DEPART) & (steps[:, _REF] != _SCREEN))
-                    | ((steps[:, _KIND] == _CONTINUE) & (steps[:, _LANDMARK] < 0)))
-    keys[:, TEXT_COLUMNS.index("heading")] = np.where(says_heading, steps[:, _HEADING], -1)
+    keys[:, TEXT_COLUMNS.index("heading")] = np.where(
+        says_heading(steps[:, _KIND], steps[:, _REF], steps[:, _LANDMARK]), steps[:, _HEADING], -1)
     return keys
+
+
+def said(step: Step) -> Step:
+    """``step`` as its line states it (``spoken`` for one Step)."""
+    kind = STEP_ENUMS["kind"].index(step.kind)
+    ref = STEP_ENUMS["ref"].index(step.ref) if step.ref else -1
+    keep = says_heading(kind, ref, 0 if step.landmark else -1)
+    return step if keep or step.heading is None else replace(step, heading=None)
 
 
 class Phrasebook:

@@ -219,10 +219,9 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
                 lost[profile] = l
         with timer("phrases"):
             lines = _phrase(spec, book, render, model, cache, timer, runner)
-            summaries = {lang: sbook.templates(lang, {f.id: f.name_in(lang) for f in spec.floors},
-                                               [f.id for f in spec.floors]) for lang in spec.languages}
+            summaries, summary_sources, summary_counts = _summaries(spec, sbook, render, model, cache, timer)
         store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"])
-        store.fill_summaries_h5(h5.f, sbook, summaries)
+        store.fill_summaries_h5(h5.f, sbook, summaries, summary_sources)
     finally:
         h5.close()
     with timer("site"):
@@ -231,10 +230,7 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
     timer.mark("site", True)
     return {"routes_changed": changed, "newly_unreachable": lost, "unreachable": unreachable,
             "origin_files": {"written": gen.rewritten, "kept": gen.kept},
-            "lines": lines["counts"], "model": lines["model"],
-            "summaries": {"requested": int(sbook.used.sum()),
-                          **{lang: {s: int(sbook.used.sum()) if s == "template" else 0 for s in LINE_SOURCES}
-                             for lang in spec.languages}}}
+            "lines": lines["counts"], "model": lines["model"], "summaries": summary_counts}
 
 
 def clean(vout: Path, keep: int = 2) -> dict:
@@ -374,6 +370,24 @@ def _write_origin(spec, profile, i, res, books, gen, h5, before, ids):
     gen.write(f"data/routes/{profile}/{poi}.js", site.origin_file(profile, poi, body.tobytes()), reuse=True)
     changed, lost = before.origin(profile, ids, i, hashes, reach) if before else (int(reach.sum()), [])
     return changed, lost, int((~np.isfinite(res.dist)).sum())
+
+
+def _summaries(spec, sbook, render, model, cache, timer):
+    """The summary book's entries in every language from the templates, English from the
+    SLM where it verifies. Returns (texts by language, English sources, counts)."""
+    n = int(sbook.used.sum())
+    texts = {lang: sbook.templates(lang, {f.id: f.name_in(lang) for f in spec.floors}, [f.id for f in spec.floors])
+             for lang in spec.languages}
+    counts = {"requested": n, **{lang: {s: n if s == "template" else 0 for s in LINE_SOURCES} for lang in spec.languages}}
+    sources = ["template"] * len(sbook)
+    if render == "slm" and "en" in spec.languages and n:
+        from g2g_build import slm
+        counts["en"]["template"] = 0
+        with timer("slm"):
+            texts["en"], sources = slm.render_summaries(
+                texts["en"], sbook.keys, {p.id: p.name_in("en") for p in spec.pois},
+                {f.id: f.name_in("en") for f in spec.floors}, [f.id for f in spec.floors], model, cache, counts)
+    return texts, sources, counts
 
 
 def _phrase(spec, book, render, model, cache, timer, runner):

@@ -360,18 +360,93 @@ def render_batch(model, context, batch) -> tuple[dict, int]:
 
 _WORKER_MODELS: dict = {}
 
+# one worked example per (takes a portal, side); an entry is shown the two with its side, its
+# own shape last (the small model follows the last example closely)
+_SUMMARY_SIDE = {"left": "on your left", "right": "on your right", "ahead": "straight ahead"}
+SUMMARY_SHOTS = {
+    (True, side): ("take: the escalator up to Upper Deck\ndestination: Kiva Cafe\n"
+                   f"where: {words} at the end\ndistance: about 120 m\ntime: about 2 min",
+                   f"Ride the escalator up to Upper Deck; Kiva Cafe is then {words}, about 120 m and 2 min in all.")
+    for side, words in _SUMMARY_SIDE.items()} | {
+    (False, side): (f"destination: Lumen Books\nwhere: {words} at the end\ndistance: about 45 m\ntime: about 1 min",
+                    f"Lumen Books is about 45 m away, 1 min on foot, {words}.")
+    for side, words in _SUMMARY_SIDE.items()}
+
+
+def render_summaries(entries, keys, names, floor_names, floors, model_path, cache, counts):
+    """The English summary entries as the model words them where they verify (in-process:
+    a venue has a few dozen). ``entries`` are the template entries by id ("" where unused),
+    ``keys`` the summary keys. Returns (texts, sources) and fills ``counts["en"]``."""
+    from g2g_build.model import STEP_ENUMS
+    from g2g_build.verify import check_summary
+    words = phrasing.load_phrases("en")["words"]
+    rep = {"destination": next(iter(names.values())), "distance": "120", "minutes": "2"}
+    facts = {}
+    for i, (entry, key) in enumerate(zip(entries, keys)):
+        if entry:
+            *portals, side = key
+            ps = [(STEP_ENUMS["portal_kind"][k], STEP_ENUMS["updown"][u], floor_names[floors[f]]) for k, u, f in portals]
+            prompt = "\n".join([f"take: the {words['portal'][k]} {u} to {f}" for k, u, f in ps] + [
+                f"destination: {rep['destination']}",
+                f"where: {_SUMMARY_SIDE[STEP_ENUMS['side'][side]]} at the end",
+                f"distance: about {rep['distance']} m", f"time: about {rep['minutes']} min"])
+            facts[i] = (prompt, ps, STEP_ENUMS["side"][side])
+    src = Path(model_path) if model_path else bundled_gguf()
+    key = hashlib.sha256(json.dumps([str(src), _file_id(src) if src.exists() else "missing", DECODING, code_version(),
+                                     inspect.getsource(check_summary), sorted(SUMMARY_SHOTS.items())]).encode()).hexdigest()[:16]
+    known = cache.get_json("summaries", key) or {}
+    todo = [i for i in facts if entries[i] not in known]
+    n = DECODING["samples"]
+    shapes = sorted({(bool(facts[i][1]), facts[i][2]) for i in todo})
+    for shape in shapes:
+        mine = [i for i in todo if (bool(facts[i][1]), facts[i][2]) == shape]
+        shots = [SUMMARY_SHOTS[(not shape[0], shape[1])], SUMMARY_SHOTS[shape]]
+        texts, _ = _load(model_path).complete([facts[i][0] for i in mine for _ in range(n)], shots,
+                                              2 * DECODING["max_new_tokens"], DECODING["temperature"],
+                                              DECODING["top_p"], DECODING["seed"])
+        for k, i in enumerate(mine):
+            _, ps, side = facts[i]
+            best = {"text": entries[i], "source": "fallback"}
+            for text in texts[k * n:(k + 1) * n]:
+                text = tidy(text)
+                why = check_summary(text, portals=ps, destination=rep["destination"], side=side,
+                                    distance=rep["distance"], minutes=rep["minutes"], all_pois=names,
+                                    floor_names=floor_names)
+                pattern = wording.pattern_of(text, rep) if why is None else None
+                if pattern == entries[i]:
+                    best = {"text": pattern, "source": "slm_copied"}
+                elif pattern:
+                    best = {"text": pattern, "source": "slm_rephrased"}
+                    break
+            known[entries[i]] = best
+    if todo:
+        cache.put_json("summaries", key, known)
+    out, sources = list(entries), ["template"] * len(entries)
+    for i in facts:
+        out[i], sources[i] = known[entries[i]]["text"], known[entries[i]]["source"]
+        counts["en"][sources[i]] += 1
+    return out, sources
+
+
+def _load(model_path):
+    """The model, loaded once per process."""
+    model = _WORKER_MODELS.get((Model, model_path))           # (a test may swap the class)
+    if model is None:
+        model = _WORKER_MODELS[(Model, model_path)] = Model(model_path, MODEL_CACHE)
+        log.info("model %s loaded in %.1f s", model.id, model.load_s)
+    return model
+
 
 def worker_batch(model_path, context, batch):
     """``render_batch`` on a Dask worker: the model is loaded once per worker process and
     kept (the worker's equivalent of a plugin), on as many torch threads as the worker has."""
-    model = _WORKER_MODELS.get(model_path)
-    if model is None:
+    if (Model, model_path) not in _WORKER_MODELS:
         try:
             from distributed import get_worker
             os.environ["G2G_TORCH_THREADS"] = str(get_worker().state.nthreads)
         except (ImportError, ValueError):
             pass
-        model = _WORKER_MODELS[model_path] = Model(model_path, MODEL_CACHE)
+    model = _load(model_path)
     return render_batch(model, context, batch), model.id
 
 
@@ -382,8 +457,7 @@ def _generate(todo, requests, known, context, model_path, save, runner):
         mine = sorted((p for p in todo if requests[p][2].kind == kind), key=lambda p: len(requests[p][1]))
         batches += [[(p, *requests[p]) for p in mine[i:i + size]] for i in range(0, len(mine), size)]
     if runner.client is None:
-        model = Model(model_path, MODEL_CACHE)
-        log.info("model %s loaded in %.1f s", model.id, model.load_s)
+        model = _load(model_path)
         results = ((render_batch(model, context, b), model.id) for b in batches)
     else:
         results = runner.map_unordered(worker_batch, [(model_path, context, b) for b in batches])

@@ -386,13 +386,15 @@ def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
                     "poi_names": json.dumps({lang: [p.name_in(lang) for p in spec.pois] for lang in spec.languages})})
 
 
-def fill_summaries_h5(f: h5py.File, book, text: dict) -> None:
+def fill_summaries_h5(f: h5py.File, book, text: dict, source: list) -> None:
     """``/summaries/keys`` (JSON per entry: the floor-changing portals and the side),
-    ``/summaries/used`` and ``/summaries/text/<lang>`` (placeholders {destination},
-    {distance}, {minutes} kept; "" where unused)."""
+    ``/summaries/used``, ``/summaries/text/<lang>`` (placeholders {destination},
+    {distance}, {minutes} kept; "" where unused) and ``/summaries/source`` (of the English
+    entry, as ``/phrasebook/source``)."""
     strings = h5py.string_dtype("utf-8")
     f.create_dataset("summaries/keys", data=np.array([json.dumps(k) for k in book.keys], dtype=object), dtype=strings)
     f.create_dataset("summaries/used", data=book.used)
+    f.create_dataset("summaries/source", data=np.array(source, dtype=object), dtype=strings)
     for lang, entries in text.items():
         f.create_dataset(f"summaries/text/{lang}", data=np.array(entries, dtype=object), dtype=strings)
 

@@ -119,6 +119,8 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
         return f"names {invented[0]!r}, which is not a fact of the step"
     if not re.search(rf"\b({VERBS[step.kind]})", residue, re.I):
         return f"has no verb a {step.kind} step needs"
+    if step.kind == "continue" and re.search(r"\b(take|ride|use|board)\b", residue, re.I):
+        return "tells the visitor to take the portal they are leaving"
     compass = _compass_in(residue)
     heading = step.heading if step.kind in ("depart", "continue") else None    # turns speak relative
     if compass != ({heading} if heading else set()):
@@ -164,4 +166,53 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
     for poi in (step.landmark, step.past, step.origin):
         if poi and names[poi] not in text:
             return f"does not name {names[poi]!r}"
+    return None
+
+
+def check_summary(text: str, *, portals: list[tuple[str, str, str]], destination: str, side: str, distance: str,
+                  minutes: str, all_pois: dict[str, str], floor_names: dict[str, str]) -> str | None:
+    """None when a route summary says exactly its facts: the floor-changing ``portals``
+    ((kind, up/down, floor name), in order), the ``destination`` and its ``side``, the spoken
+    ``distance`` and the ``minutes``; else why not. At most two sentences."""
+    text = text.strip()
+    if not text or "\n" in text or len(text) > 300:
+        return "not one line of sensible length"
+    if len(re.findall(r"[.!?](\s|$)", text)) > 2:
+        return "more than two sentences"
+    if destination not in text:
+        return f"does not name {destination!r}"
+    residue = text.replace(destination, " ")
+    for nm in all_pois.values():
+        if nm != destination and len(nm) > 2 and nm in residue and nm not in destination:
+            return f"names {nm!r}, which is not the destination"
+    found = sorted((m.start(), nm) for nm in sorted(set(floor_names.values()), key=len, reverse=True)
+                   for m in re.finditer(re.escape(nm), residue))
+    said = [nm for _, nm in found]
+    if said != [p[2] for p in portals]:
+        return f"floors {said} but the route goes to {[p[2] for p in portals]}"
+    for _, nm in found:
+        residue = residue.replace(nm, " ")
+    if sorted(_NUM.findall(residue)) != sorted([distance, minutes]):
+        return f"numbers {_NUM.findall(residue)} but the route is {distance} m and {minutes} min"
+    kinds = [k for k in re.findall(r"\b(escalator|elevator|lift|stairs|staircase|ramp)\b", residue, re.I)]
+    want = [p[0] for p in portals]
+    got = ["elevator" if k.lower() == "lift" else "stairs" if k.lower() == "staircase" else k.lower() for k in kinds]
+    if got != want:
+        return f"portals {got} but the route takes {want}"
+    if re.findall(r"\b(up|down)\b", residue, re.I) != [p[1] for p in portals]:
+        return "up and down are not the route's"
+    if not re.search(r"\bmin(ute)?s?\b", residue, re.I):
+        return "does not give the time in minutes"
+    for w in ("left", "right"):
+        if (w == side) != _has(residue, w):
+            return f"destination side is not {side}"
+    if side == "ahead" and len(re.findall(r"\bahead\b", residue, re.I)) != 1:
+        return "does not say once that the destination is ahead"
+    if portals and not re.search(r"\b(take|ride|use|go|head)\b", residue, re.I):
+        return "does not say to take the portals"
+    extra = sorted({w for w in re.findall(r"[a-z']+", residue.lower())
+                    if w not in _vocabulary() | {"min", "mins", "minute", "minutes", "all", "total", "away", "end",
+                                                 "time"}})
+    if extra:
+        return f"says {extra[0]!r}, which is not a fact of the route"
     return None

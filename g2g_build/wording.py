@@ -47,7 +47,9 @@ def pattern_of(text: str, values: dict[str, str]) -> str | None:
 
     >>> pattern_of("Then turn left at Zara and walk about 20 m.", {"landmark": "Zara", "distance": "20"})
     'Then turn left at {landmark} and walk about {distance} m.'
-    >>> pattern_of("Go 20 m to Gate 20.", {"landmark": "Gate 20", "distance": "20"}) is None
+    >>> pattern_of("Go 20 m to Gate 20.", {"landmark": "Gate 20", "distance": "20"})
+    'Go {distance} m to {landmark}.'
+    >>> pattern_of("Pass Zara, then turn at Zara.", {"landmark": "Zara"}) is None
     True
     """
     spans = []
@@ -79,7 +81,7 @@ def ordered(variants: list[str], line_key: str) -> list[str]:
 
 
 def describe(step: Step, values: dict[str, str], words: dict) -> str:
-    """The step's facts as the model is asked for them, one "name: value" line each.
+    r"""The step's facts as the model is asked for them, one "name: value" line each.
 
     >>> describe(Step("turn", turn="left", landmark="z", distance_m=20), {"landmark": "Zara", "distance": "20"},
     ...          {"turn": {"left": "turn left"}, "portal": {}, "updown": {}})

@@ -1,11 +1,14 @@
 """SLM rendering: a stub model for the bookkeeping, the real bundled model for the real thing."""
 
+import math
+
 import pytest
 
 from g2g_build import pipeline, slm
 from g2g_build.model import Step
 from g2g_build.verify import check_line
 from g2g_build.model import LINE_SOURCES
+from g2g_build.phrasebook import said
 from tests.conftest import read_venue, routes_of
 from tests.stub_model import RewritingModel
 
@@ -44,6 +47,7 @@ def test_rewrite_substitute_retry_fallback_and_cache(tmp_path, mini, stub):
             if " left" in tmpl and src == "slm_rephrased":
                 assert " left" in line.lower() and " right" not in line.lower()
     assert {"slm_rephrased", "fallback"} <= seen
+    assert sum(report["summaries"]["en"].values()) == report["summaries"]["requested"] > 0
     stub.calls.clear()
     again = pipeline.build_venue(mini, tmp_path / "out", render="slm")
     assert stub.calls == [] and again["lines"]["rendered"] == 0
@@ -139,10 +143,28 @@ def test_orio_slm_build_every_line_checks_out(tmp_path):
             for pid, name in names.items():
                 if pid not in on_route and not any(name in names[o] for o in on_route):
                     assert name not in body, (line, name)
-            s = Step(**{k: (tuple(v) if k == "span" and v else v) for k, v in step.items()})
+            s = said(Step(**{k: (tuple(v) if k == "span" and v else v) for k, v in step.items()}))
             assert check_line(body, s, names=names, floor_names=floors, route_pois=on_route, all_pois=names,
                               is_last=step["kind"] == "arrive") is None, line
     assert checked > 0 and len(lines_seen) <= en["slm_rephrased"]
+    # summaries: the model's verify for every route that shows one
+    sums = report["summaries"]
+    assert sum(sums["en"].values()) == sums["requested"] > 10 and sums["en"]["slm_rephrased"] > 0
+    from g2g_build.verify import check_summary
+    shown = 0
+    for _, _, target, r in routes_of(tmp_path / "orio", "default"):
+        if r["summary_source"]["en"] != "slm":
+            continue
+        shown += 1
+        portals = [(s["portal_kind"], s["updown"], floors[s["to_floor"]]) for s in r["steps"]
+                   if s["kind"] == "portal" and s["updown"]]
+        unit = 1 if r["distance_m"] < 10 else 5 if r["distance_m"] < 50 else 10 if r["distance_m"] < 200 else 50
+        metres = str(max(1, unit * math.floor(r["distance_m"] / unit + 0.5)))
+        assert check_summary(r["summary"]["en"], portals=portals, destination=names[target],
+                             side=r["steps"][-1]["side"], distance=metres,
+                             minutes=str(max(1, int(r["time_s"] / 60 + 0.5))), all_pois=names,
+                             floor_names=floors) is None, r["summary"]["en"]
+    assert shown > 0
 
 
 def test_blocked_corridor_rerenders_only_new_lines(tmp_path, mini, stub):

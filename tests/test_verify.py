@@ -65,7 +65,28 @@ def test_names_with_digits_are_not_numbers():
     ("Then turn left and walk to the top floor for about 20 m.", Step("turn", turn="left", distance_m=20), "'floor'"),
     ("Then turn left at Zara, over your shoulder, for about 20 m.", TURN, "'shoulder'"),
     ("Go left, towards Zara, for about 20 m.", TURN, "in its place"),
+    ("Now, take the escalator and head west for about 9 m.",
+     Step("continue", heading="west", distance_m=9, portal_kind="escalator"), "leaving"),
 ])
 def test_what_the_old_verifier_let_through_fails(line, step, reason):
     why = check(line, step, is_last=step.kind == "arrive")
     assert why is not None and reason in why, why
+
+
+def test_summaries_say_exactly_the_route():
+    from g2g_build.verify import check_summary
+    names = {"z": "Zara", "b": "Bella Moda"}
+    floors = {"L0": "Ground Floor", "L1": "First Floor"}
+    facts = dict(portals=[("escalator", "up", "First Floor")], destination="Zara", side="left", distance="120",
+                 minutes="2", all_pois=names, floor_names=floors)
+    ok = "Ride the escalator up to First Floor; Zara is then on your left, about 120 m and 2 min in all."
+    assert check_summary(ok, **facts) is None
+    for bad, why in [(ok.replace("escalator", "elevator"), "portals"), (ok.replace("up", "down"), "up and down"),
+                     (ok.replace("First", "Ground"), "floors"), (ok.replace("left", "right"), "side"),
+                     (ok.replace("120", "130"), "numbers"), (ok.replace("Zara", "Bella Moda"), "Zara"),
+                     (ok.replace("Ride", "Enjoy"), "take the portals"),
+                     (ok.replace(" in all.", ". Have fun. Bye."), "two sentences")]:
+        got = check_summary(bad, **facts)
+        assert got is not None and why in got, (bad, got)
+    assert check_summary("Zara is about 120 m away, 2 min straight ahead, straight ahead.",
+                         **{**facts, "portals": [], "side": "ahead"}) is not None
