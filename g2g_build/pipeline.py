@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from g2g_build import cache as cachemod, summary
-from g2g_build import _encode, changes, cluster, graph, origin, phrasebook, raster, site, store, venue
+from g2g_build import cache as cachemod
+from g2g_build import _encode, changes, cluster, graph, origin, phrasebook, raster, site, store, summary, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
 from g2g_build.model import LINE_SOURCES, PROFILES, Grid
 

@@ -141,6 +141,12 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
     dest_side = step.side if step.side in ("left", "right") else None
     if dest_side and not _has(residue, dest_side):
         return f"destination side is not {dest_side}"
+    if step.kind == "arrive":
+        ahead = re.search(r"\bahead\b|in front", residue, re.I)
+        if dest_side and ahead:
+            return f"says ahead, but the destination is on the {dest_side}"
+        if not dest_side and not ahead:
+            return "does not say the destination is ahead"
     sides = {turn_side, dest_side} - {None}
     wrong = [w for w in ("left", "right") if w not in sides and _has(residue, w)]
     if wrong:
@@ -190,6 +196,11 @@ def check_summary(text: str, *, portals: list[tuple[str, str, str]], destination
     said = [nm for _, nm in found]
     if said != [p[2] for p in portals]:
         return f"floors {said} but the route goes to {[p[2] for p in portals]}"
+    for _, nm in found:
+        if not re.search(rf"\bto\W+(?:the\W+)?{re.escape(nm)}", text):
+            return f"does not take the visitor to {nm!r}"
+    if found and text.index(destination) < max(text.find(nm) for _, nm in found):
+        return "names the destination before the floors on the way"
     for _, nm in found:
         residue = residue.replace(nm, " ")
     if sorted(_NUM.findall(residue)) != sorted([distance, minutes]):

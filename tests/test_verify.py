@@ -65,6 +65,8 @@ def test_names_with_digits_are_not_numbers():
     ("Then turn left and walk to the top floor for about 20 m.", Step("turn", turn="left", distance_m=20), "'floor'"),
     ("Then turn left at Zara, over your shoulder, for about 20 m.", TURN, "'shoulder'"),
     ("Go left, towards Zara, for about 20 m.", TURN, "in its place"),
+    ("Turn right and you will find Caffè Centrale straight ahead.",
+     Step("arrive", landmark="cafe", side="right", turn="right"), "says ahead"),
     ("Now, take the escalator and head west for about 9 m.",
      Step("continue", heading="west", distance_m=9, portal_kind="escalator"), "leaving"),
 ])
@@ -85,7 +87,9 @@ def test_summaries_say_exactly_the_route():
                      (ok.replace("First", "Ground"), "floors"), (ok.replace("left", "right"), "side"),
                      (ok.replace("120", "130"), "numbers"), (ok.replace("Zara", "Bella Moda"), "Zara"),
                      (ok.replace("Ride", "Enjoy"), "take the portals"),
-                     (ok.replace(" in all.", ". Have fun. Bye."), "two sentences")]:
+                     (ok.replace(" in all.", ". Have fun. Bye."), "two sentences"),
+                     ("Ride the escalator up to Zara; First Floor is then on your left, about 120 m and 2 min.",
+                      "to 'First Floor'")]:
         got = check_summary(bad, **facts)
         assert got is not None and why in got, (bad, got)
     assert check_summary("Zara is about 120 m away, 2 min straight ahead, straight ahead.",
