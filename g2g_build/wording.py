@@ -71,10 +71,6 @@ def fill(pattern: str, values: dict[str, str]) -> str:
     return _PLACEHOLDER.sub(lambda m: values[m.group(1)], pattern)
 
 
-def placeholders(pattern: str) -> list[str]:
-    return _PLACEHOLDER.findall(pattern)
-
-
 def ordered(variants: list[str], line_key: str) -> list[str]:
     """The variants in an order fixed by the line (a rebuild picks the same one)."""
     return sorted(variants, key=lambda v: hashlib.sha256(f"{line_key}\0{v}".encode()).hexdigest())
