@@ -93,11 +93,11 @@ def _turn(delta):
 
 
 @numba.njit(cache=True)
-def _landmark(grid, row0, k, r, c, by_floor, floor_ptr, poi_r, poi_c, skip_a, skip_b, radius):
-    """The nearest POI on floor k within ``radius`` cells in sight of (r, c), or -1 (first
-    in POI order on equal distance). ``by_floor[floor_ptr[k]:floor_ptr[k + 1]]`` are floor
-    k's POIs in POI order."""
-    best, best_d = -1, radius
+def _nearest_in_sight(grid, row0, k, r, c, h, cone, by_floor, floor_ptr, poi_r, poi_c, skip_a, skip_b, reach):
+    """The nearest POI on floor k within ``reach`` cells, in sight of (r, c) and within
+    ``cone`` degrees of heading ``h`` (180: any way), or -1; the first in POI order on equal
+    distance. ``by_floor[floor_ptr[k]:floor_ptr[k + 1]]`` are floor k's POIs in POI order."""
+    best, best_d = -1, reach
     for q in range(floor_ptr[k], floor_ptr[k + 1]):
         p = by_floor[q]
         if p == skip_a or p == skip_b:
@@ -105,22 +105,7 @@ def _landmark(grid, row0, k, r, c, by_floor, floor_ptr, poi_r, poi_c, skip_a, sk
         d = math.hypot(poi_r[p] - r, poi_c[p] - c)
         if d > best_d or (d == best_d and best >= 0):
             continue
-        if line_of_sight(grid, row0[k] + r, c + 1, row0[k] + poi_r[p], poi_c[p] + 1):
-            best, best_d = p, d
-    return best
-
-
-@numba.njit(cache=True)
-def _towards(grid, row0, k, r, c, h, by_floor, floor_ptr, poi_r, poi_c, skip_a, skip_b, reach):
-    """The nearest POI on floor k within ``reach`` cells, in sight of (r, c) and within
-    ``TOWARDS_DEG`` of heading ``h``, or -1."""
-    best, best_d = -1, reach
-    for q in range(floor_ptr[k], floor_ptr[k + 1]):
-        p = by_floor[q]
-        if p == skip_a or p == skip_b:
-            continue
-        d = math.hypot(poi_r[p] - r, poi_c[p] - c)
-        if d < 1 or d >= best_d or abs(_delta(h, _heading(r, c, poi_r[p], poi_c[p]))) > TOWARDS_DEG:
+        if cone < 180 and (d < 1 or abs(_delta(h, _heading(r, c, poi_r[p], poi_c[p]))) > cone):
             continue
         if line_of_sight(grid, row0[k] + r, c + 1, row0[k] + poi_r[p], poi_c[p] + 1):
             best, best_d = p, d
@@ -133,12 +118,16 @@ def _past(grid, row0, k, poly, i0, i1, by_floor, floor_ptr, poi_r, poi_c, skip_a
     within ``radius`` cells, or -1. The walk is sampled at its vertices and every
     ``radius / 4`` cells between them."""
     spacing = max(1.0, radius / 4)
+    rmin, rmax = poly[i0:i1 + 1, 0].min(), poly[i0:i1 + 1, 0].max()     # every sample lies in this box
+    cmin, cmax = poly[i0:i1 + 1, 1].min(), poly[i0:i1 + 1, 1].max()
     best, best_d = -1, radius
     for q in range(floor_ptr[k], floor_ptr[k + 1]):
         p = by_floor[q]
         if p == skip_a or p == skip_b or p == skip_c:
             continue
         pr, pc = row0[k] + poi_r[p], poi_c[p] + 1
+        if math.hypot(max(rmin - pr, 0, pr - rmax), max(cmin - pc, 0, pc - cmax)) >= best_d:
+            continue                                   # no sample of the walk comes nearer
         for s in range(i0, i1 + 1):
             n = 1
             if s < i1:
@@ -317,8 +306,8 @@ def _walk_leg(steps, nst, grid, row0, k, poly, leg_pt, first_leg, last_leg, into
                 steps[nst, REF], steps[nst, TURN], steps[nst, ORIGIN] = REF_LEAVE, _turn(_delta(door_h, h)), origin
             elif not first_leg:
                 steps[nst, PKIND] = into_kind
-            steps[nst, LANDMARK] = _towards(grid, row0, k, p0 - row0[k], p1 - 1, h, by_floor, floor_ptr, poi_r,
-                                            poi_c, origin, target, 2 * radius)
+            steps[nst, LANDMARK] = _nearest_in_sight(grid, row0, k, p0 - row0[k], p1 - 1, h, TOWARDS_DEG, by_floor,
+                                                     floor_ptr, poi_r, poi_c, origin, target, 2 * radius)
             walked, longest = pending + length, length
             steps[nst, PT0], steps[nst, PT1] = leg_pt, leg_pt + i1
             cur, ref, pending = nst, h, 0.0
@@ -351,8 +340,8 @@ def _walk_leg(steps, nst, grid, row0, k, poly, leg_pt, first_leg, last_leg, into
         at = pend_at if pend_at >= 0 else i0
         steps = _new_step(steps, nst, TURN_STEP, k)
         steps[nst, TURN], steps[nst, HEADING] = _turn(d), _compass(h)
-        steps[nst, LANDMARK] = _landmark(grid, row0, k, poly[at, 0] - row0[k], poly[at, 1] - 1, by_floor,
-                                         floor_ptr, poi_r, poi_c, origin, target, radius)
+        steps[nst, LANDMARK] = _nearest_in_sight(grid, row0, k, poly[at, 0] - row0[k], poly[at, 1] - 1, 0.0, 180.0,
+                                                 by_floor, floor_ptr, poi_r, poi_c, origin, target, radius)
         walked, longest = pending + length, length
         steps[nst, PT0], steps[nst, PT1] = leg_pt + at, leg_pt + i1
         cur, ref, pending, pend_at = nst, h, 0.0, -1

@@ -50,17 +50,18 @@ def said(step: Step) -> Step:
     return step if keep or step.heading is None else replace(step, heading=None)
 
 
-class Phrasebook:
-    """Line keys in id order; ``ids(steps)`` maps one route's step rows to line ids."""
+class KeyBook:
+    """Keys in id order, the ids kept from the previous build's ``keys``; ``id(key)`` hands
+    out the next id to a new key and marks it used by this build."""
 
     def __init__(self, keys=()):
-        self.keys: list[tuple] = [tuple(k) for k in keys]
+        self.keys: list[tuple] = [tuple(tuple(v) if isinstance(v, list) else v for v in k) for k in keys]
         self._ids = {k: i for i, k in enumerate(self.keys)}
         self._used: set[int] = set()
 
     @property
     def used(self) -> np.ndarray:
-        """(L,) bool: which lines this build's routes use."""
+        """(L,) bool: which entries this build's routes use."""
         out = np.zeros(len(self.keys), bool)
         out[list(self._used)] = True
         return out
@@ -68,20 +69,25 @@ class Phrasebook:
     def __len__(self):
         return len(self.keys)
 
+    def id(self, key: tuple) -> int:
+        i = self._ids.get(key)
+        if i is None:
+            i = self._ids[key] = len(self.keys)
+            self.keys.append(key)
+        self._used.add(i)
+        return i
+
+
+class Phrasebook(KeyBook):
+    """Line keys in id order; ``ids(steps)`` maps one route's step rows to line ids."""
+
     def ids(self, steps: np.ndarray) -> np.ndarray:
         """Line ids of step rows (one route's or one origin's, routes one after another)."""
         keys = spoken(steps)
         if not len(keys):
             return np.zeros(0, np.int32)
         unique, inverse = np.unique(keys, axis=0, return_inverse=True)
-        found = np.empty(len(unique), np.int32)
-        for u, key in enumerate(map(tuple, unique.tolist())):
-            i = self._ids.get(key)
-            if i is None:
-                i = self._ids[key] = len(self.keys)
-                self.keys.append(key)
-            found[u] = i
-        self._used.update(found.tolist())
+        found = np.array([self.id(key) for key in map(tuple, unique.tolist())], np.int32)
         return found[inverse.reshape(-1)]
 
     def step(self, i: int, names: dict):

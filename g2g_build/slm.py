@@ -277,11 +277,7 @@ def render_lines(lines, steps, names, floor_names, model_path, cache, counts, ti
     for pat, step, v in zip(pats, steps, values):
         if _for_model(step):
             requests.setdefault(pat, (pat, wording.describe(step, v, words), step, v))
-    src = Path(model_path) if model_path else bundled_gguf()
-    revision = _file_id(src) if src.exists() else "missing"
-    model_key = hashlib.sha256(json.dumps([str(src), revision, DECODING, code_version(),
-                                           cachemod.library_versions(("torch", "transformers", "tokenizers", "gguf"))]
-                                          ).encode()).hexdigest()[:16]
+    model_key = _cache_key(model_path)
     known = cache.get_json("patterns", model_key) or {}
     todo = [p for p in requests if p not in known]
     counts.update(patterns=len(requests), cached=len(requests) - len(todo), rendered=len(todo))
@@ -311,6 +307,16 @@ def render_lines(lines, steps, names, floor_names, model_path, cache, counts, ti
         sources.append(source)
         counts["en"][source] += 1
     return texts, sources, model_id or str(model_path or DEFAULT_GGUF)
+
+
+def _cache_key(model_path, *extra) -> str:
+    """What model-written text depends on: the model file, the decoding settings, the code
+    that renders and verifies, the libraries that run the model, and ``extra``."""
+    src = Path(model_path) if model_path else bundled_gguf()
+    return hashlib.sha256(json.dumps([str(src), _file_id(src) if src.exists() else "missing", DECODING,
+                                      code_version(),
+                                      cachemod.library_versions(("torch", "transformers", "tokenizers", "gguf")),
+                                      *extra]).encode()).hexdigest()[:16]
 
 
 def _for_model(step) -> bool:
@@ -391,9 +397,7 @@ def render_summaries(entries, keys, names, floor_names, floors, model_path, cach
                 f"where: {_SUMMARY_SIDE[STEP_ENUMS['side'][side]]} at the end",
                 f"distance: about {rep['distance']} m", f"time: about {rep['minutes']} min"])
             facts[i] = (prompt, ps, STEP_ENUMS["side"][side])
-    src = Path(model_path) if model_path else bundled_gguf()
-    key = hashlib.sha256(json.dumps([str(src), _file_id(src) if src.exists() else "missing", DECODING, code_version(),
-                                     inspect.getsource(check_summary), sorted(SUMMARY_SHOTS.items())]).encode()).hexdigest()[:16]
+    key = _cache_key(model_path, inspect.getsource(check_summary), sorted(SUMMARY_SHOTS.items()))
     known = cache.get_json("summaries", key) or {}
     todo = [i for i in facts if entries[i] not in known]
     n = DECODING["samples"]

@@ -16,6 +16,7 @@ import re
 import numpy as np
 
 from g2g_build import _steps, phrasing
+from g2g_build.phrasebook import KeyBook
 from g2g_build.model import STEP_COLUMNS, STEP_ENUMS
 
 _C = {c: i for i, c in enumerate(STEP_COLUMNS)}
@@ -35,33 +36,13 @@ def key_of(rows: np.ndarray) -> tuple:
     return portals + (int(rows[-1][_C["side"]]),)
 
 
-class SummaryBook:
+class SummaryBook(KeyBook):
     """Summary keys in id order; ``ids`` maps one origin's routes to summary ids."""
-
-    def __init__(self, keys=()):
-        self.keys: list[tuple] = [tuple(tuple(p) if isinstance(p, list) else p for p in k) for k in keys]
-        self._ids = {k: i for i, k in enumerate(self.keys)}
-        self._used: set[int] = set()
-
-    def __len__(self):
-        return len(self.keys)
-
-    @property
-    def used(self) -> np.ndarray:
-        out = np.zeros(len(self.keys), bool)
-        out[list(self._used)] = True
-        return out
 
     def ids(self, steps: np.ndarray, step_ptr: np.ndarray, reach: np.ndarray) -> np.ndarray:
         out = np.full(reach.size, -1, np.int32)
         for j in np.flatnonzero(reach):
-            key = key_of(steps[step_ptr[j]:step_ptr[j + 1]])
-            i = self._ids.get(key)
-            if i is None:
-                i = self._ids[key] = len(self.keys)
-                self.keys.append(key)
-            self._used.add(i)
-            out[j] = i
+            out[j] = self.id(key_of(steps[step_ptr[j]:step_ptr[j + 1]]))
         return out
 
     def templates(self, lang: str, floor_names: dict[str, str], floors: list[str]) -> list[str]:
