@@ -8,41 +8,66 @@ from bench.common import ROOT, table
 from g2g_build import phrasing, pipeline, slm, wording
 
 
-def orio_patterns(limit):
-    """orio's line patterns, one request each as the build makes them."""
+def patterns(venue):
+    """A venue's English line patterns, one request each as the build makes them, in the
+    build's order, from a template build."""
     from g2g_build import export
     out = ROOT / "build" / "bench-slm"
-    pipeline.build_venue(ROOT / "venues" / "orio", out, render="template")
+    pipeline.build_venue(ROOT / "venues" / venue, out, render="template")
     words = phrasing.load_phrases("en")["words"]
-    with export.Routes(out / "orio") as routes:
-        names = {pid: routes.f["pois"]["name"][i].decode() for i, pid in enumerate(routes.ids)}
-        floors = dict(zip(routes.floors, routes.floor_names))
+    with export.Routes(out / venue) as routes:
+        names, floors = _names(routes)
         reqs = {}
-        for i in range(len(routes.ids)):
-            for _, r in routes.origin_routes("default", i):
-                for line, s in zip(r["template"]["en"], r["steps"]):
-                    s = slm_step(s)
-                    values = wording.facts(s, names, floors)
-                    pat = wording.pattern_of(line.split(". ", 1)[1], values)
-                    if pat and s.ref != "screen":
-                        reqs.setdefault(pat, (pat, pat, wording.describe(s, values, words), s, values))
-    return list(reqs.values())[:limit], names, floors
+        for profile in ("default", "step_free"):
+            for i in range(len(routes.ids)):
+                for _, r in routes.origin_routes(profile, i):
+                    for line, s in zip(r["template"]["en"], r["steps"]):
+                        s = _step(s)
+                        values = wording.facts(s, names, floors)
+                        pat = wording.pattern_of(line.split(". ", 1)[1], values)
+                        if pat and s.ref != "screen":
+                            reqs.setdefault(pat, (pat, pat, wording.describe(s, wording.stand_in(values), words),
+                                                  s, values))
+    order = sorted(reqs.values(), key=lambda r: (r[3].kind, slm.shots_for(r[3].kind, r[2]), len(r[2])))
+    return order, names, floors
 
 
-def slm_step(s):
+def _names(routes):
+    return ({pid: routes.f["pois"]["name"][i].decode() for i, pid in enumerate(routes.ids)},
+            dict(zip(routes.floors, routes.floor_names)))
+
+
+def _step(s):
     from g2g_build.model import Step
     return Step(**{k: (tuple(v) if k == "span" and v else v) for k, v in s.items()})
 
 
-def measure(model, batch, names, floors, size):
-    t, tokens, written = time.perf_counter(), 0, 0
-    for kind in ("depart", "continue", "turn", "portal", "arrive"):
-        mine = [b for b in batch if b[3].kind == kind]
-        for i in range(0, len(mine), size):
-            got, produced = slm.render_batch(model, (names, floors), mine[i:i + size])
-            tokens += produced
-            written += sum(1 for g in got.values() if g["variants"])
-    return time.perf_counter() - t, tokens, written
+def contradictions(out, venue):
+    """(English lines the model wrote that fail an independent check against their own
+    route's step, lines checked), over every route of both profiles."""
+    from g2g_build import export
+    from g2g_build.phrasebook import said
+    from g2g_build.verify import check_line
+    bad = checked = 0
+    with export.Routes(out / venue) as routes:
+        names, floors = _names(routes)
+        for profile in ("default", "step_free"):
+            for i, origin in enumerate(routes.ids):
+                for target, r in routes.origin_routes(profile, i):
+                    on_route = {origin, target} | {s[k] for s in r["steps"] for k in ("landmark", "past") if s[k]}
+                    for line, src, s in zip(r["text"]["en"], r["source"], r["steps"]):
+                        if src == "slm_rephrased":
+                            checked += 1
+                            bad += check_line(line.split(". ", 1)[1], said(_step(s)), names=names, floor_names=floors,
+                                              route_pois=on_route, all_pois=names,
+                                              is_last=s["kind"] == "arrive") is not None
+    return bad, checked
+
+
+def measure(model, batch, names, floors):
+    t = time.perf_counter()
+    got, tokens = slm.render_batch(model, (names, floors), batch)
+    return time.perf_counter() - t, tokens, sum(1 for g in got.values() if g["variants"])
 
 
 TINYLLAMA = dict(vocab_size=32000, hidden_size=2048, intermediate_size=5632, num_hidden_layers=22,
@@ -87,21 +112,25 @@ def model_cost(cache):
 
 
 def run(quick=False):
-    batch, names, floors = orio_patterns(16 if quick else 48)
+    batch, names, floors = patterns("orio")
+    batch = batch[:16] if quick else batch
     cache = __import__("pathlib").Path.home() / ".cache" / "g2g_build" / "models"
     rows = []
     threads = slm.free_cores()
-    per_batch = slm.DECODING["batch"] // slm.DECODING["samples"]
+    rounds = " then ".join(f"{n} at T={t}" for t, n in slm.DECODING["rounds"])
     for dtype in ("bfloat16", "float32"):
         model = slm.Model(None, cache, dtype=dtype)
-        for size in ([per_batch, 1] if dtype == "bfloat16" else [per_batch]):
-            its = batch if size != 1 else batch[:6]
-            secs, tokens, written = measure(model, its, names, floors, size)
-            rows.append([dtype, size * slm.DECODING["samples"], len(its), f"**{tokens / secs:.0f}**",
-                         f"{len(its) / secs:.2f}", f"{100 * written / len(its):.0f} %", f"{model.load_s:.1f} s"])
-    out = [table(f"SLM pattern writing, SmolLM2-135M-Instruct, {threads} torch threads, "
-                 f"{slm.DECODING['samples']} samples a pattern and one retry round",
-                 ["dtype", "rows a batch", "patterns", "generated tok/s", "patterns/s", "patterns with a variant",
+        for size in ([slm.DECODING["batch"], 16] if dtype == "bfloat16" else [slm.DECODING["batch"]]):
+            saved, slm.DECODING["batch"] = slm.DECODING["batch"], size
+            try:
+                secs, tokens, written = measure(model, batch, names, floors)
+            finally:
+                slm.DECODING["batch"] = saved
+            rows.append([dtype, size, len(batch), f"**{tokens / secs:.0f}**", f"{len(batch) / secs:.2f}",
+                         f"{100 * written / len(batch):.0f} %", f"{model.load_s:.1f} s"])
+    out = [table(f"SLM pattern writing: every English line pattern of orio, SmolLM2-135M-Instruct, "
+                 f"{threads} torch threads, samples a pattern: {rounds} (a round for those still without a variant)",
+                 ["dtype", "rows a model call", "patterns", "generated tok/s", "patterns/s", "patterns with a variant",
                   "load"], rows)]
     out.append(model_cost(cache))
     venues = ("orio",) if quick else ("orio", "hospital", "vegalsa")
@@ -118,14 +147,17 @@ def run(quick=False):
         ln, en = report["lines"], report["lines"]["en"]
         pct = lambda k: f"{100 * en[k] / ln['requested']:.1f} %"
         sm = report["summaries"]
-        vrows.append([v, ln["requested"], ln["patterns"], pct("slm_rephrased"), pct("slm_copied"), pct("fallback"),
-                      pct("template"), f"{sm['en']['slm_rephrased']} of {sm['requested']}",
-                      f"{report['seconds'].get('slm', 0):.0f} s", f"{secs:.0f} s", f"{noop:.2f} s",
-                      again["lines"]["rendered"]])
+        written = sm["en"]["slm_rephrased"] + sm["en"]["slm_copied"]
+        bad, checked = contradictions(dst, v)
+        vrows.append([v, ln["requested"], ln["patterns"], f"**{pct('slm_rephrased')}**", pct("slm_copied"),
+                      f"**{pct('fallback')}**", pct("template"),
+                      f"**{written} of {sm['requested']}** ({100 * written / sm['requested']:.0f} %)",
+                      f"{bad} of {checked}", f"{report['seconds'].get('slm', 0):.0f} s", f"{secs:.0f} s",
+                      f"{noop:.2f} s", again["lines"]["rendered"]])
     out.append(table("Cold SLM builds (fresh pattern cache, converted model reused) and a no-op rebuild; "
                      "English lines by source",
                      ["venue", "unique lines", "patterns", "slm_rephrased", "slm_copied", "fallback",
-                      "template (screen departures)", "summaries the model wrote", "slm stage", "cold build",
-                      "no-op rebuild",
+                      "template (screen departures)", "summaries the model wrote",
+                      "model lines failing a re-check on their route", "slm stage", "cold build", "no-op rebuild",
                       "patterns rendered on rebuild"], vrows))
     return out

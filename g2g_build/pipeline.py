@@ -219,7 +219,7 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
                 lost[profile] = l
         with timer("phrases"):
             lines = _phrase(spec, book, render, model, cache, timer, runner)
-            summaries, summary_sources, summary_counts = _summaries(spec, sbook, render, model, cache, timer)
+            summaries, summary_sources, summary_counts = _summaries(spec, sbook, render, model, cache, timer, runner)
         store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"])
         store.fill_summaries_h5(h5.f, sbook, summaries, summary_sources)
     finally:
@@ -372,7 +372,7 @@ def _write_origin(spec, profile, i, res, books, gen, h5, before, ids):
     return changed, lost, int((~np.isfinite(res.dist)).sum())
 
 
-def _summaries(spec, sbook, render, model, cache, timer):
+def _summaries(spec, sbook, render, model, cache, timer, runner):
     """The summary book's entries in every language from the templates, English from the
     SLM where it verifies. Returns (texts by language, English sources, counts)."""
     n = int(sbook.used.sum())
@@ -386,7 +386,8 @@ def _summaries(spec, sbook, render, model, cache, timer):
         with timer("slm"):
             texts["en"], sources = slm.render_summaries(
                 texts["en"], sbook.keys, {p.id: p.name_in("en") for p in spec.pois},
-                {f.id: f.name_in("en") for f in spec.floors}, [f.id for f in spec.floors], model, cache, counts)
+                {f.id: f.name_in("en") for f in spec.floors}, [f.id for f in spec.floors], model, cache, counts,
+                runner)
     return texts, sources, counts
 
 

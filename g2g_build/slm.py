@@ -31,32 +31,130 @@ from g2g_build.errors import BuildError, VenueError
 from g2g_build.verify import check_line
 
 log = logging.getLogger(__name__)
-DECODING = {"samples": 8, "temperature": 0.7, "retry_temperature": 0.4, "top_p": 0.9, "max_new_tokens": 48,
-            "batch": 96, "variants": 3, "seed": 1234}
+# (temperature, samples a pattern) per round, a round for the patterns still without a
+# variant, the first pair of worked examples then the next (then the first, greedy); "batch"
+# rows a model call, "task" patterns a task, "variants" kept a pattern
+DECODING = {"rounds": [[0.7, 8], [0.4, 8], [0.0, 1]], "top_k": 64, "top_p": 0.9, "max_new_tokens": 48, "batch": 96,
+            "task": 48, "variants": 3, "seed": 1234}
 DEFAULT_GGUF = "SmolLM2-135M-Instruct.Q4_1.gguf"
 MODEL_CACHE = Path.home() / ".cache" / "g2g_build" / "models"   # or $G2G_MODEL_CACHE
 SYSTEM = ("You write walking directions for visitors of a building. Given facts, write one short "
           "sentence that uses every fact, in your own words.")
-# two worked examples per step kind: a short prefix per kind, its KV cache computed once
-# (names no venue has: a model that copies them fails the check)
+# worked examples per step kind, one or more per shape of facts (names no venue has: a model
+# that copies them fails the check); a pattern is shown the two closest to its own shape,
+# the closest last (the small model follows the last example closely)
 SHOTS = {
-    "depart": [("walk: north\ndistance: about 12 m", "Head north for about 12 m."),
-               ("start: leave Lumen Books\nthen: turn left\nwalk: east\ntowards: Kiva Cafe\ndistance: about 25 m",
-                "Come out of Lumen Books, turn left and head east towards Kiva Cafe for about 25 m.")],
-    "continue": [("start: leave the elevator\nwalk: west\ndistance: about 8 m",
-                  "Step out of the elevator and head west for about 8 m."),
-                 ("start: leave the escalator\ntowards: Kiva Cafe\ndistance: about 15 m\npassing: Lumen Books",
-                  "Off the escalator, go towards Kiva Cafe for about 15 m, passing Lumen Books.")],
-    "turn": [("turn: turn left\nat: Kiva Cafe\ndistance: about 20 m",
-              "At Kiva Cafe, go left and keep walking for about 20 m."),
-             ("turn: bear slightly right\ndistance: about 35 m\npassing: Lumen Books",
-              "Keep slightly right and carry on for about 35 m, passing Lumen Books.")],
-    "portal": [("take: the escalator\ngo: up to Upper Deck", "Ride the escalator up to Upper Deck."),
-               ("take: the stairs\ngo: down to Lower Deck", "Use the stairs to go down to Lower Deck.")],
-    "arrive": [("destination: Kiva Cafe\nwhere: on your right", "You have arrived: Kiva Cafe is on your right."),
-               ("turn: turn left\ndestination: Lumen Books\nwhere: straight ahead",
-                "Turn left and you will find Lumen Books straight ahead.")],
+    "depart": [
+        ("walk: north\ndistance: about 12 m", "Head north for about 12 m."),
+        ("walk: west\ndistance: about 40 m\npassing: Lumen Books", "Set off west and walk about 40 m, passing Lumen Books."),
+        ("walk: south\ntowards: Kiva Cafe\ndistance: about 18 m", "Head south towards Kiva Cafe for about 18 m."),
+        ("walk: east\ntowards: Kiva Cafe\ndistance: about 55 m\npassing: Lumen Books",
+         "Set off east towards Kiva Cafe and walk about 55 m, passing Lumen Books."),
+        ("start: leave Lumen Books\nwalk: north\ndistance: about 20 m", "Come out of Lumen Books and head north for about 20 m."),
+        ("start: leave Lumen Books\nthen: turn right\nwalk: north-west\ndistance: about 14 m",
+         "Come out of Lumen Books, turn right and head north-west for about 14 m."),
+        ("start: leave Lumen Books\nthen: turn left\nwalk: south\ndistance: about 35 m\npassing: Kiva Cafe",
+         "Step out of Lumen Books, turn left and walk south for about 35 m, passing Kiva Cafe."),
+        ("start: leave Lumen Books\nthen: turn left\nwalk: east\ntowards: Kiva Cafe\ndistance: about 25 m",
+         "Come out of Lumen Books, turn left and head east towards Kiva Cafe for about 25 m."),
+        ("start: leave Lumen Books\nthen: turn right\nwalk: west\ntowards: Kiva Cafe\ndistance: about 45 m\npassing: Harbour Hall",
+         "Step out of Lumen Books, turn right and head west towards Kiva Cafe for about 45 m, passing Harbour Hall."),
+    ],
+    "continue": [
+        ("walk: south\ndistance: about 22 m", "Carry on south for about 22 m."),
+        ("walk: east\ntowards: Kiva Cafe\ndistance: about 30 m", "Keep going east towards Kiva Cafe for about 30 m."),
+        ("walk: north\ndistance: about 50 m\npassing: Lumen Books", "Carry on north for about 50 m, passing Lumen Books."),
+        ("start: leave the elevator\nwalk: west\ndistance: about 8 m", "Step out of the elevator and head west for about 8 m."),
+        ("start: leave the stairs\nwalk: north\ndistance: about 30 m\npassing: Lumen Books",
+         "Off the stairs, walk north for about 30 m, passing Lumen Books."),
+        ("start: leave the elevator\nwalk: south\ndistance: about 25 m\npassing: Lumen Books",
+         "Out of the elevator, head south for about 25 m, passing Lumen Books."),
+        ("start: leave the escalator\ntowards: Kiva Cafe\ndistance: about 15 m",
+         "Step off the escalator and head towards Kiva Cafe for about 15 m."),
+        ("start: leave the escalator\ntowards: Kiva Cafe\ndistance: about 40 m\npassing: Lumen Books",
+         "Off the escalator, go towards Kiva Cafe for about 40 m, passing Lumen Books."),
+    ],
+    "turn": [
+        ("turn: turn right\ndistance: about 16 m", "Turn right and carry on for about 16 m."),
+        ("turn: turn left\nat: Kiva Cafe\ndistance: about 20 m", "At Kiva Cafe, turn left and keep walking for about 20 m."),
+        ("turn: bear slightly right\ndistance: about 35 m\npassing: Lumen Books",
+         "Bear slightly right and carry on for about 35 m, passing Lumen Books."),
+        ("turn: bear slightly left\nat: Kiva Cafe\ndistance: about 25 m", "Bear slightly left at Kiva Cafe and walk on for about 25 m."),
+        ("turn: bear slightly right\nat: Kiva Cafe\ndistance: about 60 m\npassing: Lumen Books",
+         "At Kiva Cafe, bear slightly right and go on for about 60 m, passing Lumen Books."),
+        ("turn: turn sharply left\nat: Kiva Cafe\ndistance: about 45 m\npassing: Lumen Books",
+         "At Kiva Cafe, turn sharply left and walk about 45 m, passing Lumen Books."),
+        ("turn: turn around\ndistance: about 10 m", "Turn around and walk about 10 m."),
+    ],
+    "portal": [
+        ("take: the escalator\ngo: up to Upper Deck", "Ride the escalator up to Upper Deck."),
+        ("take: the stairs\ngo: down to Lower Deck", "Use the stairs to go down to Lower Deck."),
+        ("take: the elevator\ngo: up to Upper Deck", "Go up to Upper Deck in the elevator."),
+        ("take: the stairs", "Use the stairs here."),
+    ],
+    "arrive": [
+        ("destination: Kiva Cafe\nwhere: on your right", "You have arrived: Kiva Cafe is on your right."),
+        ("destination: Lumen Books\nwhere: straight ahead", "You will find Lumen Books straight ahead."),
+        ("turn: turn left\ndestination: Lumen Books\nwhere: straight ahead",
+         "Turn left and you will find Lumen Books straight ahead."),
+        ("turn: turn right\ndestination: Kiva Cafe\nwhere: on your left", "Turn right and you will see Kiva Cafe on your left."),
+        ("destination: Lumen Books\nwhere: on your left", "Lumen Books is here, on your left."),
+        ("turn: turn sharply left\ndestination: Kiva Cafe\nwhere: on your right",
+         "Turn sharply left and Kiva Cafe will be on your right."),
+        ("turn: turn sharply right\ndestination: Lumen Books\nwhere: straight ahead",
+         "Turn sharply right and you will find Lumen Books straight ahead."),
+        ("turn: bear slightly right\ndestination: Lumen Books\nwhere: straight ahead",
+         "Bear slightly right and you will see Lumen Books straight ahead."),
+    ],
+    "summary": [
+        ("destination: Kiva Cafe\nwhere: on your right at the end\ndistance: about 45 m\ntime: about 1 min",
+         "Kiva Cafe is about 45 m away, 1 min on foot, on your right at the end."),
+        ("destination: Lumen Books\nwhere: on your left at the end\ndistance: about 60 m\ntime: about 1 min",
+         "Walk about 60 m to Lumen Books, 1 min in all; it is on your left at the end."),
+        ("destination: Lumen Books\nwhere: straight ahead at the end\ndistance: about 30 m\ntime: about 1 min",
+         "Lumen Books is straight ahead at the end, about 30 m and 1 min away."),
+        ("take: the escalator up to Upper Deck\ndestination: Kiva Cafe\nwhere: on your right at the end\n"
+         "distance: about 120 m\ntime: about 2 min",
+         "Ride the escalator up to Upper Deck; Kiva Cafe is then on your right, about 120 m and 2 min in all."),
+        ("take: the elevator down to Lower Deck\ndestination: Lumen Books\nwhere: on your left at the end\n"
+         "distance: about 80 m\ntime: about 2 min",
+         "Take the elevator down to Lower Deck; Lumen Books is on your left at the end, about 80 m and 2 min in all."),
+        ("take: the stairs up to Upper Deck\ndestination: Kiva Cafe\nwhere: straight ahead at the end\n"
+         "distance: about 70 m\ntime: about 1 min",
+         "Use the stairs up to Upper Deck; Kiva Cafe is then straight ahead, about 70 m and 1 min in all."),
+        ("take: the escalator up to Upper Deck\ntake: the escalator up to Sky Deck\ndestination: Kiva Cafe\n"
+         "where: on your left at the end\ndistance: about 150 m\ntime: about 3 min",
+         "Ride the escalator up to Upper Deck, then the escalator up to Sky Deck; Kiva Cafe is on your left, "
+         "about 150 m and 3 min in all."),
+        ("take: the stairs down to Lower Deck\ntake: the elevator down to Sky Deck\ndestination: Lumen Books\n"
+         "where: on your right at the end\ndistance: about 200 m\ntime: about 4 min",
+         "Use the stairs down to Lower Deck, then the elevator down to Sky Deck; Lumen Books is then on your "
+         "right, about 200 m and 4 min in all."),
+    ],
 }
+
+
+def _shape(facts: str) -> dict[str, str]:
+    """What makes two sets of facts alike: their names, and the kind of turn, portal or side."""
+    out = {}
+    for row in facts.splitlines():
+        key, _, value = row.partition(": ")
+        key += "#" * sum(k.rstrip("#") == key for k in out)          # a second "take" is its own key
+        out[key] = next((w for w in ("slightly", "sharply", "around", "straight ahead", "escalator", "elevator",
+                                     "stairs", "ramp", " up ", " down ", " left", " right") if w in f" {value} "), "")
+    return out
+
+
+def shots_for(kind: str, facts: str, attempt: int = 0) -> list[tuple[str, str]]:
+    """Two worked examples for ``facts``: the closest in shape last, and before it the
+    second closest, or for a later ``attempt`` the next one."""
+    mine = _shape(facts)
+
+    def distance(shot):
+        theirs = _shape(shot[0])
+        return 4 * len(mine.keys() ^ theirs.keys()) + sum(mine[k] != theirs[k] for k in mine.keys() & theirs.keys())
+    ranked = sorted(SHOTS[kind], key=distance)
+    return [ranked[min(1 + attempt, len(ranked) - 1)], ranked[0]]
 
 
 def free_cores() -> int:
@@ -167,63 +265,73 @@ class Model:
         text = "".join(f"<|im_start|>{m['role']}\n{m['content']}<|im_end|>\n" for m in msgs)
         return text + ("<|im_start|>assistant\n" if user is not None else "")
 
-    def complete(self, prompts: list[str], shots: list[tuple[str, str]], max_new_tokens: int,
+    def complete(self, prompts: list[str], shots: list[list[tuple[str, str]]], max_new_tokens: int,
                  temperature: float = 0.0, top_p: float = 1.0, seed: int = 0) -> tuple[list[str], int]:
-        """One completion of each user message after the worked examples ``shots``, in one
-        batch: greedy, or sampled (nucleus ``top_p``) at ``temperature`` from a generator
-        seeded with ``seed``.
+        """One completion of each user message after its own worked examples (``shots[i]``
+        for ``prompts[i]``), all in one batch: greedy, or sampled (nucleus ``top_p``) at
+        ``temperature`` from a generator seeded with ``seed``.
 
-        The system prompt and examples are encoded once per set of examples and their KV
-        cache copied per batch; each row is [prefix][padding][its own suffix], with
-        position ids that skip the padding. Returns the texts and the generated tokens.
+        The system prompt and examples (the prefix) are encoded once per set of examples and
+        their KV cache shared by the rows that show them; each row is [padding][its prefix]
+        [padding][its own suffix], with position ids that skip the padding, so rows with
+        different examples still decode together. Returns the texts and the generated tokens.
         """
         torch = self.torch
         with torch.inference_mode():
-            prefix_text = self._chat(shots, None)
-            if prefix_text not in self._prefix:
-                ids = self.tok(prefix_text, return_tensors="pt", add_special_tokens=False).input_ids
-                self._prefix[prefix_text] = (ids.shape[1], self.lm(ids, use_cache=True, logits_to_keep=1).cache)
-            p_len, p_cache = self._prefix[prefix_text]
-            suffixes = []
-            for prompt in prompts:
-                full = self._chat(shots, prompt)
+            prefixes, which, suffixes = [], [], []
+            for prompt, examples in zip(prompts, shots):
+                prefix_text = self._chat(examples, None)
+                if prefix_text not in self._prefix:
+                    ids = self.tok(prefix_text, return_tensors="pt", add_special_tokens=False).input_ids
+                    self._prefix[prefix_text] = (ids.shape[1], self.lm(ids, use_cache=True, logits_to_keep=1).cache)
+                if prefix_text not in prefixes:
+                    prefixes.append(prefix_text)
+                which.append(prefixes.index(prefix_text))
+                full = self._chat(examples, prompt)
                 assert full.startswith(prefix_text), "the chat template does not extend its prefix"
                 suffixes.append(self.tok(full[len(prefix_text):], add_special_tokens=False).input_ids)
-            b, width = len(prompts), max(len(x) for x in suffixes)
+            lens = [self._prefix[t][0] for t in prefixes]
+            p_max, b, width = max(lens), len(prompts), max(len(x) for x in suffixes)
+            cache = copy.deepcopy(self._prefix[prefixes[0]][1])
+            pick = torch.tensor(which)
+            for layer, *parts in zip(cache.layers, *(self._prefix[t][1].layers for t in prefixes)):
+                for attr in ("keys", "values"):                    # left-pad each prefix to p_max, one row a prompt
+                    padded = [torch.nn.functional.pad(getattr(x, attr), (0, 0, p_max - n, 0)) for x, n in zip(parts, lens)]
+                    setattr(layer, attr, torch.cat(padded).index_select(0, pick))
             ids = torch.full((b, width), self.pad, dtype=torch.long)
-            mask = torch.zeros((b, p_len + width), dtype=torch.long)
-            mask[:, :p_len] = 1
+            mask = torch.zeros((b, p_max + width), dtype=torch.long)
             pos = torch.zeros((b, width), dtype=torch.long)
             for i, x in enumerate(suffixes):
+                p_len = lens[which[i]]
                 ids[i, width - len(x):] = torch.tensor(x)
-                mask[i, p_len + width - len(x):] = 1
+                mask[i, p_max - p_len:p_max] = 1
+                mask[i, p_max + width - len(x):] = 1
                 pos[i, width - len(x):] = torch.arange(p_len, p_len + len(x))
-            cache = copy.deepcopy(p_cache)
-            cache.batch_repeat_interleave(b)
-            nxt = torch.tensor([p_len + len(x) for x in suffixes])
+            nxt = pos[:, -1] + 1
             # logits only for the last position: the vocabulary projection of every prompt
             # token was most of the prompt's cost
             out = self.lm(input_ids=ids, attention_mask=mask, position_ids=pos, cache=cache, use_cache=True,
                           logits_to_keep=1)
             gen = [[] for _ in range(b)]
-            rows = torch.arange(b)                 # original row of each live batch row
+            rows = torch.arange(b)                 # original row of each batch row
+            done = torch.zeros(b, dtype=torch.bool)
             produced = 0
             full = torch.cat([mask, torch.ones((b, max_new_tokens), dtype=torch.long)], dim=1)
             used = mask.shape[1]
             rng = torch.Generator().manual_seed(seed)
             for _ in range(max_new_tokens):
                 tokens = self._next(out.logits[:, -1, :].float(), temperature, top_p, rng)
-                live = ~self.stop[tokens]
-                for r, t in zip(rows[live].tolist(), tokens[live].tolist()):
+                done = done | self.stop[tokens]
+                for r, t in zip(rows[~done].tolist(), tokens[~done].tolist()):
                     gen[r].append(t)
-                produced += int(live.sum())
-                if not live.any():
+                produced += int((~done).sum())
+                if done.all():
                     break
                 cache = out.cache
-                if not live.all():                 # finished rows leave the batch
-                    idx = live.nonzero().squeeze(1)
+                if done.sum() * 4 >= len(done):    # finished rows leave the batch, a quarter at a time
+                    idx = (~done).nonzero().squeeze(1)
                     cache.batch_select_indices(idx)
-                    tokens, full, nxt, rows = tokens[idx], full[idx], nxt[idx], rows[idx]
+                    tokens, full, nxt, rows, done = tokens[idx], full[idx], nxt[idx], rows[idx], done[idx]
                 used += 1
                 out = self.lm(input_ids=tokens[:, None], attention_mask=full[:, :used], position_ids=nxt[:, None],
                               cache=cache, use_cache=True)
@@ -231,13 +339,14 @@ class Model:
         return [self.tok.decode(g) for g in gen], produced
 
     def _next(self, logits, temperature, top_p, rng):
+        """Greedy, or a sample from the ``top_k`` likeliest tokens cut to the nucleus
+        ``top_p`` (sorting and sampling the whole vocabulary was half of the decoding time)."""
         if temperature <= 0:
             return logits.argmax(-1)
-        probs = self.torch.softmax(logits / temperature, dim=-1)
-        sorted_p, order = probs.sort(dim=-1, descending=True)
-        drop = sorted_p.cumsum(-1) - sorted_p > top_p          # keep the smallest set reaching top_p
-        sorted_p[drop] = 0
-        pick = self.torch.multinomial(sorted_p, 1, generator=rng).squeeze(1)
+        top, order = logits.topk(DECODING["top_k"], dim=-1)              # sorted, likeliest first
+        probs = self.torch.softmax(top / temperature, dim=-1)
+        probs[probs.cumsum(-1) - probs > top_p] = 0                        # keep the smallest set reaching top_p
+        pick = self.torch.multinomial(probs, 1, generator=rng).squeeze(1)
         return order.gather(1, pick[:, None]).squeeze(1)
 
 
@@ -257,9 +366,10 @@ def tidy(text: str) -> str:
 
 
 def code_version() -> str:
-    """The source of what renders and verifies lines: a change to either regenerates."""
-    src = "".join(inspect.getsource(m) for m in (verify, wording)) + inspect.getsource(Model) \
-        + inspect.getsource(render_batch) + SYSTEM + json.dumps(SHOTS)
+    """The source of what prompts, renders and verifies: a change to any regenerates."""
+    src = "".join(inspect.getsource(m) for m in (verify, wording)) + "".join(
+        inspect.getsource(f) for f in (Model, _shape, shots_for, _sample, render_batch, summary_batch)) \
+        + SYSTEM + json.dumps([SHOTS, SUMMARY_VALUES])
     return hashlib.sha256(src.encode()).hexdigest()[:16]
 
 
@@ -276,7 +386,7 @@ def render_lines(lines, steps, names, floor_names, model_path, cache, counts, ti
     requests = {}                            # pattern -> (template pattern, facts prompt, step, values)
     for pat, step, v in zip(pats, steps, values):
         if _for_model(step):
-            requests.setdefault(pat, (pat, wording.describe(step, v, words), step, v))
+            requests.setdefault(pat, (pat, wording.describe(step, wording.stand_in(v), words), step, v))
     model_key = _cache_key(model_path)
     known = cache.get_json("patterns", model_key) or {}
     todo = [p for p in requests if p not in known]
@@ -285,8 +395,11 @@ def render_lines(lines, steps, names, floor_names, model_path, cache, counts, ti
     timer.mark("slm", bool(todo))
     if todo:
         with timer("slm"):
-            model_id = _generate(todo, requests, known, (names, floor_names), model_path,
-                                 lambda: cache.put_json("patterns", model_key, known), runner)
+            # by kind, the examples shown and length, so that a model call's rows are alike
+            order = sorted(todo, key=lambda p: (requests[p][2].kind, shots_for(requests[p][2].kind, requests[p][1]),
+                                                len(requests[p][1])))
+            model_id = _run(render_batch, [(p, *requests[p]) for p in order], known, (names, floor_names),
+                            model_path, runner, "SLM patterns", lambda: cache.put_json("patterns", model_key, known))
             known["__model__"] = {"id": model_id}
             cache.put_json("patterns", model_key, known)
     texts, sources = [], []
@@ -333,103 +446,118 @@ def _check(text, step, names, floor_names):
                       is_last=step.kind == "arrive")
 
 
-def render_batch(model, context, batch) -> tuple[dict, int]:
-    """Variants for one batch of patterns ``[(pattern, template pattern, prompt, step,
-    values)]`` of one step kind: ``samples`` sentences each, kept when they verify for the pattern's step
-    and can be turned back into a pattern; patterns with none are sampled again at the
-    retry temperature. Returns ({pattern: {"variants", "copied"}}, generated tokens)."""
-    names, floor_names = context
-    n = DECODING["samples"]
-    got = {p: {"variants": [], "copied": False} for p, *_ in batch}
-    todo, tokens = list(batch), 0
-    for temperature in (DECODING["temperature"], DECODING["retry_temperature"]):
+def _sample(model, todo, keep, max_new_tokens) -> int:
+    """Sentences for ``todo`` [(examples kind, prompt, item)] in ``DECODING["rounds"]``: each
+    round samples its number of sentences per item still without what it needs, at its
+    temperature (0: greedy), after the item's pair of worked examples for the round,
+    ``DECODING["batch"]`` rows a model call. ``keep(item, text)`` sees every sentence and
+    says whether the item now has what it needs. Returns the generated tokens."""
+    tokens = 0
+    for attempt, (temperature, n) in enumerate(DECODING["rounds"]):
+        rows = [(prompt, shots_for(kind, prompt, attempt % 2)) for kind, prompt, _ in todo for _ in range(n)]
+        texts, size = [], DECODING["batch"]
+        for i in range(0, len(rows), size):
+            got, produced = model.complete([r[0] for r in rows[i:i + size]], [r[1] for r in rows[i:i + size]],
+                                           max_new_tokens, temperature, DECODING["top_p"], DECODING["seed"])
+            texts += got
+            tokens += produced
+        done = set()
+        for i, (_, _, item) in enumerate(todo):
+            for text in texts[i * n:(i + 1) * n]:
+                if keep(item, tidy(text)):
+                    done.add(i)
+        todo = [t for i, t in enumerate(todo) if i not in done]
         if not todo:
             break
-        prompts = [prompt for _, _, prompt, _, _ in todo for _ in range(n)]
-        texts, produced = model.complete(prompts, SHOTS[todo[0][3].kind], DECODING["max_new_tokens"], temperature,
-                                         DECODING["top_p"], DECODING["seed"])
-        tokens += produced
-        for i, (pat, template, _, step, values) in enumerate(todo):
-            for text in texts[i * n:(i + 1) * n]:
-                text = tidy(text)
-                why = _check(text, step, names, floor_names)
-                variant = wording.pattern_of(text, values) if why is None else None
-                if variant is None:
-                    log.debug("rejected %r for %r: %s", text, template, why or "not one of each fact")
-                elif variant == template:
-                    got[pat]["copied"] = True
-                elif variant not in got[pat]["variants"] and len(got[pat]["variants"]) < DECODING["variants"]:
-                    got[pat]["variants"].append(variant)
-        todo = [t for t in todo if not got[t[0]]["variants"]]
-    return got, tokens
+    return tokens
 
 
-_WORKER_MODELS: dict = {}
+def render_batch(model, context, batch) -> tuple[dict, int]:
+    """Variants for a batch of line patterns ``[(pattern, template pattern, prompt, step,
+    values)]``: a sentence is kept when it can be turned back into a pattern by the stand-in
+    names it was prompted with (``wording``) and, filled with the step's own, verifies for
+    the step; up to ``DECODING["variants"]`` a pattern. Returns ({pattern: {"variants",
+    "copied"}}, generated tokens)."""
+    names, floor_names = context
+    got = {p: {"variants": [], "copied": False} for p, *_ in batch}
 
-# one worked example per (takes a portal, side); an entry is shown the two with its side, its
-# own shape last (the small model follows the last example closely)
-_SUMMARY_SIDE = {"left": "on your left", "right": "on your right", "ahead": "straight ahead"}
-SUMMARY_SHOTS = {
-    (True, side): ("take: the escalator up to Upper Deck\ndestination: Kiva Cafe\n"
-                   f"where: {words} at the end\ndistance: about 120 m\ntime: about 2 min",
-                   f"Ride the escalator up to Upper Deck; Kiva Cafe is then {words}, about 120 m and 2 min in all.")
-    for side, words in _SUMMARY_SIDE.items()} | {
-    (False, side): (f"destination: Lumen Books\nwhere: {words} at the end\ndistance: about 45 m\ntime: about 1 min",
-                    f"Lumen Books is about 45 m away, 1 min on foot, {words}.")
-    for side, words in _SUMMARY_SIDE.items()}
+    def keep(item, text):
+        pat, template, _, step, values = item
+        variant = wording.pattern_of(text, wording.stand_in(values))
+        why = _check(wording.fill(variant, values), step, names, floor_names) if variant else "not one of each fact"
+        if why:
+            log.debug("rejected %r for %r: %s", text, template, why)
+        elif variant == template:
+            got[pat]["copied"] = True
+        elif variant not in got[pat]["variants"] and len(got[pat]["variants"]) < DECODING["variants"]:
+            got[pat]["variants"].append(variant)
+        return bool(got[pat]["variants"])
+    return got, _sample(model, [(item[3].kind, item[2], item) for item in batch], keep, DECODING["max_new_tokens"])
 
 
-def render_summaries(entries, keys, names, floor_names, floors, model_path, cache, counts):
-    """The English summary entries as the model words them where they verify (in-process:
-    a venue has a few dozen). ``entries`` are the template entries by id ("" where unused),
-    ``keys`` the summary keys. Returns (texts, sources) and fills ``counts["en"]``."""
-    from g2g_build.model import STEP_ENUMS
+# what a summary is prompted with besides its floors: the stand-in destination and numbers
+# no floor name of ours contains
+SUMMARY_VALUES = {"destination": wording.STAND_INS["destination"], "distance": "430", "minutes": "6"}
+
+
+def summary_batch(model, context, batch) -> tuple[dict, int]:
+    """The model's wording of a batch of summary entries ``[(entry, prompt, portals, side)]``:
+    the first sentence that verifies against the entry's facts and differs from it, else a
+    copy of it, else the entry itself (``fallback``). Returns ({entry: {"text", "source"}},
+    generated tokens)."""
     from g2g_build.verify import check_summary
+    names, floor_names = context
+    got = {entry: {"text": entry, "source": "fallback"} for entry, *_ in batch}
+
+    def keep(item, text):
+        entry, _, portals, side = item
+        v = SUMMARY_VALUES
+        why = check_summary(text, portals=portals, destination=v["destination"], side=side, distance=v["distance"],
+                            minutes=v["minutes"], all_pois=names, floor_names=floor_names)
+        pattern = wording.pattern_of(text, v) if why is None else None
+        if pattern is None:
+            log.debug("rejected summary %r for %r: %s", text, entry, why or "not one of each fact")
+        elif pattern == entry and got[entry]["source"] == "fallback":
+            got[entry] = {"text": pattern, "source": "slm_copied"}
+        elif pattern != entry and got[entry]["source"] != "slm_rephrased":
+            got[entry] = {"text": pattern, "source": "slm_rephrased"}
+        return got[entry]["source"] == "slm_rephrased"
+    return got, _sample(model, [("summary", item[1], item) for item in batch], keep, 2 * DECODING["max_new_tokens"])
+
+
+def render_summaries(entries, keys, names, floor_names, floors, model_path, cache, counts, runner):
+    """The English summary entries as the model words them where they verify, in tasks like
+    the lines'. ``entries`` are the template entries by id ("" where unused), ``keys`` the
+    summary keys. Returns (texts, sources) and fills ``counts["en"]``."""
+    from g2g_build.model import STEP_ENUMS
     words = phrasing.load_phrases("en")["words"]
-    rep = {"destination": next(iter(names.values())), "distance": "120", "minutes": "2"}
-    facts = {}
-    for i, (entry, key) in enumerate(zip(entries, keys)):
+    where = {"left": "on your left", "right": "on your right", "ahead": "straight ahead"}
+    v = SUMMARY_VALUES
+    requests = {}
+    for entry, key in zip(entries, keys):
         if entry:
             *portals, side = key
             ps = [(STEP_ENUMS["portal_kind"][k], STEP_ENUMS["updown"][u], floor_names[floors[f]]) for k, u, f in portals]
             prompt = "\n".join([f"take: the {words['portal'][k]} {u} to {f}" for k, u, f in ps] + [
-                f"destination: {rep['destination']}",
-                f"where: {_SUMMARY_SIDE[STEP_ENUMS['side'][side]]} at the end",
-                f"distance: about {rep['distance']} m", f"time: about {rep['minutes']} min"])
-            facts[i] = (prompt, ps, STEP_ENUMS["side"][side])
-    key = _cache_key(model_path, inspect.getsource(check_summary), sorted(SUMMARY_SHOTS.items()))
+                f"destination: {v['destination']}", f"where: {where[STEP_ENUMS['side'][side]]} at the end",
+                f"distance: about {v['distance']} m", f"time: about {v['minutes']} min"])
+            requests.setdefault(entry, (entry, prompt, ps, STEP_ENUMS["side"][side]))
+    key = _cache_key(model_path, "summaries")
     known = cache.get_json("summaries", key) or {}
-    todo = [i for i in facts if entries[i] not in known]
-    n = DECODING["samples"]
-    shapes = sorted({(bool(facts[i][1]), facts[i][2]) for i in todo})
-    for shape in shapes:
-        mine = [i for i in todo if (bool(facts[i][1]), facts[i][2]) == shape]
-        shots = [SUMMARY_SHOTS[(not shape[0], shape[1])], SUMMARY_SHOTS[shape]]
-        texts, _ = _load(model_path).complete([facts[i][0] for i in mine for _ in range(n)], shots,
-                                              2 * DECODING["max_new_tokens"], DECODING["temperature"],
-                                              DECODING["top_p"], DECODING["seed"])
-        for k, i in enumerate(mine):
-            _, ps, side = facts[i]
-            best = {"text": entries[i], "source": "fallback"}
-            for text in texts[k * n:(k + 1) * n]:
-                text = tidy(text)
-                why = check_summary(text, portals=ps, destination=rep["destination"], side=side,
-                                    distance=rep["distance"], minutes=rep["minutes"], all_pois=names,
-                                    floor_names=floor_names)
-                pattern = wording.pattern_of(text, rep) if why is None else None
-                if pattern == entries[i]:
-                    best = {"text": pattern, "source": "slm_copied"}
-                elif pattern:
-                    best = {"text": pattern, "source": "slm_rephrased"}
-                    break
-            known[entries[i]] = best
+    todo = [r for e, r in requests.items() if e not in known]
     if todo:
+        _run(summary_batch, todo, known, (names, floor_names), model_path, runner, "SLM summaries",
+             lambda: cache.put_json("summaries", key, known))
         cache.put_json("summaries", key, known)
     out, sources = list(entries), ["template"] * len(entries)
-    for i in facts:
-        out[i], sources[i] = known[entries[i]]["text"], known[entries[i]]["source"]
-        counts["en"][sources[i]] += 1
+    for i, entry in enumerate(entries):
+        if entry:
+            out[i], sources[i] = known[entry]["text"], known[entry]["source"]
+            counts["en"][sources[i]] += 1
     return out, sources
+
+
+_WORKER_MODELS: dict = {}
 
 
 def _load(model_path):
@@ -441,9 +569,10 @@ def _load(model_path):
     return model
 
 
-def worker_batch(model_path, context, batch):
-    """``render_batch`` on a Dask worker: the model is loaded once per worker process and
-    kept (the worker's equivalent of a plugin), on as many torch threads as the worker has."""
+def worker_task(render, model_path, context, batch):
+    """``render`` (``render_batch`` or ``summary_batch``) of one task, in-process or on a
+    Dask worker: the model is loaded once per process and kept (a worker's equivalent of a
+    plugin), on a worker with as many torch threads as it has."""
     if (Model, model_path) not in _WORKER_MODELS:
         try:
             from distributed import get_worker
@@ -451,30 +580,25 @@ def worker_batch(model_path, context, batch):
         except (ImportError, ValueError):
             pass
     model = _load(model_path)
-    return render_batch(model, context, batch), model.id
+    return render(model, context, batch), model.id
 
 
-def _generate(todo, requests, known, context, model_path, save, runner):
-    size = max(1, DECODING["batch"] // DECODING["samples"])
-    batches = []                                # one step kind a batch (its examples), by length
-    for kind in ("depart", "continue", "turn", "portal", "arrive"):
-        mine = sorted((p for p in todo if requests[p][2].kind == kind), key=lambda p: len(requests[p][1]))
-        batches += [[(p, *requests[p]) for p in mine[i:i + size]] for i in range(0, len(mine), size)]
-    if runner.client is None:
-        model = _load(model_path)
-        results = ((render_batch(model, context, b), model.id) for b in batches)
-    else:
-        results = runner.map_unordered(worker_batch, [(model_path, context, b) for b in batches])
+def _run(render, todo, known, context, model_path, runner, desc, save) -> str:
+    """``render`` over ``todo`` requests in tasks of ``DECODING["task"]`` (in the order
+    given), on the runner; results go into ``known`` as tasks complete, saved every ten
+    tasks so that progress survives a crash. Returns the model id."""
+    size = DECODING["task"]
+    tasks = [(render, model_path, context, todo[i:i + size]) for i in range(0, len(todo), size)]
     t0, tokens, done, model_id = time.perf_counter(), 0, 0, ""
-    bar = tqdm(total=len(todo), desc="SLM patterns", unit="pattern", disable=None)
-    for n, ((got, produced), model_id) in enumerate(results):
+    bar = tqdm(total=len(todo), desc=desc, unit="item", disable=None)
+    for n, ((got, produced), model_id) in enumerate(runner.map_unordered(worker_task, tasks)):
         known.update(got)
         tokens += produced
         done += len(got)
         secs = time.perf_counter() - t0
         bar.update(len(got))
-        bar.set_postfix_str(f"{done / secs:.1f} patterns/s, {tokens / secs:.0f} tok/s")
+        bar.set_postfix_str(f"{done / secs:.1f}/s, {tokens / secs:.0f} tok/s")
         if n % 10 == 9:
-            save()                                                   # progress survives a crash
+            save()
     bar.close()
     return model_id

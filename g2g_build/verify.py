@@ -121,6 +121,9 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
         return f"has no verb a {step.kind} step needs"
     if step.kind == "continue" and re.search(r"\b(take|ride|use|board)\b", residue, re.I):
         return "tells the visitor to take the portal they are leaving"
+    if step.kind == "continue" and step.portal_kind and not re.search(r"\b(leave|leaving|off|out of|exit|exiting)\b",
+                                                                      residue, re.I):
+        return "does not say to leave the portal"
     compass = _compass_in(residue)
     heading = step.heading if step.kind in ("depart", "continue") else None    # turns speak relative
     if compass != ({heading} if heading else set()):
@@ -134,6 +137,9 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
             return "drops 'slightly'"
         if step.turn.startswith("sharp") and not re.search(r"\bsharp", residue, re.I):
             return "drops 'sharply'"
+        if not step.turn.startswith("slight") and re.search(r"\b(keep|bear|veer)\w*\W+(\w+\W+)?(left|right)\b",
+                                                             residue, re.I):
+            return "softens the turn to a keep or bear"
         if step.turn == "uturn" and not re.search(r"\b(around|u-turn)\b", residue, re.I):
             return "does not say to turn around"
     if step.kind == "arrive" and turn_side and not re.search(rf"\b({VERBS['turn']})", residue, re.I):

@@ -36,6 +36,22 @@ def facts(step: Step, names: dict[str, str], floor_names: dict[str, str]) -> dic
     return {k: v for k, v in out.items() if v}
 
 
+# the names the model is prompted with: plain, pronounceable, in no venue and in no worked
+# example, so a name the small model would mangle ("North Stracks") or shorten ("Parking P1")
+# never reaches it; what it writes is turned back into a pattern by these and filled with
+# the real names, and that is what is verified
+# (of four pairs tried on the same steps, "Ocean Sports" and "Red Pharmacy" were confused least
+# with each other and with the examples' names: 32 of 64 samples kept, against 1 for a pair
+# shaped like the examples')
+STAND_INS = {"origin": "Nova Shoes", "landmark": "Ocean Sports", "past": "Red Pharmacy", "destination": "Rosa Gifts",
+             "to_floor": "Level Two"}
+
+
+def stand_in(values: dict[str, str]) -> dict[str, str]:
+    """``values`` with each name replaced by its stand-in (compass word and number kept)."""
+    return {k: STAND_INS.get(k, v) for k, v in values.items()}
+
+
 def _where(text: str, value: str) -> list[int]:
     """Start offsets of ``value`` in ``text`` as a whole word or name."""
     return [m.start() for m in re.finditer(rf"(?<![\w-]){re.escape(value)}(?![\w-])", text)]

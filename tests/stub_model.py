@@ -21,7 +21,7 @@ class RewritingModel:
 
     def complete(self, prompts, shots, max_new_tokens, temperature=0.0, top_p=1.0, seed=0):
         RewritingModel.calls.append(len(prompts))
-        first_try = temperature == slm.DECODING["temperature"]
+        first_try = temperature == slm.DECODING["rounds"][0][0]
         out = [self.write(_facts(p), first_try) for p in prompts]
         return out, sum(len(t.split()) for t in out)
 

@@ -154,7 +154,7 @@ def test_slm_batches_run_on_workers_and_merge_into_the_line_cache(tmp_path, mini
     from distributed import Client, LocalCluster
     RewritingModel.loads = 0
     monkeypatch.setattr(slm, "Model", RewritingModel)
-    monkeypatch.setitem(slm.DECODING, "batch", 4)              # several batches for two workers
+    monkeypatch.setitem(slm.DECODING, "task", 4)               # several tasks for two workers
     slm._WORKER_MODELS.clear()
     # threads, not processes, so the workers see the stub (in-process "inproc://" comms)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as lc, \

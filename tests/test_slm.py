@@ -93,7 +93,7 @@ def test_real_bundled_model_writes_verified_variants(tmp_path):
     for step in steps:
         values = wording.facts(step, names, floors)
         template = wording.pattern_of(phrasing.render(step, "en", names, floors), values)
-        batch.append((template, template, wording.describe(step, values, words), step, values))
+        batch.append((template, template, wording.describe(step, wording.stand_in(values), words), step, values))
     got = {}
     for kind in ("depart", "turn", "portal", "arrive"):
         part, tokens = slm.render_batch(model, (names, floors), [b for b in batch if b[3].kind == kind])
@@ -217,9 +217,9 @@ def test_a_llama_checkpoint_by_path_runs_the_whole_way(tmp_path, mini):
     say so."""
     folder = tiny_llama(tmp_path / "tiny-llama")
     model = slm.Model(folder, tmp_path / "models")
-    prompt = model._chat(slm.SHOTS["turn"], "turn: turn left")
+    prompt = model._chat(slm.shots_for("turn", "turn: turn left"), "turn: turn left")
     assert prompt.startswith("<|system|>\n") and "<|user|>\nturn: turn left</s>\n<|assistant|>" in prompt
-    texts, produced = model.complete(["turn: turn left\ndistance: about 20 m"] * 3, slm.SHOTS["turn"], 8, 0.7, 0.9, 1)
+    texts, produced = model.complete(["turn: turn left\ndistance: about 20 m"] * 3, [slm.shots_for("turn", "turn: turn left")] * 3, 8, 0.7, 0.9, 1)
     assert len(texts) == 3 and produced > 0
     report = pipeline.build_venue(mini, tmp_path / "out", render="slm", model=str(folder))
     en = report["lines"]["en"]

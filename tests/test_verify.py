@@ -23,6 +23,7 @@ def check(line, step, is_last=False, route=("zara", "cafe")):
     ("Take the escalator up to reach First Floor.", PORTAL, False),
     ("Finally, Caffè Centrale will be on your right.", ARRIVE, True),
     ("Then bear slightly right and walk about 8 m.", SLIGHT, False),
+    ("Keep slightly right and walk on for about 8 m.", SLIGHT, False),
 ])
 def test_faithful_lines_pass(line, step, last):
     assert check(line, step, last) is None
@@ -69,6 +70,11 @@ def test_names_with_digits_are_not_numbers():
      Step("arrive", landmark="cafe", side="right", turn="right"), "says ahead"),
     ("Now, take the escalator and head west for about 9 m.",
      Step("continue", heading="west", distance_m=9, portal_kind="escalator"), "leaving"),
+    ("On the escalator, walk west for about 9 m.",                                 # walking on it
+     Step("continue", heading="west", distance_m=9, portal_kind="escalator"), "leave the portal"),
+    ("At Zara, keep left and walk about 20 m.", TURN, "softens"),                  # a turn is not a keep
+    ("Bear right and you will see Caffè Centrale on your right.",
+     Step("arrive", landmark="cafe", side="right", turn="right"), "softens"),
 ])
 def test_what_the_old_verifier_let_through_fails(line, step, reason):
     why = check(line, step, is_last=step.kind == "arrive")
