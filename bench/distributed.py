@@ -17,23 +17,33 @@ def timed_build(venue, out, render, workers):
         return time.perf_counter() - t, report
 
 
-def run(quick=False):
-    n = 100 if quick else 500
-    venue = ROOT / "build" / "bench-dist" / "venues" / f"scale{n}"
-    make_venue(venue, n)
+def run(quick=False, parts=("scale", "slm")):
     out = ROOT / "build" / "bench-dist" / "out"
-    times = {w: timed_build(venue, out / f"w{w}", "template", w)[0] for w in (None, 1, 2)}
-    rows = [[f"scale, {n} POIs (template)", f"{times[None]:.0f} s", f"{times[1]:.0f} s", f"{times[2]:.0f} s",
-             f"**{times[1] / times[2]:.2f}x**", f"{100 * (times[2] / times[None] - 1):+.0f} %"]]
-    # SLM: every line pattern of vegalsa written with a fresh pattern cache (the converted model is reused)
-    slm_rows = []
-    for workers in (None, 2):
-        secs, rep = timed_build(ROOT / "venues" / "vegalsa", out / f"slm{workers}", "slm", workers)
-        lines = rep["lines"]
-        slm_rows.append([workers or "in-process", lines["rendered"], f"{rep['seconds'].get('slm', 0):.0f} s",
-                         f"{lines['rendered'] / max(rep['seconds'].get('slm', 1e-9), 1e-9):.2f}", f"{secs:.0f} s"])
-    return [table("Distributed: in-process vs LocalCluster (1 thread a worker), same run",
-                  ["build", "in-process", "1 worker", "2 workers", "scaling (1 -> 2 workers)",
-                   "2 workers vs in-process"], rows),
-            table("Distributed: SLM build of vegalsa (fresh line cache)",
-                  ["workers", "patterns rendered", "slm stage", "patterns/s", "whole build"], slm_rows)]
+    tables = []
+    if "scale" in parts:
+        n = 100 if quick else 500
+        venue = ROOT / "build" / "bench-dist" / "venues" / f"scale{n}"
+        make_venue(venue, n)
+        times = {w: timed_build(venue, out / f"w{w}", "template", w)[0] for w in (None, 1, 2)}
+        rows = [[f"scale, {n} POIs (template)", f"{times[None]:.0f} s", f"{times[1]:.0f} s", f"{times[2]:.0f} s",
+                 f"**{times[1] / times[2]:.2f}x**", f"{100 * (times[2] / times[None] - 1):+.0f} %"]]
+        tables.append(table("Distributed: in-process vs LocalCluster (1 thread a worker), same run",
+                            ["build", "in-process", "1 worker", "2 workers", "scaling (1 -> 2 workers)",
+                             "2 workers vs in-process"], rows))
+    if "slm" in parts:
+        # every line pattern and summary of vegalsa written with a fresh cache (the converted
+        # model is reused); the same tasks however run, so the same bytes
+        runs = {w: timed_build(ROOT / "venues" / "vegalsa", out / f"slm{w}", "slm", w) for w in (None, 1, 2)}
+        slm_rows = []
+        for w, (secs, rep) in runs.items():
+            ln, sm = rep["lines"], rep["summaries"]
+            stage = rep["seconds"].get("slm", 0)
+            slm_rows.append([w or "in-process", ln["rendered"], sm["requested"], ln["requested"], f"{stage:.0f} s",
+                             f"**{ln['requested'] / stage:.0f}**", f"{secs:.0f} s"])
+        stage = {w: rep["seconds"]["slm"] for w, (_, rep) in runs.items()}
+        tables.append(table(f"Distributed: SLM build of vegalsa (fresh pattern cache); scaling 1 -> 2 workers "
+                            f"**{stage[1] / stage[2]:.2f}x**, 2 workers vs in-process "
+                            f"**{100 * (stage[2] / stage[None] - 1):+.0f} %** (slm stage)",
+                            ["workers", "patterns written", "summaries", "lines", "slm stage", "lines/s",
+                             "whole build"], slm_rows))
+    return tables

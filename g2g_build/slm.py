@@ -33,9 +33,10 @@ from g2g_build.verify import check_line
 log = logging.getLogger(__name__)
 # (temperature, samples a pattern) per round, a round for the patterns still without a
 # variant, the first pair of worked examples then the next (then the first, greedy); "batch"
-# rows a model call, "task" patterns a task, "variants" kept a pattern
+# rows a model call, "task" patterns a task (one first-round call; on a cluster, the unit a
+# worker takes), "variants" kept a pattern
 DECODING = {"rounds": [[0.7, 8], [0.4, 8], [0.0, 1]], "top_k": 64, "top_p": 0.9, "max_new_tokens": 48, "batch": 96,
-            "task": 48, "variants": 3, "seed": 1234}
+            "task": 12, "variants": 3, "seed": 1234}
 DEFAULT_GGUF = "SmolLM2-135M-Instruct.Q4_1.gguf"
 MODEL_CACHE = Path.home() / ".cache" / "g2g_build" / "models"   # or $G2G_MODEL_CACHE
 SYSTEM = ("You write walking directions for visitors of a building. Given facts, write one short "
@@ -113,20 +114,20 @@ SHOTS = {
          "Walk about 60 m to Lumen Books, 1 min in all; it is on your left at the end."),
         ("destination: Lumen Books\nwhere: straight ahead at the end\ndistance: about 30 m\ntime: about 1 min",
          "Lumen Books is straight ahead at the end, about 30 m and 1 min away."),
-        ("take: the escalator up to Upper Deck\ndestination: Kiva Cafe\nwhere: on your right at the end\n"
+        ("destination: Kiva Cafe\ntake: the escalator up to Upper Deck\nwhere: on your right at the end\n"
          "distance: about 120 m\ntime: about 2 min",
          "Ride the escalator up to Upper Deck; Kiva Cafe is then on your right, about 120 m and 2 min in all."),
-        ("take: the elevator down to Lower Deck\ndestination: Lumen Books\nwhere: on your left at the end\n"
+        ("destination: Lumen Books\ntake: the elevator down to Lower Deck\nwhere: on your left at the end\n"
          "distance: about 80 m\ntime: about 2 min",
          "Take the elevator down to Lower Deck; Lumen Books is on your left at the end, about 80 m and 2 min in all."),
-        ("take: the stairs up to Upper Deck\ndestination: Kiva Cafe\nwhere: straight ahead at the end\n"
+        ("destination: Kiva Cafe\ntake: the stairs up to Upper Deck\nwhere: straight ahead at the end\n"
          "distance: about 70 m\ntime: about 1 min",
          "Use the stairs up to Upper Deck; Kiva Cafe is then straight ahead, about 70 m and 1 min in all."),
-        ("take: the escalator up to Upper Deck\ntake: the escalator up to Sky Deck\ndestination: Kiva Cafe\n"
+        ("destination: Kiva Cafe\ntake: the escalator up to Upper Deck\ntake: the escalator up to Sky Deck\n"
          "where: on your left at the end\ndistance: about 150 m\ntime: about 3 min",
          "Ride the escalator up to Upper Deck, then the escalator up to Sky Deck; Kiva Cafe is on your left, "
          "about 150 m and 3 min in all."),
-        ("take: the stairs down to Lower Deck\ntake: the elevator down to Sky Deck\ndestination: Lumen Books\n"
+        ("destination: Lumen Books\ntake: the stairs down to Lower Deck\ntake: the elevator down to Sky Deck\n"
          "where: on your right at the end\ndistance: about 200 m\ntime: about 4 min",
          "Use the stairs down to Lower Deck, then the elevator down to Sky Deck; Lumen Books is then on your "
          "right, about 200 m and 4 min in all."),
@@ -538,8 +539,11 @@ def render_summaries(entries, keys, names, floor_names, floors, model_path, cach
         if entry:
             *portals, side = key
             ps = [(STEP_ENUMS["portal_kind"][k], STEP_ENUMS["updown"][u], floor_names[floors[f]]) for k, u, f in portals]
-            prompt = "\n".join([f"take: the {words['portal'][k]} {u} to {f}" for k, u, f in ps] + [
-                f"destination: {v['destination']}", f"where: {where[STEP_ENUMS['side'][side]]} at the end",
+            # the destination first: after the floors, the model took it for one ("down to Rosa
+            # Gifts"); 25 of 48 samples verified so, 12 the other way
+            prompt = "\n".join([f"destination: {v['destination']}"] + [
+                f"take: the {words['portal'][k]} {u} to {f}" for k, u, f in ps] + [
+                f"where: {where[STEP_ENUMS['side'][side]]} at the end",
                 f"distance: about {v['distance']} m", f"time: about {v['minutes']} min"])
             requests.setdefault(entry, (entry, prompt, ps, STEP_ENUMS["side"][side]))
     key = _cache_key(model_path, "summaries")

@@ -229,7 +229,7 @@ def check_summary(text: str, *, portals: list[tuple[str, str, str]], destination
         return "does not say to take the portals"
     extra = sorted({w for w in re.findall(r"[a-z']+", residue.lower())
                     if w not in _vocabulary() | {"min", "mins", "minute", "minutes", "all", "total", "away", "end",
-                                                 "time"}})
+                                                 "time", "foot", "it's"}})
     if extra:
         return f"says {extra[0]!r}, which is not a fact of the route"
     return None

@@ -1,7 +1,9 @@
 """A stand-in for the model in unit tests: it writes each step from the facts it is prompted
 with, in its own words ("Head north for about 12 m." -> "Go north, about 12 m."), and errs
 on purpose: its first try at a left turn says right (a retry must fix it), and it always
-puts a destination that is straight ahead on the left (that pattern must fall back)."""
+puts a destination that is straight ahead on the left (that pattern must fall back). Its
+summaries say the facts in one sentence ("Take the escalator up to First Floor; Rosa Gifts is
+on your left, about 430 m and about 6 min in all.")."""
 
 from g2g_build import slm
 
@@ -22,8 +24,15 @@ class RewritingModel:
     def complete(self, prompts, shots, max_new_tokens, temperature=0.0, top_p=1.0, seed=0):
         RewritingModel.calls.append(len(prompts))
         first_try = temperature == slm.DECODING["rounds"][0][0]
-        out = [self.write(_facts(p), first_try) for p in prompts]
+        out = [self.summary(p) if "\ntime: " in p else self.write(_facts(p), first_try) for p in prompts]
         return out, sum(len(t.split()) for t in out)
+
+    @staticmethod
+    def summary(prompt: str) -> str:
+        rows = [line.split(": ", 1) for line in prompt.splitlines()]
+        f, takes = dict(rows), [v for k, v in rows if k == "take"]
+        head = "Take " + ", then ".join(takes) + "; " if takes else ""
+        return f"{head}{f['destination']} is {f['where'].replace(' at the end', '')}, {f['distance']} and {f['time']} in all."
 
     @staticmethod
     def write(f: dict, first_try: bool) -> str:

@@ -163,6 +163,7 @@ def test_slm_batches_run_on_workers_and_merge_into_the_line_cache(tmp_path, mini
         assert RewritingModel.loads <= 2 and len(slm._WORKER_MODELS) == 1      # once per worker process
     assert r["model"] == "stub@1" and r["lines"]["rendered"] == r["lines"]["patterns"] > 8
     assert r["lines"]["en"]["slm_rephrased"] > 0
+    assert r["summaries"]["en"]["slm_rephrased"] == r["summaries"]["requested"] > 0    # summary tasks too
     _edit(mini, 'title = "Mini Mall"', 'title = "Mini Mall II"')             # a rebuild, in-process:
     again = pipeline.build_venue(mini, tmp_path / "b", render="slm")          # every line from the cache
     assert again["stages"]["site"] == "run" and again["lines"]["rendered"] == 0

@@ -47,7 +47,7 @@ def test_rewrite_substitute_retry_fallback_and_cache(tmp_path, mini, stub):
             if " left" in tmpl and src == "slm_rephrased":
                 assert " left" in line.lower() and " right" not in line.lower()
     assert {"slm_rephrased", "fallback"} <= seen
-    assert sum(report["summaries"]["en"].values()) == report["summaries"]["requested"] > 0
+    assert report["summaries"]["en"]["slm_rephrased"] == report["summaries"]["requested"] > 0
     stub.calls.clear()
     again = pipeline.build_venue(mini, tmp_path / "out", render="slm")
     assert stub.calls == [] and again["lines"]["rendered"] == 0
@@ -115,15 +115,16 @@ def test_real_bundled_model_writes_verified_variants(tmp_path):
 
 @pytest.mark.slow
 def test_orio_slm_build_every_line_checks_out(tmp_path):
-    """A real SLM build of orio: the model writes most English lines (measured 59 %), every
-    line it wrote differs from its template and passes an independent check against its
-    route's own step (its distance, no POI that is not on the route), and the counts add up."""
+    """A real SLM build of orio: the model writes most English lines (measured 96.5 %, none
+    falling back) and summaries (20 of 21), every line it wrote differs from its template and
+    passes an independent check against its route's own step (its distance, no POI that is
+    not on the route), and the counts add up."""
     from tests.conftest import ROOT
     report = pipeline.build_venue(ROOT / "venues" / "orio", tmp_path, render="slm")
     lines, en = report["lines"], report["lines"]["en"]
     assert report["model"].startswith("SmolLM2-135M-Instruct")
     assert sum(en.values()) == lines["requested"] > 500
-    assert en["slm_rephrased"] >= 0.4 * lines["requested"], en
+    assert en["slm_rephrased"] >= 0.6 * lines["requested"] and en["fallback"] <= 0.05 * lines["requested"], en
     venue = read_venue(tmp_path / "orio")
     names = {p["id"]: p["name"] for p in venue["pois"]}
     floors = {f["id"]: f["name"] for f in venue["floors"]}
@@ -149,7 +150,8 @@ def test_orio_slm_build_every_line_checks_out(tmp_path):
     assert checked > 0 and len(lines_seen) <= en["slm_rephrased"]
     # summaries: the model's verify for every route that shows one
     sums = report["summaries"]
-    assert sum(sums["en"].values()) == sums["requested"] > 10 and sums["en"]["slm_rephrased"] > 0
+    assert sum(sums["en"].values()) == sums["requested"] > 10
+    assert sums["en"]["slm_rephrased"] + sums["en"]["slm_copied"] >= 0.8 * sums["requested"], sums
     from g2g_build.verify import check_summary
     shown = 0
     for _, _, target, r in routes_of(tmp_path / "orio", "default"):
