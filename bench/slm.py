@@ -118,20 +118,25 @@ def run(quick=False):
     rows = []
     threads = slm.free_cores()
     rounds = " then ".join(f"{n} at T={t}" for t, n in slm.DECODING["rounds"])
-    for dtype in ("bfloat16", "float32"):
-        model = slm.Model(None, cache, dtype=dtype)
-        for size in ([slm.DECODING["batch"], 16] if dtype == "bfloat16" else [slm.DECODING["batch"]]):
-            saved, slm.DECODING["batch"] = slm.DECODING["batch"], size
-            try:
+    # a fresh model encodes each set of worked examples once (cold); a second pass finds them
+    # encoded, as every pattern after the first few of a build does (warm)
+    for dtype, size, passes in (("bfloat16", slm.DECODING["batch"], ("cold", "warm")), ("bfloat16", 16, ("warm",)),
+                                ("float32", slm.DECODING["batch"], ("cold",))):
+        model = slm.Model(None, cache, dtype=dtype) if size == slm.DECODING["batch"] else model
+        saved, slm.DECODING["batch"] = slm.DECODING["batch"], size
+        try:
+            if passes == ("warm",):
+                measure(model, batch, names, floors)
+            for when in passes:
                 secs, tokens, written = measure(model, batch, names, floors)
-            finally:
-                slm.DECODING["batch"] = saved
-            rows.append([dtype, size, len(batch), f"**{tokens / secs:.0f}**", f"{len(batch) / secs:.2f}",
-                         f"{100 * written / len(batch):.0f} %", f"{model.load_s:.1f} s"])
+                rows.append([dtype, size, when, len(batch), f"**{tokens / secs:.0f}**", f"{len(batch) / secs:.2f}",
+                             f"{100 * written / len(batch):.0f} %", f"{model.load_s:.1f} s"])
+        finally:
+            slm.DECODING["batch"] = saved
     out = [table(f"SLM pattern writing: every English line pattern of orio, SmolLM2-135M-Instruct, "
                  f"{threads} torch threads, samples a pattern: {rounds} (a round for those still without a variant)",
-                 ["dtype", "rows a model call", "patterns", "generated tok/s", "patterns/s", "patterns with a variant",
-                  "load"], rows)]
+                 ["dtype", "rows a model call", "examples' KV", "patterns", "generated tok/s", "patterns/s",
+                  "patterns with a variant", "load"], rows)]
     out.append(model_cost(cache))
     venues = ("orio",) if quick else ("orio", "hospital", "vegalsa")
     vrows = []

@@ -291,28 +291,34 @@ class Model:
                 full = self._chat(examples, prompt)
                 assert full.startswith(prefix_text), "the chat template does not extend its prefix"
                 suffixes.append(self.tok(full[len(prefix_text):], add_special_tokens=False).input_ids)
+            # a row's prompt is encoded once however many samples share it: the samples of
+            # one pattern are copies of its cache until they diverge
+            uniq = {}
+            row_of = torch.tensor([uniq.setdefault((w, tuple(x)), len(uniq)) for w, x in zip(which, suffixes)])
             lens = [self._prefix[t][0] for t in prefixes]
-            p_max, b, width = max(lens), len(prompts), max(len(x) for x in suffixes)
+            p_max, b, u = max(lens), len(prompts), len(uniq)
+            width = max(len(x) for _, x in uniq)
             cache = copy.deepcopy(self._prefix[prefixes[0]][1])
-            pick = torch.tensor(which)
+            pick = torch.tensor([w for w, _ in uniq])
             for layer, *parts in zip(cache.layers, *(self._prefix[t][1].layers for t in prefixes)):
                 for attr in ("keys", "values"):                    # left-pad each prefix to p_max, one row a prompt
                     padded = [torch.nn.functional.pad(getattr(x, attr), (0, 0, p_max - n, 0)) for x, n in zip(parts, lens)]
                     setattr(layer, attr, torch.cat(padded).index_select(0, pick))
-            ids = torch.full((b, width), self.pad, dtype=torch.long)
-            mask = torch.zeros((b, p_max + width), dtype=torch.long)
-            pos = torch.zeros((b, width), dtype=torch.long)
-            for i, x in enumerate(suffixes):
-                p_len = lens[which[i]]
+            ids = torch.full((u, width), self.pad, dtype=torch.long)
+            mask = torch.zeros((u, p_max + width), dtype=torch.long)
+            pos = torch.zeros((u, width), dtype=torch.long)
+            for i, (w, x) in enumerate(uniq):
+                p_len = lens[w]
                 ids[i, width - len(x):] = torch.tensor(x)
                 mask[i, p_max - p_len:p_max] = 1
                 mask[i, p_max + width - len(x):] = 1
                 pos[i, width - len(x):] = torch.arange(p_len, p_len + len(x))
-            nxt = pos[:, -1] + 1
             # logits only for the last position: the vocabulary projection of every prompt
             # token was most of the prompt's cost
             out = self.lm(input_ids=ids, attention_mask=mask, position_ids=pos, cache=cache, use_cache=True,
                           logits_to_keep=1)
+            out.cache.batch_select_indices(row_of)
+            logits, mask, nxt = out.logits[row_of, -1, :], mask[row_of], pos[row_of, -1] + 1
             gen = [[] for _ in range(b)]
             rows = torch.arange(b)                 # original row of each batch row
             done = torch.zeros(b, dtype=torch.bool)
@@ -321,7 +327,7 @@ class Model:
             used = mask.shape[1]
             rng = torch.Generator().manual_seed(seed)
             for _ in range(max_new_tokens):
-                tokens = self._next(out.logits[:, -1, :].float(), temperature, top_p, rng)
+                tokens = self._next(logits.float(), temperature, top_p, rng)
                 done = done | self.stop[tokens]
                 for r, t in zip(rows[~done].tolist(), tokens[~done].tolist()):
                     gen[r].append(t)
@@ -336,6 +342,7 @@ class Model:
                 used += 1
                 out = self.lm(input_ids=tokens[:, None], attention_mask=full[:, :used], position_ids=nxt[:, None],
                               cache=cache, use_cache=True)
+                logits = out.logits[:, -1, :]
                 nxt = nxt + 1
         return [self.tok.decode(g) for g in gen], produced
 
