@@ -120,9 +120,10 @@ def run(quick=False):
     rounds = " then ".join(f"{n} at T={t}" for t, n in slm.DECODING["rounds"])
     # a fresh model encodes each set of worked examples once (cold); a second pass finds them
     # encoded, as every pattern after the first few of a build does (warm)
+    bf16 = slm.Model(None, cache, dtype="bfloat16")
     for dtype, size, passes in (("bfloat16", slm.DECODING["batch"], ("cold", "warm")), ("bfloat16", 16, ("warm",)),
                                 ("float32", slm.DECODING["batch"], ("cold",))):
-        model = slm.Model(None, cache, dtype=dtype) if size == slm.DECODING["batch"] else model
+        model = bf16 if dtype == "bfloat16" else slm.Model(None, cache, dtype=dtype)
         saved, slm.DECODING["batch"] = slm.DECODING["batch"], size
         try:
             if passes == ("warm",):
