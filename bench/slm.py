@@ -126,8 +126,6 @@ def run(quick=False):
         model = bf16 if dtype == "bfloat16" else slm.Model(None, cache, dtype=dtype)
         saved, slm.DECODING["batch"] = slm.DECODING["batch"], size
         try:
-            if passes == ("warm",):
-                measure(model, batch, names, floors)
             for when in passes:
                 secs, tokens, written = measure(model, batch, names, floors)
                 rows.append([dtype, size, when, len(batch), f"**{tokens / secs:.0f}**", f"{len(batch) / secs:.2f}",
