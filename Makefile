@@ -10,7 +10,7 @@ WORKERS ?=
 VENUES ?= orio hospital vegalsa
 OPTS    = --render $(RENDER) $(if $(MODEL),--model $(MODEL)) $(if $(WORKERS),--workers $(WORKERS))
 
-.PHONY: venue venues test bench clean distclean browser lock
+.PHONY: venue venues check test bench clean distclean browser lock
 
 PIP    := $(BIN)/pip install -q --disable-pip-version-check
 
@@ -33,6 +33,10 @@ lock:
 
 venue: $(STAMP)
 	$(BIN)/python -m g2g_build build venues/$(VENUE) $(OPTS)
+
+# validate and grid a venue, no routing: build/$(VENUE)/check/index.html and a PNG per floor
+check: $(STAMP)
+	$(BIN)/python -m g2g_build check venues/$(VENUE)
 
 # several venues on one cluster (WORKERS=N), a report each and a summary
 venues: $(STAMP)

@@ -97,6 +97,33 @@ def export_cmd(build_dir, profile):
                                          ensure_ascii=False, sort_keys=True) + "\n")
 
 
+@cli.command("check")
+@click.argument("venue_dir", type=click.Path(path_type=Path))
+@click.option("--out", type=click.Path(path_type=Path), default=Path("build"), show_default=True)
+def check_cmd(venue_dir, out):
+    """Validate and grid a venue without routing; draw the grid in OUT/<name>/check/."""
+    from g2g_build import check
+    r = check.check(venue_dir, out)
+    click.echo(f"{venue_dir}: {len(r['floors'])} floors drawn in {r['dir']}/ (open index.html); "
+               f"{len(r['warnings'])} warnings; {len(r['snapped'])} POIs snapped; "
+               f"{len(r['stuck'])} POIs cannot reach the others")
+
+
+@cli.command("init")
+@click.argument("venue_dir", type=click.Path(path_type=Path))
+@click.option("--image", "images", multiple=True, type=click.Path(path_type=Path),
+              help="A floor plan, lowest floor first (repeat for each floor).")
+@click.option("--imdf", type=click.Path(path_type=Path), default=None, help="An IMDF GeoJSON or zip instead.")
+@click.option("--cell-size", type=float, default=0.5, show_default=True, help="Metres per grid cell.")
+@click.option("--px-per-m", type=float, default=None, help="The plans' scale, if known (else 8 px a cell).")
+def init_cmd(venue_dir, images, imdf, cell_size, px_per_m):
+    """Scaffold venues/<name>/venue.toml from floor plans or an IMDF file."""
+    from g2g_build import scaffold
+    toml = scaffold.init(venue_dir, list(images), imdf, cell_size, px_per_m)
+    name = Path(venue_dir).name
+    click.echo(f"wrote {toml}: add a POI, then `make check VENUE={name}` and `make venue VENUE={name}`")
+
+
 @cli.command("clean")
 @click.argument("build_dir", type=click.Path(path_type=Path))
 @click.option("--keep", default=2, show_default=True, help="Generations to keep (at least 1: the published one).")

@@ -122,13 +122,13 @@ class _Timer:
             self.stages[stage] = "run" if ran else "reused"
 
 
-def venue_name(venue_dir: Path) -> str:
+def venue_name(venue_dir: Path, need_toml: bool = True) -> str:
     name = Path(venue_dir).name
     if ".." in Path(venue_dir).parts:
         raise VenueError(f"{venue_dir}: venue name must be a folder name, not a path with '..'")
     if not _NAME.match(name):
         raise VenueError(f"{venue_dir}: venue name {name!r} must be letters, digits, '_' or '-'")
-    if not (Path(venue_dir) / "venue.toml").is_file():
+    if need_toml and not (Path(venue_dir) / "venue.toml").is_file():
         raise VenueError(f"{venue_dir}/venue.toml: not found")
     return name
 
@@ -184,7 +184,7 @@ def _build(venue_dir, name, vout, toml_path, render, model, runner):
             hashes.save()
             return report
         grids, images, grid_keys = _grids(spec, cache, hashes, timer)
-        spec = venue.place_pois(spec, grids, toml_path)
+        spec = venue.place_pois(spec, grids, toml_path, images)
         before = changes.Previous.read(current, name)
         gen = store.Generation(vout, name)
         try:
@@ -258,7 +258,7 @@ def _grids(spec, cache, hashes, timer):
             k = cachemod.key("grid", VERSIONS["grid"], params, [src, _code_key("grid")])
             hit = cache.get_npz("grid", k, ("free", "crop", "cell_px"))
             if hit is None:
-                g = _make_grid(spec, f, images[f.id])
+                g = make_grid(spec, f, images[f.id])
                 cache.put_npz("grid", k, {"free": g.free, "crop": np.array(g.crop), "cell_px": np.array(g.cell_px)})
             else:
                 g = Grid(f.id, hit["free"].astype(bool), tuple(int(v) for v in hit["crop"]),
@@ -285,7 +285,7 @@ def _bundle_key(toml_path: Path, spec, hashes, render: str, model: str | None) -
     return cachemod.key("bundle", 1, {"render": render, "model": model}, inputs)
 
 
-def _make_grid(spec, f, image):
+def make_grid(spec, f, image):
     if image is not None:
         return raster.build_grid(image, f)
     from g2g_build import imdf

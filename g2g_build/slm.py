@@ -315,8 +315,13 @@ class Model:
                 pos[i, width - len(x):] = torch.arange(p_len, p_len + len(x))
             # logits only for the last position: the vocabulary projection of every prompt
             # token was most of the prompt's cost
-            out = self.lm(input_ids=ids, attention_mask=mask, position_ids=pos, cache=cache, use_cache=True,
-                          logits_to_keep=1)
+            threads = torch.get_num_threads()
+            torch.set_num_threads(1)         # a few rows of prompt: on more threads its sums (and so
+            try:                             # the text) changed with the thread count
+                out = self.lm(input_ids=ids, attention_mask=mask, position_ids=pos, cache=cache, use_cache=True,
+                              logits_to_keep=1)
+            finally:
+                torch.set_num_threads(threads)
             out.cache.batch_select_indices(row_of)
             logits, mask, nxt = out.logits[row_of, -1, :], mask[row_of], pos[row_of, -1] + 1
             gen = [[] for _ in range(b)]

@@ -12,9 +12,12 @@ import math
 import re
 import tomllib
 import unicodedata
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
+import cv2
+import imagesize
 import numpy as np
 
 from g2g_build import limits
@@ -24,6 +27,7 @@ from g2g_build.model import PORTAL_KINDS, FloorSpec, Grid, PoiSpec, PortalSpec, 
 log = logging.getLogger(__name__)
 
 RULES = ("majority", "any", "fraction")
+SQUARE_TOLERANCE = 0.02           # cells wider than tall (or taller) by more: exit 2
 _ID = re.compile(rf"^[A-Za-z0-9][A-Za-z0-9_.:-]{{0,{limits.MAX_ID - 1}}}$")
 
 TOP_KEYS = {"name", "title", "cell_size_m", "public_url", "walking_speed_mps", "step_free_speed_mps",
@@ -31,27 +35,71 @@ TOP_KEYS = {"name", "title", "cell_size_m", "public_url", "walking_speed_mps", "
             "pois", "portals"}
 FLOOR_KEYS = {"id", "name", "names", "short_name", "image", "grid", "rule", "threshold", "ink_below", "crop",
               "mask", "ordinal"}
-POI_KEYS = {"id", "name", "names", "category", "floor", "cell", "aliases", "kiosk", "snap", "facing"}
-PORTAL_KEYS = {"id", "kind", "name", "cells", "one_way", "cost_m", "same_floor"}
+POI_KEYS = {"id", "name", "names", "category", "floor", "cell", "px", "m", "aliases", "kiosk", "snap", "facing"}
+PORTAL_KEYS = {"id", "kind", "name", "cells", "px", "m", "one_way", "cost_m", "same_floor"}
+
+
+# keys operators write for ours ("did you mean" beyond spelling)
+KEY_ALIASES = {"blocked_rule": "rule", "block_rule": "rule", "cell_size": "cell_size_m", "cellsize": "cell_size_m",
+               "resolution": "cell_size_m", "size": "grid", "shape": "grid", "position": "px", "pos": "px",
+               "xy": "px", "pixel": "px", "pixels": "px", "coords": "cells", "type": "kind", "label": "name",
+               "title_it": "names", "translations": "names", "lang": "languages", "langs": "languages",
+               "level": "floor", "level_id": "floor", "cost": "cost_m", "oneway": "one_way",
+               "threshold_fraction": "threshold", "heading": "facing", "bearing": "facing", "orientation": "facing",
+               "plan": "image", "file": "image", "exclude": "mask", "masks": "mask"}
+MAX_ERRORS = 50
+
+
+class _Unreadable(VenueError):
+    """An item that depends on one already reported (a POI on a floor whose table was wrong):
+    skipped without a second message."""
 
 
 class _Checker:
-    """Builds error messages that name the file and the field."""
+    """Builds error messages that name the file and the field, and gathers them: ``fail``
+    ends the item being read (a field, a table), ``each`` notes that and goes on, ``done``
+    reports every problem found, one line each (at most ``MAX_ERRORS``), as one error."""
 
     def __init__(self, path: Path):
         self.path = path
+        self.errors: list[str] = []
 
     def fail(self, field: str, value, why: str):
         shown = repr(value) if not isinstance(value, list) else str(value)
         raise VenueError(f"{self.path}: {field} = {shown}: {why}")
 
+    @contextmanager
+    def each(self):
+        try:
+            yield
+        except _Unreadable:
+            pass
+        except VenueError as exc:
+            self.errors.append(str(exc))
+
+    def read(self, read, default=None):
+        """``read()``, or ``default`` with its problem noted, so that every item is read."""
+        with self.each():
+            return read()
+        return default
+
+    def done(self):
+        if self.errors:
+            lines = self.errors[:MAX_ERRORS]
+            if len(self.errors) > MAX_ERRORS:
+                lines.append(f"{self.path}: … and {len(self.errors) - MAX_ERRORS} more problems")
+            self.errors = []
+            raise VenueError("\n".join(lines))
+
     def keys(self, table: dict, allowed: set, where: str):
+        """Every unknown key of ``table`` is a problem of its own (the table is read on)."""
         for key in table:
             if key not in allowed:
-                near = difflib.get_close_matches(key, sorted(allowed), n=1)
+                near = [KEY_ALIASES[key]] if KEY_ALIASES.get(key) in allowed else \
+                    difflib.get_close_matches(key, sorted(allowed), n=1)
                 hint = f"; did you mean '{near[0]}'?" if near else ""
                 field = f"{where}.{key}" if where else key
-                raise VenueError(f"{self.path}: {field}: unknown key{hint}")
+                self.errors.append(f"{self.path}: {field}: unknown key{hint}")
 
     def get(self, table: dict, key: str, where: str, typ, default=None, required=False, limit=limits.MAX_NAME):
         field = f"{where}.{key}" if where else key
@@ -125,34 +173,96 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise VenueError(f"{path}: TOML syntax error: {exc}") from None
+    field = ck.read
     ck.keys(doc, TOP_KEYS, "")
-    name = ck.get(doc, "name", "", str, required=True)
+    name = field(lambda: ck.get(doc, "name", "", str, required=True), "")
+    cell = field(lambda: _cell_size(ck, doc), 1.0)
+    source = field(lambda: _source(ck, doc), "images")
+    langs = field(lambda: _languages(ck, ck.get(doc, "languages", "", list, ["en", "it"])), ("en",))
+    speeds = {key: field(lambda: _positive(ck, doc, key, default), default)
+              for key, default in (("walking_speed_mps", 1.2), ("step_free_speed_mps", 0.9),
+                                   ("min_segment_m", 2.0), ("landmark_radius_m", 12.0))}
+    common = dict(name=name, root=root, cell_size_m=cell,
+                  public_url=field(lambda: _public_url(ck, ck.get(doc, "public_url", "", str, "",
+                                                                  limit=limits.MAX_URL)), ""),
+                  title=field(lambda: ck.get(doc, "title", "", str, name), name), languages=tuple(langs), **speeds)
+    if source == "imdf":
+        rel = field(lambda: ck.get(doc, "imdf", "", str, required=True))
+        ck.done()
+        from g2g_build import imdf  # the IMDF importer makes floors, POIs and portals
+        return check_venue(_overlay(ck, imdf.venue_from_imdf(inside(ck, "imdf", rel, root), common, doc, ck), doc), ck)
+    tables = field(lambda: _tables(ck, doc, "floors"), [])
+    floors = tuple(f for f in (field(lambda: _floor(ck, t, i, root)) for i, t in enumerate(tables)) if f is not None)
+    if not floors and not ck.errors:
+        field(lambda: ck.fail("floors", [], "a venue needs at least one [[floors]] table"))
+    place = _placer(ck, floors, cell, {t.get("id") for t in tables})
+    pois = [field(lambda: _poi(ck, t, i, place)) for i, t in enumerate(field(lambda: _tables(ck, doc, "pois"), []))]
+    portals = [field(lambda: _portal(ck, t, i, place))
+               for i, t in enumerate(field(lambda: _tables(ck, doc, "portals"), []))]
+    ck.done()
+    return check_venue(VenueSpec(floors=floors, pois=tuple(pois), portals=tuple(portals), **common), ck)
+
+
+def _cell_size(ck: _Checker, doc: dict) -> float:
     cell = float(ck.get(doc, "cell_size_m", "", (int, float), required=True))
     if not 0.05 <= cell <= 10:
         ck.fail("cell_size_m", cell, "expected 0.05 to 10 metres per cell")
+    return cell
+
+
+def _source(ck: _Checker, doc: dict) -> str:
     source = ck.get(doc, "source", "", str, "images")
     if source not in ("images", "imdf"):
         ck.fail("source", source, "expected 'images' or 'imdf'")
-    langs = _languages(ck, ck.get(doc, "languages", "", list, ["en", "it"]))
-    speeds = {}
-    for key, default in (("walking_speed_mps", 1.2), ("step_free_speed_mps", 0.9),
-                         ("min_segment_m", 2.0), ("landmark_radius_m", 12.0)):
-        speeds[key] = float(ck.get(doc, key, "", (int, float), default))
-        if not 0 < speeds[key] < 1000:
-            ck.fail(key, speeds[key], "expected a positive number")
-    common = dict(name=name, root=root, cell_size_m=cell,
-                  public_url=_public_url(ck, ck.get(doc, "public_url", "", str, "", limit=limits.MAX_URL)),
-                  title=ck.get(doc, "title", "", str, name), languages=tuple(langs), **speeds)
-    if source == "imdf":
-        from g2g_build import imdf  # the IMDF importer makes floors, POIs and portals
-        rel = ck.get(doc, "imdf", "", str, required=True)
-        return check_venue(_overlay(ck, imdf.venue_from_imdf(inside(ck, "imdf", rel, root), common, doc, ck), doc), ck)
-    floors = tuple(_floor(ck, t, i, root) for i, t in enumerate(_tables(ck, doc, "floors")))
-    if not floors:
-        ck.fail("floors", [], "a venue needs at least one [[floors]] table")
-    pois = tuple(_poi(ck, t, i) for i, t in enumerate(_tables(ck, doc, "pois")))
-    portals = tuple(_portal(ck, t, i) for i, t in enumerate(_tables(ck, doc, "portals")))
-    return check_venue(VenueSpec(floors=floors, pois=pois, portals=portals, **common), ck)
+    return source
+
+
+def _positive(ck: _Checker, doc: dict, key: str, default: float) -> float:
+    value = float(ck.get(doc, key, "", (int, float), default))
+    if not 0 < value < 1000:
+        ck.fail(key, value, "expected a positive number")
+    return value
+
+
+def _image_area(floor: FloorSpec) -> tuple[int, int, int, int] | None:
+    """(x0, y0, x1, y1): the crop, or the whole image (read from its header); None when the
+    floor has no image or it cannot be read (the raster stage says why)."""
+    if floor.crop:
+        return floor.crop
+    if floor.image is None:
+        return None
+    w, h = imagesize.get(str(floor.image))
+    return (0, 0, w, h) if w > 0 and h > 0 else None
+
+
+def _placer(ck: _Checker, floors, cell_size_m: float, declared=()):
+    """``place(field, floor, unit, [x, y]) -> (row, col)``: a position in image pixels of
+    the floor's plan (``px``) or in metres from the grid's top-left corner (``m``) as a
+    cell, so that a change of ``grid`` keeps every POI and portal where it is."""
+    by_id = {f.id: f for f in floors}
+    failed = set(declared) - set(by_id)              # floors whose own table had a problem
+
+    def place(field: str, fid, unit: str, xy) -> tuple[int, int]:
+        if (not isinstance(xy, list) or len(xy) != 2
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in xy)):
+            ck.fail(field, xy, "expected [x, y], two numbers")
+        if fid in failed:
+            raise _Unreadable(fid)
+        if fid not in by_id:
+            ck.fail(field, [fid, *xy], f"no such floor (have {', '.join(map(repr, by_id))})")
+        f, (x, y) = by_id[fid], xy
+        rows, cols = f.grid
+        if unit == "m":
+            return int(math.floor(y / cell_size_m)), int(math.floor(x / cell_size_m))
+        area = _image_area(f)
+        if area is None:
+            ck.fail(field, xy, f"floor '{fid}' has no readable plan image to measure pixels on: give m or cell")
+        x0, y0, x1, y1 = area
+        if not (x0 <= x < x1 and y0 <= y < y1):
+            ck.fail(field, xy, f"outside floor '{fid}' plan area x {x0}..{x1}, y {y0}..{y1} (px)")
+        return int((y - y0) * rows / (y1 - y0)), int((x - x0) * cols / (x1 - x0))
+    place.floors, place.failed = by_id, failed
+    return place
 
 
 OVERLAY_FLOOR_KEYS = {"id", "name", "names", "short_name"}
@@ -163,7 +273,8 @@ def _overlay(ck: _Checker, spec: VenueSpec, doc: dict) -> VenueSpec:
     """What venue.toml adds to an IMDF venue: floor names, POIs renamed or made kiosks (by
     id), new POIs (with floor and cell) and portals, checked like those of any venue."""
     floors = {f.id: f for f in spec.floors}
-    for i, t in enumerate(_tables(ck, doc, "floors")):
+
+    def floor(i, t):
         where = f"floors[{i}]"
         ck.keys(t, OVERLAY_FLOOR_KEYS, where)
         fid = ck.ident(t, where)
@@ -173,18 +284,25 @@ def _overlay(ck: _Checker, spec: VenueSpec, doc: dict) -> VenueSpec:
         floors[fid] = replace(f, name=ck.get(t, "name", where, str, f.name), names=ck.names(t, where) or f.names,
                               short_name=ck.get(t, "short_name", where, str, f.short_name))
     pois = {p.id: p for p in spec.pois}
-    for i, t in enumerate(_tables(ck, doc, "pois")):
+    place = _placer(ck, spec.floors, spec.cell_size_m)
+
+    def poi(i, t):
         where = f"pois[{i}]"
         pid = ck.ident(t, where)
         if pid not in pois:                       # a new POI, given like any venue's
-            pois[pid] = _poi(ck, t, i)
-            continue
+            pois[pid] = _poi(ck, t, i, place)
+            return
         ck.keys(t, OVERLAY_POI_KEYS, where)
         p = pois[pid]
-        given = _poi(ck, {"floor": p.floor, "cell": list(p.cell), "name": p.name, **t}, i)
+        given = _poi(ck, {"floor": p.floor, "cell": list(p.cell), "name": p.name, **t}, i, place)
         pois[pid] = replace(p, **{k: getattr(given, k) for k in t if k != "id"})
-    portals = spec.portals + tuple(_portal(ck, t, i) for i, t in enumerate(_tables(ck, doc, "portals")))
-    return replace(spec, floors=tuple(floors.values()), pois=tuple(pois.values()), portals=portals)
+    for i, t in enumerate(ck.read(lambda: _tables(ck, doc, "floors"), [])):
+        ck.read(lambda: floor(i, t))
+    for i, t in enumerate(ck.read(lambda: _tables(ck, doc, "pois"), [])):
+        ck.read(lambda: poi(i, t))
+    portals = [ck.read(lambda: _portal(ck, t, i, place)) for i, t in enumerate(ck.read(lambda: _tables(ck, doc, "portals"), []))]
+    ck.done()
+    return replace(spec, floors=tuple(floors.values()), pois=tuple(pois.values()), portals=spec.portals + tuple(portals))
 
 
 def _tables(ck: _Checker, doc: dict, key: str) -> list:
@@ -217,6 +335,15 @@ def _floor(ck: _Checker, t: dict, i: int, root: Path) -> FloorSpec:
             ck.fail(f"{where}.crop", list(crop), "expected [x0, y0, x1, y1] with x0 < x1, y0 < y1")
     masks = tuple(ck.ints(m, 4, f"{where}.mask[{j}]")
                   for j, m in enumerate(ck.get(t, "mask", where, list, [])))
+    area = _image_area(FloorSpec(fid, fid, image, (rows, cols), crop=crop))
+    if area is not None:                              # one cell_size_m: cells must be square
+        w, h = area[2] - area[0], area[3] - area[1]
+        px_x, px_y = w / cols, h / rows
+        if abs(px_x / px_y - 1) > SQUARE_TOLERANCE:
+            ck.fail(f"{where}.grid", [rows, cols],
+                    f"cells of {px_x:.2f} x {px_y:.2f} px on the {w} x {h} px plan are not square, so one "
+                    f"cell_size_m cannot hold along both axes: a square grid is "
+                    f"[{max(2, round(h / px_x))}, {cols}] or [{rows}, {max(2, round(w / px_y))}]")
     return FloorSpec(id=fid, name=ck.get(t, "name", where, str, fid), names=ck.names(t, where),
                      short_name=ck.get(t, "short_name", where, str, ""), image=image,
                      grid=(rows, cols), rule=rule, threshold=threshold,
@@ -224,9 +351,30 @@ def _floor(ck: _Checker, t: dict, i: int, root: Path) -> FloorSpec:
                      ordinal=ck.get(t, "ordinal", where, int, i))
 
 
-def _poi(ck: _Checker, t: dict, i: int) -> PoiSpec:
+_POSITIONS = {"cell": "cell = [row, col] (grid cells), px = [x, y] (plan pixels) or m = [x, y] (metres from "
+                      "the plan's top-left corner)",
+              "cells": "cells = [[floor, row, col], …], px = [[floor, x, y], …] or m = [[floor, x, y], …]"}
+
+
+def _position(ck: _Checker, t: dict, where: str, cells: str) -> str:
+    """Which of ``cells`` (grid cells), ``px`` (plan pixels) or ``m`` (metres) ``t`` gives."""
+    given = [k for k in (cells, "px", "m") if k in t]
+    if len(given) != 1:
+        ck.fail(where, " and ".join(given) or "no position", f"give its position once: {_POSITIONS[cells]}")
+    return given[0]
+
+
+def _poi(ck: _Checker, t: dict, i: int, place) -> PoiSpec:
     where = f"pois[{i}]"
     ck.keys(t, POI_KEYS, where)
+    unit = _position(ck, t, where, "cell")
+    floor = ck.get(t, "floor", where, str, required=True)
+    if floor in place.failed:
+        raise _Unreadable(floor)
+    if floor not in place.floors:
+        ck.fail(f"{where}.floor", floor, f"no such floor (have {', '.join(map(repr, place.floors))})")
+    cell = (ck.ints(t["cell"], 2, f"{where}.cell") if unit == "cell"
+            else place(f"{where}.{unit}", floor, unit, t[unit]))
     aliases = ck.get(t, "aliases", where, list, [])
     if not all(isinstance(a, str) for a in aliases):
         ck.fail(f"{where}.aliases", aliases, "expected a list of strings")
@@ -243,29 +391,35 @@ def _poi(ck: _Checker, t: dict, i: int) -> PoiSpec:
     return PoiSpec(id=ck.ident(t, where), name=name, names=ck.names(t, where),
                    facing=None if facing is None else float(facing),
                    category=ck.get(t, "category", where, str, "other"),
-                   floor=ck.get(t, "floor", where, str, required=True),
-                   cell=ck.ints(ck.get(t, "cell", where, list, required=True), 2, f"{where}.cell"),
+                   floor=floor, cell=cell,
                    aliases=tuple(aliases), kiosk=kiosk,
                    snap=ck.get(t, "snap", where, bool, False))
 
 
-def _portal(ck: _Checker, t: dict, i: int) -> PortalSpec:
+def _portal(ck: _Checker, t: dict, i: int, place) -> PortalSpec:
     where = f"portals[{i}]"
     ck.keys(t, PORTAL_KEYS, where)
     kind = ck.get(t, "kind", where, str, required=True)
     if kind not in PORTAL_KINDS:
         ck.fail(f"{where}.kind", kind, f"expected one of {', '.join(PORTAL_KINDS)}")
-    raw = ck.get(t, "cells", where, list, required=True)
+    unit = _position(ck, t, where, "cells")
+    raw = ck.get(t, unit, where, list)
     cells = []
     for j, c in enumerate(raw):
-        if (not isinstance(c, list) or len(c) != 3 or not isinstance(c[0], str)
-                or not all(isinstance(v, int) and not isinstance(v, bool) for v in c[1:])):
-            ck.fail(f"{where}.cells[{j}]", c, "expected [floor, row, col]")
-        if cells and cells[-1] == (c[0], c[1], c[2]):
-            ck.fail(f"{where}.cells[{j}]", c, "the same cell as the one before: a portal joins two places")
-        cells.append((c[0], c[1], c[2]))
+        field = f"{where}.{unit}[{j}]"
+        if not isinstance(c, list) or len(c) != 3 or not isinstance(c[0], str):
+            ck.fail(field, c, "expected [floor, row, col]" if unit == "cells" else "expected [floor, x, y]")
+        if unit == "cells":
+            if not all(isinstance(v, int) and not isinstance(v, bool) for v in c[1:]):
+                ck.fail(field, c, "expected [floor, row, col]")
+            at = (c[0], c[1], c[2])
+        else:
+            at = (c[0], *place(field, c[0], unit, c[1:]))
+        if cells and cells[-1] == at:
+            ck.fail(field, c, "the same cell as the one before: a portal joins two places")
+        cells.append(at)
     if len(cells) < 2:
-        ck.fail(f"{where}.cells", raw, "a portal joins at least two cells")
+        ck.fail(f"{where}.{unit}", raw, "a portal joins at least two cells")
     cost = float(ck.get(t, "cost_m", where, (int, float), 10.0))
     if not 0 < cost <= 1000:
         ck.fail(f"{where}.cost_m", cost, "expected a positive number of metres")
@@ -316,34 +470,37 @@ def _public_url(ck: _Checker, url: str) -> str:
 def check_venue(spec: VenueSpec, ck: _Checker) -> VenueSpec:
     """Cross-field checks: counts, unique ids (ignoring case: the ids name files), known
     floors, distinct ordinals, cells inside their grids, portals within one floor only when
-    declared. Floors come back in ordinal order."""
+    declared; every problem is reported. Floors come back in ordinal order. A portal cheaper
+    than one cell is a warning: a hop costs at least one cell."""
     for group, items, most in (("floors", spec.floors, limits.MAX_FLOORS), ("pois", spec.pois, limits.MAX_POIS),
                                ("portals", spec.portals, limits.MAX_PORTALS)):
         if len(items) > most:
-            ck.fail(group, f"{len(items)} entries", f"at most {most}")
+            ck.read(lambda: ck.fail(group, f"{len(items)} entries", f"at most {most}"))
     if len(spec.pois) < 2:
-        ck.fail("pois", f"{len(spec.pois)} entries", "a venue needs at least two [[pois]] to route between")
+        ck.read(lambda: ck.fail("pois", f"{len(spec.pois)} entries", "a venue needs at least two [[pois]] to route "
+                                "between"))
     cells = sum(f.grid[0] * f.grid[1] for f in spec.floors)
     if cells > limits.MAX_VENUE_CELLS:
-        ck.fail("floors", f"{cells} cells", f"at most {limits.MAX_VENUE_CELLS} over all floors")
+        ck.read(lambda: ck.fail("floors", f"{cells} cells", f"at most {limits.MAX_VENUE_CELLS} over all floors"))
     ordinals = {}
     for i, f in enumerate(spec.floors):
         if f.ordinal in ordinals:
-            ck.fail(f"floors[{i}].ordinal", f.ordinal,
-                    f"the same as floors[{ordinals[f.ordinal]}]: floors need distinct ordinals for up and down")
-        ordinals[f.ordinal] = i
+            ck.read(lambda: ck.fail(f"floors[{i}].ordinal", f.ordinal, f"the same as floors[{ordinals[f.ordinal]}]: "
+                                    "floors need distinct ordinals for up and down"))
+        ordinals.setdefault(f.ordinal, i)
     spec = replace(spec, floors=tuple(sorted(spec.floors, key=lambda f: f.ordinal)))   # tabs, lists, up/down
     floors = {f.id: f for f in spec.floors}
-    ck.text("title", spec.title)
+    ck.read(lambda: ck.text("title", spec.title))
     for group, items in (("floors", spec.floors), ("pois", spec.pois)):      # IMDF names too
         for i, item in enumerate(items):
-            ck.text(f"{group}[{i}].name", item.name)
+            ck.read(lambda: ck.text(f"{group}[{i}].name", item.name))
     for group, items in (("floors", spec.floors), ("pois", spec.pois), ("portals", spec.portals)):
         seen = {}
         for i, item in enumerate(items):
             if item.id.lower() in seen:
-                ck.fail(f"{group}[{i}].id", item.id, f"duplicate id, ignoring case (also {group}[{seen[item.id.lower()]}])")
-            seen[item.id.lower()] = i
+                ck.read(lambda: ck.fail(f"{group}[{i}].id", item.id,
+                                        f"duplicate id, ignoring case (also {group}[{seen[item.id.lower()]}])"))
+            seen.setdefault(item.id.lower(), i)
     have = ", ".join(repr(f) for f in floors)
 
     def cell_ok(field, fid, r, c):
@@ -355,50 +512,107 @@ def check_venue(spec: VenueSpec, ck: _Checker) -> VenueSpec:
                     f"outside floor '{fid}' grid of {rows} x {cols}")
 
     for i, p in enumerate(spec.pois):
-        if p.floor not in floors:
-            ck.fail(f"pois[{i}].floor", p.floor, f"no such floor (have {have})")
-        cell_ok(f"pois[{i}].cell", p.floor, *p.cell)
+        ck.read(lambda: cell_ok(f"pois[{i}].cell", p.floor, *p.cell) if p.floor in floors else
+                ck.fail(f"pois[{i}].floor", p.floor, f"no such floor (have {have})"))
     for i, portal in enumerate(spec.portals):
         for j, (fid, r, c) in enumerate(portal.cells):
-            cell_ok(f"portals[{i}].cells[{j}]", fid, r, c)
+            ck.read(lambda: cell_ok(f"portals[{i}].cells[{j}]", fid, r, c))
             if j and fid == portal.cells[j - 1][0] and not portal.same_floor:
-                ck.fail(f"portals[{i}].cells[{j}]", [fid, r, c],
-                        f"'{portal.id}' joins two cells of floor '{fid}': set same_floor = true if it should "
-                        "(stairs to a mezzanine drawn on one plan, a lift through a wall)")
+                ck.read(lambda: ck.fail(
+                    f"portals[{i}].cells[{j}]", [fid, r, c],
+                    f"'{portal.id}' joins two cells of floor '{fid}': set same_floor = true if it should "
+                    "(stairs to a mezzanine drawn on one plan, a lift through a wall)"))
+        if portal.cost_m < spec.cell_size_m:
+            log.warning("%s: portals[%d].cost_m = %g: below one cell (%g m); a hop costs at least one cell, so "
+                        "'%s' is counted as %g m", ck.path, i, portal.cost_m, spec.cell_size_m, portal.id,
+                        spec.cell_size_m)
+    ck.done()
     return spec
 
 
-def place_pois(spec: VenueSpec, grids: dict[str, Grid], path: Path) -> VenueSpec:
+SNAP_RADIUS_M = 3.0              # how far a POI may be snapped, within its own free region
+
+
+def place_pois(spec: VenueSpec, grids: dict[str, Grid], path: Path, images: dict | None = None) -> VenueSpec:
     """Check that POIs and portals stand on walkable cells; snap POIs that ask for it.
 
-    A POI with ``snap = true`` in a wall moves to the nearest free cell, with a warning.
+    A POI with ``snap = true`` on a blocked cell moves, with a warning, to the nearest free
+    cell of its own free region: on a floor plan, the free pixels connected without crossing
+    ink to the POI's point (or, when the point is on ink, to the free pixel nearest to it),
+    within ``SNAP_RADIUS_M``. With no such cell it is an error that says how far the nearest
+    free cell is. IMDF floors (no plan) snap to the nearest free cell. Every problem is
+    reported.
     """
     ck = _Checker(path)
+    images = images or {}
     pois = []
     for i, p in enumerate(spec.pois):
-        free = grids[p.floor].free
-        if free[p.cell]:
-            pois.append(p)
-            continue
-        if not p.snap:
-            ck.fail(f"pois[{i}].cell", list(p.cell),
-                    f"'{p.id}' is on a blocked cell of floor '{p.floor}' (set snap = true to move it)")
-        rr, cc = np.nonzero(free)
-        if not len(rr):
-            ck.fail(f"pois[{i}].floor", p.floor, "floor has no walkable cell")
-        k = int(np.argmin((rr - p.cell[0]) ** 2 + (cc - p.cell[1]) ** 2))
-        cell = (int(rr[k]), int(cc[k]))
-        log.warning("%s: pois[%d] '%s' snapped from %s to free cell %s", path, i, p.id, list(p.cell), list(cell))
-        pois.append(replace(p, cell=cell))
+        cell = ck.read(lambda: _placed(ck, i, p, grids[p.floor], images.get(p.floor),
+                                       next(f for f in spec.floors if f.id == p.floor), spec.cell_size_m, path))
+        pois.append(replace(p, cell=cell) if cell else p)
     where = {}
     for i, p in enumerate(pois):
         at = (p.floor, *p.cell)
         if at in where:
-            ck.fail(f"pois[{i}].cell", list(p.cell), f"'{p.id}' stands on the cell of pois[{where[at]}] "
-                    f"'{pois[where[at]].id}' (after snapping): give each POI its own cell")
-        where[at] = i
+            ck.read(lambda: ck.fail(f"pois[{i}].cell", list(p.cell), f"'{p.id}' stands on the cell of "
+                                    f"pois[{where[at]}] '{pois[where[at]].id}' (after snapping): give each POI "
+                                    "its own cell"))
+        where.setdefault(at, i)
     for i, portal in enumerate(spec.portals):
         for j, (fid, r, c) in enumerate(portal.cells):
             if not grids[fid].free[r, c]:
-                ck.fail(f"portals[{i}].cells[{j}]", [fid, r, c], f"'{portal.id}' is on a blocked cell")
+                ck.read(lambda: ck.fail(f"portals[{i}].cells[{j}]", [fid, r, c], f"'{portal.id}' is on a blocked cell"))
+    ck.done()
     return replace(spec, pois=tuple(pois))
+
+
+def _placed(ck, i, p, grid: Grid, image, floor: FloorSpec, cell_size_m: float, path) -> tuple[int, int]:
+    free = grid.free
+    if free[p.cell]:
+        return p.cell
+    if not p.snap:
+        ck.fail(f"pois[{i}].cell", list(p.cell),
+                f"'{p.id}' is on a blocked cell of floor '{p.floor}' (set snap = true to move it)")
+    rr, cc = np.nonzero(free)
+    if not len(rr):
+        ck.fail(f"pois[{i}].floor", p.floor, "floor has no walkable cell")
+    d2 = (rr - p.cell[0]) ** 2 + (cc - p.cell[1]) ** 2
+    if image is not None:
+        ok = _own_region(p.cell, grid, image, floor, math.ceil(SNAP_RADIUS_M / cell_size_m), rr, cc)
+        if not ok.any():
+            ck.fail(f"pois[{i}].cell", list(p.cell),
+                    f"'{p.id}' is on a blocked cell of floor '{p.floor}' with no free cell of its own room within "
+                    f"{SNAP_RADIUS_M:g} m (the nearest free cell is {math.sqrt(d2.min()) * cell_size_m:.1f} m away, "
+                    "across ink or further): give the position of a free spot")
+        d2 = np.where(ok, d2, np.iinfo(d2.dtype).max)
+    k = int(np.argmin(d2))
+    cell = (int(rr[k]), int(cc[k]))
+    log.warning("%s: pois[%d] '%s' snapped from %s to free cell %s (%.1f m)", path, i, p.id, list(p.cell), list(cell),
+                math.sqrt(d2[k]) * cell_size_m)
+    return cell
+
+
+def _own_region(cell, grid: Grid, image: np.ndarray, floor: FloorSpec, radius: int, rr, cc) -> np.ndarray:
+    """Which free cells (``rr``, ``cc``) lie in the POI's own free region: the free pixels
+    connected (4-neighbours, no ink) to the POI's point, or when that point is ink (a label,
+    a pillar) to the free pixel nearest to it, within ``radius`` cells of the point."""
+    x0, y0, x1, y1 = grid.crop
+    px_x, px_y = grid.cell_px
+    cx, cy = int(x0 + (cell[1] + 0.5) * px_x), int(y0 + (cell[0] + 0.5) * px_y)
+    rx, ry = int(radius * px_x) + 1, int(radius * px_y) + 1
+    wx0, wy0, wx1, wy1 = max(cx - rx, x0), max(cy - ry, y0), min(cx + rx + 1, x1), min(cy + ry + 1, y1)
+    free = image[wy0:wy1, wx0:wx1] >= floor.ink_below
+    for mx0, my0, mx1, my1 in floor.masks:
+        free[max(my0 - wy0, 0):max(my1 - wy0, 0), max(mx0 - wx0, 0):max(mx1 - wx0, 0)] = True
+    ok = np.zeros(len(rr), bool)
+    fy, fx = np.nonzero(free)
+    if not len(fy):
+        return ok
+    k = int(np.argmin((fy - (cy - wy0)) ** 2 + (fx - (cx - wx0)) ** 2))    # the point itself when free
+    _, regions = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
+    mine = regions == regions[fy[k], fx[k]]
+    px = (x0 + (cc + 0.5) * px_x).astype(int) - wx0
+    py = (y0 + (rr + 0.5) * px_y).astype(int) - wy0
+    inside = (px >= 0) & (px < mine.shape[1]) & (py >= 0) & (py < mine.shape[0])
+    ok[inside] = mine[py[inside], px[inside]]
+    return ok

@@ -119,8 +119,13 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
         return f"names {invented[0]!r}, which is not a fact of the step"
     if not re.search(rf"\b({VERBS[step.kind]})", residue, re.I):
         return f"has no verb a {step.kind} step needs"
-    if step.kind == "continue" and re.search(r"\b(take|ride|use|board)\b", residue, re.I):
-        return "tells the visitor to take the portal they are leaving"
+    if step.kind != "portal" and re.search(r"\b(take|taking|ride|use|board)\b", residue, re.I):
+        return ("tells the visitor to take the portal they are leaving" if step.kind == "continue"
+                else "tells the visitor to take something on a walk")
+    odd = [w for w in re.findall(r"[a-z]+(?:-[a-z]+)+", residue.lower())
+           if set(w.split("-")) & {"north", "south", "east", "west"} and w not in COMPASS_WORDS]
+    if odd:
+        return f"says {odd[0]!r}, which is not one of the eight compass words"
     if step.kind == "continue" and step.portal_kind and not re.search(r"\b(leave|leaving|off|out of|exit|exiting)\b",
                                                                       residue, re.I):
         return "does not say to leave the portal"

@@ -57,3 +57,103 @@ def test_poi_in_a_wall_fails_or_snaps(caplog):
     placed = venue.place_pois(snapped, grids, Path("venue.toml"))
     assert placed.pois[1].cell in ((9, 3), (11, 3))
     assert "snapped" in caplog.text
+
+
+def test_every_problem_is_reported_in_one_run():
+    """Five mistakes in five places: one error, one line each naming file, field and value."""
+    text = (TEXT.replace('image = "a.png"', 'image = "a.png"\nblocked_rule = "any"')
+            .replace('cell_size_m = 1.0', 'cell_size_m = "big"')
+            .replace('kind = "stairs"', 'kind = "teleporter"')
+            .replace('floor = "B"\ncell = [10, 15]', 'floor = "Z"\ncell = [10, 15]')
+            .replace('id = "wc"', 'id = "WC"\nposition = [1, 2]'))
+    with pytest.raises(VenueError) as err:
+        parse(text)
+    lines = str(err.value).splitlines()
+    assert all(line.startswith("venues/mini/venue.toml: ") for line in lines), lines
+    for want in ("floors[0].blocked_rule: unknown key; did you mean 'rule'?",     # an alias, not a spelling
+                 "cell_size_m = 'big': expected int or float",
+                 "portals[0].kind = 'teleporter'",
+                 "pois[2].floor = 'Z': no such floor",
+                 "pois[3].position: unknown key; did you mean 'px'?"):
+        assert sum(want in line for line in lines) == 1, (want, lines)
+    assert len(lines) == 5 and err.value.exit_code == 2
+
+
+def test_problems_stop_at_fifty():
+    bad = "".join(f'\n[[pois]]\nid = "p{i}"\nname = "P{i}"\nfloor = "Q"\ncell = [1, 1]\n' for i in range(60))
+    with pytest.raises(VenueError) as err:
+        parse(TEXT + bad)
+    lines = str(err.value).splitlines()
+    assert len(lines) == venue.MAX_ERRORS + 1 and lines[-1].endswith("… and 10 more problems")
+
+
+def test_ids_differing_only_in_case_are_one_id():
+    with pytest.raises(VenueError, match=r"pois\[2\].id = 'Cafe': duplicate id, ignoring case \(also pois\[1\]\)"):
+        parse(TEXT.replace('id = "shop"', 'id = "Cafe"'))
+
+
+def test_cells_must_be_square():
+    """mini's plans are 20 x 20 px: a grid of 20 rows and 10 columns makes 2 x 1 px cells."""
+    with pytest.raises(VenueError, match=r"floors\[0\].grid = \[20, 10\]: cells of 2.00 x 1.00 px .* not square.*"
+                                         r"a square grid is \[10, 10\] or \[20, 20\]"):
+        parse(TEXT.replace('grid = [20, 20]', 'grid = [20, 10]', 1))
+    with pytest.raises(VenueError) as err:                                # coarser but square: only the
+        parse(TEXT.replace('grid = [20, 20]', 'grid = [10, 10]', 1))      # cells now outside it are wrong
+    assert "square" not in str(err.value) and "outside floor 'A' grid of 10 x 10" in str(err.value)
+
+
+def test_positions_in_plan_pixels_and_metres():
+    """mini: 1 px = 1 cell = 1 m. A POI at px [3.5, 16.5] or m [3.2, 16.7] is cell (16, 3);
+    at half the resolution (grid 10 x 10, 2 m cells) the same px is cell (8, 1)."""
+    text = TEXT.replace("cell = [16, 3]", "px = [3.5, 16.5]").replace(
+        'cells = [["A", 17, 17], ["B", 17, 17]]', 'm = [["A", 17.5, 17.5], ["B", 17.2, 17.9]]')
+    spec = parse(text)
+    assert spec.pois[1].cell == (16, 3) and spec.portals[1].cells == (("A", 17, 17), ("B", 17, 17))
+    assert parse(TEXT.replace("cell = [16, 3]", "m = [3.2, 16.7]")).pois[1].cell == (16, 3)
+    coarse = parse(text.replace("grid = [20, 20]", "grid = [10, 10]").replace("cell_size_m = 1.0", "cell_size_m = 2.0")
+                   .replace("cell = [3, 3]", "cell = [1, 1]").replace("cell = [10, 15]", "cell = [5, 7]")
+                   .replace("cell = [10, 3]", "cell = [5, 1]").replace('["A", 2, 17], ["B", 2, 17]', '["A", 1, 8], ["B", 1, 8]'))
+    assert coarse.pois[1].cell == (8, 1) and coarse.portals[1].cells == (("A", 8, 8), ("B", 8, 8))
+    for edit, message in ((("cell = [16, 3]", "cell = [16, 3]\npx = [3, 16]"), r"pois\[1\] = 'cell and px': give its "
+                           r"position once"),
+                          (("cell = [16, 3]", "px = [30, 16]"), r"pois\[1\].px = \[30, 16\]: outside floor 'A' plan "
+                           r"area x 0..20, y 0..20"),
+                          (("cell = [16, 3]", "px = [3]"), r"pois\[1\].px = \[3\]: expected \[x, y\]")):
+        with pytest.raises(VenueError, match=message):
+            parse(TEXT.replace(*edit))
+
+
+def test_a_cheap_portal_is_explained(caplog):
+    parse(TEXT.replace("cost_m = 8", "cost_m = 0.5"))
+    assert "portals[0].cost_m = 0.5: below one cell (1 m); a hop costs at least one cell" in caplog.text
+
+
+def test_snapping_stays_in_the_pois_own_room(tmp_path, caplog):
+    """A 40 x 40 px plan at 2 px a cell (rule "any"): a wall down px columns 20-21 and a label
+    (px rows 10-21, columns 10-18) that leaves a 1-px gap by the wall. A POI on the cell over
+    the gap snaps up the gap into its own room, not to the nearer free cell across the wall;
+    a POI deep in a block of ink is an error saying how far the nearest free cell is."""
+    import cv2
+    import numpy as np
+    from g2g_build.raster import build_grid
+    img = np.full((40, 40), 255, np.uint8)
+    img[:, 20:22] = 0                                 # the wall
+    img[10:22, 10:19] = 0                             # the label
+    img[24:, :18] = 0                                 # a block of ink (a closed room drawn solid)
+    cv2.imwrite(str(tmp_path / "a.png"), img)
+    cv2.imwrite(str(tmp_path / "b.png"), np.full((40, 40), 255, np.uint8))
+    text = TEXT.replace('image = "a.png"', 'image = "a.png"\nrule = "any"').replace(
+        "cell = [16, 3]", "cell = [7, 9]\nsnap = true")
+    spec = venue.parse_venue(text, Path("venue.toml"), tmp_path)
+    images = {f.id: cv2.imread(str(f.image), cv2.IMREAD_GRAYSCALE) for f in spec.floors}
+    grids = {f.id: build_grid(images[f.id], f) for f in spec.floors}
+    free = grids["A"].free
+    assert not free[7, 9] and not free[7, 10] and free[7, 11] and free[4, 9]   # across the wall is nearer
+    placed = venue.place_pois(spec, grids, Path("venue.toml"), images)
+    assert placed.pois[1].cell == (4, 9)                                      # up the gap, its own room
+    assert "snapped from [7, 9] to free cell [4, 9]" in caplog.text
+    with pytest.raises(VenueError, match=r"pois\[1\].cell = \[16, 3\]: 'cafe' is on a blocked cell of floor 'A' with "
+                                         r"no free cell of its own room within 3 m \(the nearest free cell is 5.0 m "
+                                         r"away"):
+        venue.place_pois(venue.parse_venue(text.replace("cell = [7, 9]", "cell = [16, 3]"), Path("venue.toml"),
+                                           tmp_path), grids, Path("venue.toml"), images)

@@ -73,6 +73,8 @@ def test_names_with_digits_are_not_numbers():
     ("On the escalator, walk west for about 9 m.",                                 # walking on it
      Step("continue", heading="west", distance_m=9, portal_kind="escalator"), "leave the portal"),
     ("At Zara, keep left and walk about 20 m.", TURN, "softens"),                  # a turn is not a keep
+    ("Turn left at Zara and take 20 m of your direction.", TURN, "take something"),
+    ("West-south-west is about 15 m, going north-east.", DEPART, "'west-south-west'"),
     ("Bear right and you will see Caffè Centrale on your right.",
      Step("arrive", landmark="cafe", side="right", turn="right"), "softens"),
 ])

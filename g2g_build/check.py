@@ -1,0 +1,197 @@
+"""``python -m g2g_build check venues/<name>``: validate a venue and grid its floors without
+routing any pair (seconds), then draw what the grid became in ``build/<name>/check/``: one PNG
+per floor (the plan, the grid over it, connected regions coloured, POIs, kiosks and portals
+marked, snapped and cut-off POIs flagged) and an ``index.html`` listing every warning with a
+thumbnail, and for each POI that cannot reach the others the region it is stuck in.
+
+Regions are the free cells joined by 8-neighbour steps and by portals (taken both ways: a
+one-way escalator still joins its floors); the main region is the one with the most POIs.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+from pathlib import Path
+
+import cv2
+import jinja2
+import numpy as np
+
+from g2g_build import pipeline, store, venue
+
+log = logging.getLogger(__name__)
+MAIN = (60, 170, 60)                                  # BGR: the main region
+OTHERS = [(0, 140, 255), (200, 60, 200), (220, 180, 0), (60, 60, 230), (160, 110, 40), (0, 200, 200)]
+BLOCKED = (40, 40, 40)
+POI, KIOSK, PORTAL, SNAPPED, STUCK = (200, 80, 0), (150, 0, 150), (0, 90, 200), (0, 200, 255), (0, 0, 230)
+THUMB_PX = 320
+
+
+class _Warnings(logging.Handler):
+    """Collects the warnings the parse and placement log (snaps, cheap portals, IMDF notes)."""
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.texts: list[str] = []
+
+    def emit(self, record):
+        self.texts.append(record.getMessage())
+
+
+def check(venue_dir: Path, out: Path = Path("build")) -> dict:
+    """Validate and grid ``venue_dir``, write ``out/<name>/check/``; returns what was found:
+    {"dir", "floors": [png names], "warnings": [{"text", "floor"}], "stuck": [{"poi", "floor",
+    "region", "cells"}], "snapped": [poi ids]}. A bad venue raises VenueError (exit 2) and
+    writes nothing."""
+    venue_dir = Path(venue_dir)
+    name = pipeline.venue_name(venue_dir)
+    toml = venue_dir / "venue.toml"
+    caught = _Warnings()
+    root = logging.getLogger("g2g_build")
+    root.addHandler(caught)
+    try:
+        spec = venue.parse_venue(store.read_text(toml), toml, venue_dir)
+        images = {f.id: store.read_gray(f.image, f"floors '{f.id}'.image") for f in spec.floors
+                  if f.image is not None}
+        grids = {f.id: pipeline.make_grid(spec, f, images.get(f.id)) for f in spec.floors}
+        placed = venue.place_pois(spec, grids, toml, images)
+    finally:
+        root.removeHandler(caught)
+    region_of, sizes = _regions(placed, grids)
+    poi_region = {p.id: region_of[p.floor][p.cell] for p in placed.pois}
+    counts = {}
+    for r in poi_region.values():
+        counts[r] = counts.get(r, 0) + 1
+    main = max(counts, key=lambda r: (counts[r], -r))
+    others = sorted({r for r in poi_region.values() if r != main})
+    colour = {main: MAIN} | {r: OTHERS[i % len(OTHERS)] for i, r in enumerate(others)}
+    floor_of = {p.id: p.floor for p in placed.pois} | {pt.id: pt.cells[0][0] for pt in placed.portals}
+    stuck = [{"poi": p.id, "name": p.name, "floor": p.floor, "region": others.index(poi_region[p.id]) + 1,
+              "cells": sizes[poi_region[p.id]], "m2": round(sizes[poi_region[p.id]] * spec.cell_size_m ** 2),
+              "colour": "#%02x%02x%02x" % colour[poi_region[p.id]][::-1]}
+             for p in placed.pois if poi_region[p.id] != main]
+    snapped = {p.id: (before.cell, p.cell) for before, p in zip(spec.pois, placed.pois) if before.cell != p.cell}
+    dst = Path(out) / name / "check"
+    tmp = dst.with_name("check.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    pngs = []
+    for f in placed.floors:
+        img = _draw(f, grids[f.id], images.get(f.id), region_of[f.id], colour, placed, snapped,
+                    {s["poi"] for s in stuck})
+        png = f"floor-{f.id}.png"
+        cv2.imwrite(str(tmp / png), img)
+        scale = THUMB_PX / max(img.shape[:2])
+        cv2.imwrite(str(tmp / f"thumb-{f.id}.png"), cv2.resize(img, None, fx=scale, fy=scale,
+                                                                 interpolation=cv2.INTER_AREA))
+        pngs.append({"id": f.id, "name": f.name, "png": png, "thumb": f"thumb-{f.id}.png",
+                     "free": int(grids[f.id].free.sum()), "cells": int(grids[f.id].free.size)})
+    warnings = [{"text": t, "floor": next((floor_of[k] for k in floor_of if f"'{k}'" in t), None)}
+                for t in caught.texts]
+    warnings += [{"text": f"{s['poi']} ({s['name']}) cannot reach the other POIs: it is in region {s['region']} "
+                          f"of {s['cells']} cells ({s['m2']} m²) on floor '{s['floor']}'", "floor": s["floor"]}
+                 for s in stuck]
+    env = jinja2.Environment(loader=jinja2.PackageLoader("g2g_build", "templates"), autoescape=True)
+    (tmp / "index.html").write_text(env.get_template("check.html.j2").render(
+        title=spec.title, venue=name, floors=pngs, warnings=warnings, stuck=stuck, pois=len(placed.pois),
+        main_pois=counts[main], regions=len(counts)), "utf-8")
+    old = dst.with_name("check.old")
+    shutil.rmtree(old, ignore_errors=True)
+    if dst.exists():
+        os.replace(dst, old)
+    os.replace(tmp, dst)
+    shutil.rmtree(old, ignore_errors=True)
+    return {"dir": dst, "floors": [p["png"] for p in pngs], "warnings": warnings, "stuck": stuck,
+            "snapped": sorted(snapped)}
+
+
+def _regions(spec, grids):
+    """Per floor, each cell's region (-1 where blocked), regions joined across portals; and
+    the size in cells of each region."""
+    labels, offset = {}, 0
+    for f in spec.floors:
+        n, lab = cv2.connectedComponents(grids[f.id].free.astype(np.uint8), connectivity=8)
+        labels[f.id] = np.where(lab > 0, lab - 1 + offset, -1)
+        offset += n - 1
+    parent = list(range(offset))
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+    for portal in spec.portals:
+        for (fa, ra, ca), (fb, rb, cb) in zip(portal.cells, portal.cells[1:]):
+            a, b = labels[fa][ra, ca], labels[fb][rb, cb]
+            if a >= 0 and b >= 0:
+                parent[find(a)] = find(b)
+    root = np.array([find(a) for a in range(offset)], np.int64)
+    out = {fid: np.where(lab >= 0, root[np.maximum(lab, 0)], -1) for fid, lab in labels.items()}
+    sizes = {}
+    for lab in out.values():
+        ids, n = np.unique(lab[lab >= 0], return_counts=True)
+        for i, k in zip(ids.tolist(), n.tolist()):
+            sizes[i] = sizes.get(i, 0) + k
+    return out, sizes
+
+
+def _draw(f, grid, image, regions, colour, spec, snapped, stuck):
+    """The plan with the grid over it: blocked cells dark, free cells tinted by region, grid
+    lines where cells are big enough to see, then POIs (kiosks square), portals (diamonds),
+    snaps (a yellow line from where the POI was) and POIs cut off (a red ring)."""
+    rows, cols = grid.free.shape
+    if image is None:                                  # IMDF: no plan, a white canvas
+        k = max(2, 1400 // max(rows, cols))
+        base = np.full((rows * k, cols * k, 3), 255, np.uint8)
+        x0, y0, px_x, px_y = 0, 0, float(k), float(k)
+    else:
+        base = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+        (x0, y0, _, _), (px_x, px_y) = grid.crop, grid.cell_px
+    tint = np.zeros((rows, cols, 3), np.uint8)
+    alpha = np.zeros((rows, cols), np.float32)
+    tint[~grid.free], alpha[~grid.free] = BLOCKED, 0.45
+    for r, c in colour.items():
+        sel = regions == r
+        tint[sel], alpha[sel] = c, 0.30 if c == MAIN else 0.55
+    h, w = int(round(rows * px_y)), int(round(cols * px_x))
+    area = base[y0:y0 + h, x0:x0 + w]
+    big_t = cv2.resize(tint, (area.shape[1], area.shape[0]), interpolation=cv2.INTER_NEAREST)
+    big_a = cv2.resize(alpha, (area.shape[1], area.shape[0]), interpolation=cv2.INTER_NEAREST)[..., None]
+    area[:] = (area * (1 - big_a) + big_t * big_a).astype(np.uint8)
+    if min(px_x, px_y) >= 4:
+        for r in range(rows + 1):
+            y = int(y0 + r * px_y)
+            cv2.line(base, (x0, y), (x0 + w, y), (190, 190, 190), 1)
+        for c in range(cols + 1):
+            x = int(x0 + c * px_x)
+            cv2.line(base, (x, y0), (x, y0 + h), (190, 190, 190), 1)
+
+    def at(cell):
+        return int(x0 + (cell[1] + 0.5) * px_x), int(y0 + (cell[0] + 0.5) * px_y)
+    rad = max(4, int(min(px_x, px_y)))
+    font = max(0.35, min(px_x, px_y) / 12)
+    for portal in spec.portals:
+        for fid, r, c in portal.cells:
+            if fid == f.id:
+                x, y = at((r, c))
+                pts = np.array([(x, y - rad - 2), (x + rad + 2, y), (x, y + rad + 2), (x - rad - 2, y)], np.int32)
+                cv2.fillPoly(base, [pts], PORTAL)
+                cv2.putText(base, portal.id, (x + rad + 3, y + rad + 3), cv2.FONT_HERSHEY_SIMPLEX, font, PORTAL, 1,
+                            cv2.LINE_AA)
+    for p in spec.pois:
+        if p.floor != f.id:
+            continue
+        x, y = at(p.cell)
+        if p.id in snapped:
+            cv2.line(base, at(snapped[p.id][0]), (x, y), SNAPPED, 2, cv2.LINE_AA)
+            cv2.circle(base, (x, y), rad + 4, SNAPPED, 2, cv2.LINE_AA)
+        if p.kiosk:
+            cv2.rectangle(base, (x - rad, y - rad), (x + rad, y + rad), KIOSK, -1)
+        else:
+            cv2.circle(base, (x, y), rad, POI, -1, cv2.LINE_AA)
+        if p.id in stuck:
+            cv2.circle(base, (x, y), rad + 7, STUCK, 3, cv2.LINE_AA)
+        cv2.putText(base, p.id, (x + rad + 2, y - rad - 2), cv2.FONT_HERSHEY_SIMPLEX, font, (0, 0, 0), 1, cv2.LINE_AA)
+    return base

@@ -1,0 +1,100 @@
+"""``python -m g2g_build init venues/<name> --image plan.png [--image first.png] --cell-size 0.5``
+(or ``--imdf file``): a venue.toml to start from, with the floors filled in, a square grid and
+crop suggested for each plan, one POI placed on a free spot of the first plan (a venue needs
+two to route between: add the second) and commented examples of POIs and portals in px."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import imagesize
+import numpy as np
+
+from g2g_build import pipeline, store
+from g2g_build.errors import VenueError
+
+DEFAULT_CELL_PX = 8
+
+
+def init(venue_dir: Path, images: list[Path], imdf: Path | None, cell_size_m: float,
+         px_per_m: float | None) -> Path:
+    """Write ``venue_dir/venue.toml`` (and copy the plans or the IMDF file beside it);
+    returns its path. Refuses to overwrite a venue.toml."""
+    venue_dir = Path(venue_dir)
+    name = venue_dir.name
+    pipeline.venue_name(venue_dir, need_toml=False)
+    toml = venue_dir / "venue.toml"
+    if toml.exists():
+        raise VenueError(f"{toml}: already exists (init writes a new venue only)")
+    if bool(images) == bool(imdf):
+        raise VenueError(f"{venue_dir}: give --image (one per floor, lowest first) or --imdf, not both or neither")
+    if not 0.05 <= cell_size_m <= 10:
+        raise VenueError(f"--cell-size {cell_size_m}: expected 0.05 to 10 metres per cell")
+    sources = images or [imdf]
+    for src in sources:
+        if not Path(src).is_file():
+            raise VenueError(f"{src}: file not found")
+    head = [f'name = "{name}"', f'title = "{name.replace("-", " ").replace("_", " ").title()}"',
+            f"cell_size_m = {cell_size_m:g}", 'languages = ["en", "it"]']
+    if imdf:
+        body = ['source = "imdf"', f'imdf = "{Path(imdf).name}"', "",
+                "# floors, POIs and portals come from the IMDF file; rename or add them here, e.g.",
+                '# [[floors]]\n# id = "<an IMDF level id>"\n# name = "Ground Floor"', "", EXAMPLES]
+    else:
+        cell_px = round(cell_size_m * px_per_m) if px_per_m else DEFAULT_CELL_PX
+        if cell_px < 1:
+            raise VenueError(f"--px-per-m {px_per_m}: a {cell_size_m:g} m cell would be under one pixel")
+        body, first = [], None
+        for k, src in enumerate(images):
+            w, h = imagesize.get(str(src))
+            if w <= 0 or h <= 0:
+                raise VenueError(f"{src}: not a readable image (PNG, JPEG, BMP, TIFF or WebP)")
+            rows, cols = h // cell_px, w // cell_px
+            if rows < 2 or cols < 2:
+                raise VenueError(f"{src}: {w} x {h} px is too small for cells of {cell_px} px")
+            body += ["[[floors]]", f'id = "L{k}"', f'name = "Floor {k}"', f'image = "{Path(src).name}"',
+                     f"grid = [{rows}, {cols}]                # square cells of {cell_px} px = {cell_size_m:g} m",
+                     f"crop = [0, 0, {cols * cell_px}, {rows * cell_px}]",
+                     'rule = "majority"                  # or "any" for plans drawn with 1-px lines',
+                     f"ordinal = {k}", ""]
+            if first is None:
+                first = _free_spot(store.read_gray(Path(src), f"--image {src}"), cell_px, rows, cols)
+        scale = (f"# {cell_px} px of the plans are {cell_size_m:g} m (--px-per-m {px_per_m:g})" if px_per_m else
+                 f"# ASSUMED: {cell_px} px of the plans are {cell_size_m:g} m. Measure a known length on the plan "
+                 "and set grid and crop (or --px-per-m) to match")
+        head.append(scale)
+        body += ["[[pois]]", 'id = "start"', 'name = "Entrance"            # rename it, move it (px = [x, y] on the plan)',
+                 'floor = "L0"', f"px = [{first[0]}, {first[1]}]", "kiosk = true", "",
+                 "# a venue routes between at least two POIs: add the next one, e.g.", EXAMPLES]
+    venue_dir.mkdir(parents=True, exist_ok=True)
+    for src in sources:
+        if Path(src).resolve().parent != venue_dir.resolve():
+            shutil.copy2(src, venue_dir / Path(src).name)
+    store.atomic_write(toml, ("\n".join(head + [""] + body) + "\n").encode())
+    return toml
+
+
+EXAMPLES = """# [[pois]]
+# id = "cafe"
+# name = "Café"
+# category = "food"
+# floor = "L0"
+# px = [420, 310]                  # plan pixels [x, y]; or m = [x, y] metres, or cell = [row, col]
+#
+# [[portals]]
+# id = "stairs-1"
+# kind = "stairs"                  # stairs | escalator | elevator | ramp
+# px = [["L0", 200, 120], ["L1", 200, 120]]
+# cost_m = 10"""
+
+
+def _free_spot(image: np.ndarray, cell_px: int, rows: int, cols: int) -> tuple[int, int]:
+    """The centre (px) of the free cell nearest to the plan's middle."""
+    ink = image[:rows * cell_px, :cols * cell_px] < 128
+    frac = ink.reshape(rows, cell_px, cols, cell_px).mean(axis=(1, 3))
+    rr, cc = np.nonzero(frac <= 0.5)
+    if not len(rr):
+        raise VenueError("the first plan has no free cell: is it dark on light?")
+    k = int(np.argmin((rr - rows / 2) ** 2 + (cc - cols / 2) ** 2))
+    return int(cc[k] * cell_px + cell_px // 2), int(rr[k] * cell_px + cell_px // 2)

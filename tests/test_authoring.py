@@ -1,0 +1,119 @@
+"""Operator authoring on a real venue: positions given in plan pixels keep every POI and
+portal in place when the grid changes."""
+
+import re
+import shutil
+import statistics
+
+import pytest
+
+from g2g_build import pipeline, venue
+from tests.conftest import ROOT, read_venue, routes_of
+
+
+def _in_px(text: str, px: int) -> str:
+    """orio's venue.toml with every cell given as the pixel at its centre (``px`` a cell)."""
+    text = re.sub(r"^cell = \[(\d+), (\d+)\]", lambda m: f"px = [{int(m[2]) * px + px // 2}, {int(m[1]) * px + px // 2}]",
+                  text, flags=re.M)
+    text = re.sub(r'\["(L\d)", (\d+), (\d+)\]', lambda m: f'["{m[1]}", {int(m[3]) * px + px // 2}, '
+                  f'{int(m[2]) * px + px // 2}]', text)
+    return re.sub(r"^cells = ", "px = ", text, flags=re.M)
+
+
+@pytest.mark.slow
+def test_orio_in_plan_pixels_survives_a_doubled_grid(tmp_path):
+    """orio's POIs and portals in px (8 px a cell), built at its grid and at twice the
+    resolution with cell_size_m halved: every POI lands on the cell under the same pixel (its
+    own shop: snapping, where a finer cell is ink, stays in its room), and route lengths move
+    by a few per cent at most."""
+    src = ROOT / "venues" / "orio"
+    text = _in_px((src / "venue.toml").read_text(), 8)
+    assert "cell = " not in text and "cells = " not in text
+    fine = (text.replace("cell_size_m = 0.5", "cell_size_m = 0.25").replace("grid = [80, 130]", "grid = [160, 260]")
+            .replace("grid = [80, 100]", "grid = [160, 200]"))
+    builds = {}
+    for name, toml in (("coarse", text), ("fine", fine)):
+        dst = tmp_path / name / "orio"
+        shutil.copytree(src, dst)
+        (dst / "venue.toml").write_text(toml.replace('\nfloor = "', '\nsnap = true\nfloor = "'))
+        builds[name] = pipeline.build_venue(dst, tmp_path / name / "out", render="template")
+    coarse = venue.parse_venue(text, src / "venue.toml", src)
+    fine_spec = venue.parse_venue(fine, src / "venue.toml", src)
+    original = venue.parse_venue((src / "venue.toml").read_text(), src / "venue.toml", src)
+    for o, c, f in zip(original.pois, coarse.pois, fine_spec.pois):
+        assert c.cell == o.cell and f.cell == (2 * o.cell[0] + 1, 2 * o.cell[1] + 1), (o.id, o.cell, f.cell)
+    lengths = {name: {(o, t): r["distance_m"] for _, o, t, r in routes_of(tmp_path / name / "out" / "orio", "default")}
+               for name in builds}
+    n = len(original.pois)
+    assert lengths["coarse"].keys() == lengths["fine"].keys() and len(lengths["coarse"]) == n * (n - 1)
+    built = {p["id"]: p["cell"] for p in read_venue(tmp_path / "fine" / "out" / "orio")["pois"]}
+    for f in fine_spec.pois:                          # snapped, if at all, a step or two within its shop
+        assert max(abs(a - b) for a, b in zip(built[f.id], f.cell)) <= 2, (f.id, f.cell, built[f.id])
+    change = [abs(lengths["fine"][k] / lengths["coarse"][k] - 1) for k in lengths["coarse"]]
+    print(f"route length change: median {statistics.median(change):.2%}, max {max(change):.2%}")
+    assert statistics.median(change) < 0.03 and max(change) < 0.15
+
+
+def test_check_draws_the_grid_and_finds_a_shut_in_poi(mini, tmp_path):
+    """mini with the café walled in on floor A: `check` routes nothing, draws both floors over
+    their plans, and names the café (escaped) as stuck in a region of its own."""
+    import cv2
+    from g2g_build import check
+    plan = cv2.imread(str(mini / "a.png"), cv2.IMREAD_GRAYSCALE)
+    cv2.rectangle(plan, (1, 14), (5, 18), 0, 1)            # a closed box around cell (16, 3)
+    cv2.imwrite(str(mini / "a.png"), plan)
+    r = check.check(mini, tmp_path / "out")
+    out = tmp_path / "out" / "mini" / "check"
+    assert r["dir"] == out and r["floors"] == ["floor-A.png", "floor-B.png"]
+    assert [s["poi"] for s in r["stuck"]] == ["cafe"] and r["stuck"][0]["cells"] == 9       # the box's 3 x 3 inside
+    for png in r["floors"]:
+        img = cv2.imread(str(out / png))
+        assert img.shape[:2] == (20, 20)                   # drawn over the plan, at its size
+    html = (out / "index.html").read_text()
+    assert "Café &lt;b&gt;Bold&lt;/b&gt;" in html and "<b>Bold</b>" not in html
+    assert "cafe (Café &lt;b&gt;Bold&lt;/b&gt;) cannot reach the other POIs" in html
+    assert 'src="thumb-A.png"' in html and (out / "thumb-A.png").is_file()
+
+
+def test_check_on_the_command_line(mini, tmp_path):
+    import subprocess
+    import sys
+    ok = subprocess.run([sys.executable, "-m", "g2g_build", "check", str(mini), "--out", str(tmp_path)],
+                        capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    assert "2 floors drawn" in ok.stdout and "0 POIs cannot reach the others" in ok.stdout
+    (mini / "venue.toml").write_text((mini / "venue.toml").read_text().replace('kind = "stairs"', 'kind = "slide"'))
+    bad = subprocess.run([sys.executable, "-m", "g2g_build", "check", str(mini), "--out", str(tmp_path / "bad")],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "portals[0].kind = 'slide'" in bad.stderr
+    assert not (tmp_path / "bad").exists()                 # nothing half-written
+
+
+def test_init_scaffolds_a_venue_that_builds_once_a_poi_is_added(tmp_path):
+    """orio's ground floor plan at 16 px a metre and 0.5 m cells: the scaffold's grid is
+    orio's own (80 x 130, square 8-px cells), it places one POI on a free spot, refuses to
+    build with one POI, and builds once a second is added in px."""
+    from g2g_build import scaffold
+    from g2g_build.errors import VenueError
+    dst = tmp_path / "venues" / "plaza"
+    toml = scaffold.init(dst, [ROOT / "venues" / "orio" / "ground.png"], None, 0.5, 16)
+    assert (dst / "ground.png").is_file()
+    with pytest.raises(VenueError, match="at least two"):
+        pipeline.build_venue(dst, tmp_path / "out", render="template")
+    toml.write_text(toml.read_text() + '\n[[pois]]\nid = "shop"\nname = "Bella Moda"\nfloor = "L0"\npx = [76, 252]\n')
+    spec = venue.parse_venue(toml.read_text(), toml, dst)
+    assert spec.floors[0].grid == (80, 130) and spec.floors[0].crop == (0, 0, 1040, 640)
+    assert [p.id for p in spec.pois] == ["start", "shop"] and spec.pois[0].kiosk
+    report = pipeline.build_venue(dst, tmp_path / "out", render="template")
+    assert report["routes_changed"] == 2 * 2 * 1 and report["unreachable"]["default"] == 0
+    with pytest.raises(VenueError, match="already exists"):
+        scaffold.init(dst, [ROOT / "venues" / "orio" / "ground.png"], None, 0.5, 16)
+
+
+def test_init_from_imdf_takes_its_floors(tmp_path):
+    from g2g_build import scaffold
+    src = ROOT / "venues" / "vegalsa"
+    geo = next(p for p in src.iterdir() if p.suffix in (".geojson", ".zip"))
+    toml = scaffold.init(tmp_path / "venues" / "mall", [], geo, 0.5, None)
+    spec = venue.parse_venue(toml.read_text(), toml, toml.parent)
+    assert len(spec.floors) == 4 and len(spec.pois) > 100
