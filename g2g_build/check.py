@@ -16,10 +16,9 @@ import shutil
 from pathlib import Path
 
 import cv2
-import jinja2
 import numpy as np
 
-from g2g_build import pipeline, store, venue
+from g2g_build import pipeline, site, store, venue
 
 log = logging.getLogger(__name__)
 MAIN = (60, 170, 60)                                  # BGR: the main region
@@ -93,10 +92,9 @@ def check(venue_dir: Path, out: Path = Path("build")) -> dict:
     warnings += [{"text": f"{s['poi']} ({s['name']}) cannot reach the other POIs: it is in region {s['region']} "
                           f"of {s['cells']} cells ({s['m2']} m²) on floor '{s['floor']}'", "floor": s["floor"]}
                  for s in stuck]
-    env = jinja2.Environment(loader=jinja2.PackageLoader("g2g_build", "templates"), autoescape=True)
-    (tmp / "index.html").write_text(env.get_template("check.html.j2").render(
-        title=spec.title, venue=name, floors=pngs, warnings=warnings, stuck=stuck, pois=len(placed.pois),
-        main_pois=counts[main], regions=len(counts)), "utf-8")
+    (tmp / "index.html").write_text(site.render(
+        site.template_files(venue_dir), "check.html.j2", title=spec.title, venue=name, floors=pngs, warnings=warnings,
+        stuck=stuck, pois=len(placed.pois), main_pois=counts[main], regions=len(counts)), "utf-8")
     old = dst.with_name("check.old")
     shutil.rmtree(old, ignore_errors=True)
     if dst.exists():

@@ -84,6 +84,8 @@ class VenueSpec:
     languages: tuple[str, ...] = ("en", "it")
     title: str = ""
     imdf: Path | None = None     # source = "imdf": the GeoJSON / zip it came from
+    theme_logo: Path | None = None   # [theme] logo: an image in the venue folder, shown in the header
+    theme_accent: str = ""           # [theme] accent: the page's accent colour ("#0b5cad")
 
     def floor(self, floor_id: str) -> FloorSpec:
         return next(f for f in self.floors if f.id == floor_id)

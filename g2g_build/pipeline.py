@@ -272,8 +272,11 @@ def _grids(spec, cache, hashes, timer):
 def _bundle_key(toml_path: Path, spec, hashes, render: str, model: str | None) -> str:
     """Everything the site and HDF5 file depend on: the venue's files, the options, the code."""
     here = Path(__file__).parent
-    code = sorted(p for p in here.rglob("*") if p.is_file() and p.suffix in (".py", ".json", ".j2", ".js", ".css"))
+    code = sorted(p for p in here.rglob("*") if p.is_file() and p.suffix in (".py", ".json"))
     inputs = [hashes(toml_path)] + [hashes(f.image) for f in spec.floors if f.image is not None]
+    inputs += [hashlib.sha256(data).hexdigest()[:16] for data in site.template_files(spec.root).values()]
+    if spec.theme_logo is not None:
+        inputs.append(hashes(spec.theme_logo))
     if spec.imdf is not None:
         inputs.append(hashes(spec.imdf))
     if render == "slm":

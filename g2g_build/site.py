@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from decimal import ROUND_HALF_UP, Decimal
 from importlib import resources
+from pathlib import Path
 
 import cv2
 import jinja2
@@ -90,18 +91,42 @@ def origin_file(profile: str, origin: str, body: bytes) -> bytes:
     return f"(window.G2G_DATA=window.G2G_DATA||{{}})[{key}]=[".encode() + body + b"];\n"
 
 
+TEMPLATE_FILES = ("index.html.j2", "app.js", "style.css", "vendor/qrcode.js", "vendor/qrcode.LICENSE", "check.html.j2")
+
+
+def template_files(venue_root=None) -> dict[str, bytes]:
+    """The kiosk's templates by name: the shipped ones (``templates/``, the package
+    ``g2g_templates``), each replaced by the venue's own ``templates/<name>`` where it has one."""
+    shipped = resources.files("g2g_templates")
+    own = Path(venue_root) / "templates" if venue_root else None
+    return {name: (own / name).read_bytes() if own and (own / name).is_file() else shipped.joinpath(name).read_bytes()
+            for name in TEMPLATE_FILES}
+
+
+def render(files: dict[str, bytes], name: str, **values) -> str:
+    """A template of ``files`` rendered with autoescaping: every value is text, whatever the
+    template (an operator's own override too) does with it."""
+    env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
+    return env.from_string(files[name].decode("utf-8")).render(**values)
+
+
 def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str],
                  phrases: dict[str, list[str]], summaries: dict[str, list[str]]) -> dict[str, bytes]:
-    """Everything but the origin files: index.html, app.js, style.css, the vendored QR
-    encoder and its license, data/venue.js, data/phrases.js, data/summaries.js and
-    floors/<id>.png."""
-    tpl = resources.files("g2g_build").joinpath("templates")
-    env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
-    html = env.from_string(tpl.joinpath("index.html.j2").read_text("utf-8")).render(
-        title=spec.title, lang=spec.languages[0], languages=spec.languages)
+    """Everything but the origin files: index.html, app.js, style.css (the venue's own where
+    it overrides them), the vendored QR encoder and its license, the theme (theme.css, the
+    logo), data/venue.js, data/phrases.js, data/summaries.js and floors/<id>.png."""
+    tpl = template_files(spec.root)
+    theme = {"css": bool(spec.theme_accent),
+             "logo": f"theme/logo{spec.theme_logo.suffix.lower()}" if spec.theme_logo else None}
+    html = render(tpl, "index.html.j2", title=spec.title, lang=spec.languages[0], languages=spec.languages,
+                  theme=theme)
     files = {"index.html": html.encode()}
     for name in ("app.js", "style.css", "vendor/qrcode.js", "vendor/qrcode.LICENSE"):
-        files[name] = tpl.joinpath(name).read_bytes()
+        files[name] = tpl[name]
+    if spec.theme_accent:
+        files["theme.css"] = f":root {{ --accent: {spec.theme_accent}; }}\n".encode()
+    if spec.theme_logo:
+        files[theme["logo"]] = spec.theme_logo.read_bytes()
     venue = venue_json(spec, grids, profiles)
     files["data/venue.js"] = f"window.G2G_VENUE={_js_literal(venue)};\n".encode()
     files["data/phrases.js"] = f"window.G2G_PHRASES={_js_literal(phrases)};\n".encode()

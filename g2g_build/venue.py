@@ -32,7 +32,10 @@ _ID = re.compile(rf"^[A-Za-z0-9][A-Za-z0-9_.:-]{{0,{limits.MAX_ID - 1}}}$")
 
 TOP_KEYS = {"name", "title", "cell_size_m", "public_url", "walking_speed_mps", "step_free_speed_mps",
             "min_segment_m", "landmark_radius_m", "languages", "source", "imdf", "floors",
-            "pois", "portals"}
+            "pois", "portals", "theme"}
+THEME_KEYS = {"logo", "accent"}
+LOGO_TYPES = (".png", ".jpg", ".jpeg", ".webp", ".svg")
+_COLOUR = re.compile(r"^#[0-9a-fA-F]{3}([0-9a-fA-F]{3})?$")
 FLOOR_KEYS = {"id", "name", "names", "short_name", "image", "grid", "rule", "threshold", "ink_below", "crop",
               "mask", "ordinal"}
 POI_KEYS = {"id", "name", "names", "category", "floor", "cell", "px", "m", "aliases", "kiosk", "snap", "facing"}
@@ -182,7 +185,9 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
     speeds = {key: field(lambda: _positive(ck, doc, key, default), default)
               for key, default in (("walking_speed_mps", 1.2), ("step_free_speed_mps", 0.9),
                                    ("min_segment_m", 2.0), ("landmark_radius_m", 12.0))}
-    common = dict(name=name, root=root, cell_size_m=cell,
+    logo, accent = field(lambda: _theme(ck, doc, root), (None, ""))
+    field(lambda: _overrides(ck, root))
+    common = dict(name=name, root=root, cell_size_m=cell, theme_logo=logo, theme_accent=accent,
                   public_url=field(lambda: _public_url(ck, ck.get(doc, "public_url", "", str, "",
                                                                   limit=limits.MAX_URL)), ""),
                   title=field(lambda: ck.get(doc, "title", "", str, name), name), languages=tuple(langs), **speeds)
@@ -201,6 +206,37 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
                for i, t in enumerate(field(lambda: _tables(ck, doc, "portals"), []))]
     ck.done()
     return check_venue(VenueSpec(floors=floors, pois=tuple(pois), portals=tuple(portals), **common), ck)
+
+
+def _theme(ck: _Checker, doc: dict, root: Path) -> tuple[Path | None, str]:
+    """``[theme] logo = "logo.png", accent = "#0b5cad"``: branding for the kiosk page."""
+    theme = ck.get(doc, "theme", "", dict, {})
+    ck.keys(theme, THEME_KEYS, "theme")
+    logo = ck.get(theme, "logo", "theme", str)
+    if logo is not None:
+        if Path(logo).suffix.lower() not in LOGO_TYPES:
+            ck.fail("theme.logo", logo, f"expected an image ({', '.join(LOGO_TYPES)})")
+        logo = inside(ck, "theme.logo", logo, root)
+    accent = ck.get(theme, "accent", "theme", str, "")
+    if accent and not _COLOUR.match(accent):
+        ck.fail("theme.accent", accent, "expected a colour as #rgb or #rrggbb")
+    return logo, accent
+
+
+def _overrides(ck: _Checker, root: Path) -> None:
+    """``templates/`` in the venue folder: each file must be one of the kiosk's templates
+    (a misspelt name would be ignored without a word) and stay inside the folder."""
+    from g2g_build.site import TEMPLATE_FILES
+    own = Path(root) / "templates"
+    if not own.is_dir():
+        return
+    for path in sorted(p for p in own.rglob("*") if p.is_file()):
+        rel = path.relative_to(own).as_posix()
+        if rel not in TEMPLATE_FILES:
+            ck.read(lambda: ck.fail(f"templates/{rel}", rel, f"not a template of the kiosk (have "
+                                    f"{', '.join(TEMPLATE_FILES)})"))
+        else:
+            ck.read(lambda: inside(ck, f"templates/{rel}", f"templates/{rel}", root))
 
 
 def _cell_size(ck: _Checker, doc: dict) -> float:

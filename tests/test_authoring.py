@@ -117,3 +117,53 @@ def test_init_from_imdf_takes_its_floors(tmp_path):
     toml = scaffold.init(tmp_path / "venues" / "mall", [], geo, 0.5, None)
     spec = venue.parse_venue(toml.read_text(), toml, toml.parent)
     assert len(spec.floors) == 4 and len(spec.pois) > 100
+
+
+def test_a_venue_overrides_and_themes_the_kiosk(mini, tmp_path):
+    """venues/mini/templates/index.html.j2 adds a welcome line and [theme] a logo and an
+    accent: the page carries them, and the venue's title, with markup in it, stays text."""
+    import cv2
+    import numpy as np
+    from g2g_build.errors import VenueError
+    (mini / "templates").mkdir()
+    shipped = (ROOT / "templates" / "index.html.j2").read_text()
+    (mini / "templates" / "index.html.j2").write_text(
+        shipped.replace("<main>", '<p class="welcome">Welcome to {{ title }}</p>\n<main>'))
+    cv2.imwrite(str(mini / "logo.png"), np.full((8, 16, 3), 200, np.uint8))
+    toml = mini / "venue.toml"
+    toml.write_text(toml.read_text().replace('title = "Mini Mall"', 'title = "Mini <Mall> & Co"')
+                    + '\n[theme]\nlogo = "logo.png"\naccent = "#ff6600"\n')
+    pipeline.build_venue(mini, tmp_path / "out", render="template")
+    site = tmp_path / "out" / "mini" / "site"
+    html = (site / "index.html").read_text()
+    assert '<p class="welcome">Welcome to Mini &lt;Mall&gt; &amp; Co</p>' in html and "<Mall>" not in html
+    assert '<link rel="stylesheet" href="theme.css">' in html and '<img class="logo" src="theme/logo.png" alt="">' in html
+    assert (site / "theme.css").read_text() == ":root { --accent: #ff6600; }\n"
+    assert (site / "theme" / "logo.png").read_bytes() == (mini / "logo.png").read_bytes()
+    plain = tmp_path / "plain"
+    shutil.copytree(ROOT / "tests" / "fixtures" / "mini", plain / "mini")
+    pipeline.build_venue(plain / "mini", plain / "out", render="template")
+    html = (plain / "out" / "mini" / "site" / "index.html").read_text()
+    assert "welcome" not in html and "theme.css" not in html and not (plain / "out" / "mini" / "site" / "theme").exists()
+    (mini / "templates" / "style.ccs").write_text("")
+    with pytest.raises(VenueError, match=r"templates/style.ccs = 'style.ccs': not a template of the kiosk"):
+        pipeline.build_venue(mini, tmp_path / "out", render="template")
+    (mini / "templates" / "style.ccs").unlink()
+    toml.write_text(toml.read_text().replace('accent = "#ff6600"', 'accent = "orange"'))
+    with pytest.raises(VenueError, match=r"theme.accent = 'orange': expected a colour as #rgb or #rrggbb"):
+        pipeline.build_venue(mini, tmp_path / "out", render="template")
+
+
+def test_the_wheel_ships_the_templates(tmp_path):
+    """A non-editable install has the top-level templates: they are in the wheel, as the
+    package g2g_templates (pyproject's package-dir)."""
+    import subprocess
+    import sys
+    import zipfile
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(ROOT)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    names = zipfile.ZipFile(next(tmp_path.glob("g2g_build-*.whl"))).namelist()
+    for want in ("g2g_templates/index.html.j2", "g2g_templates/app.js", "g2g_templates/style.css",
+                 "g2g_templates/check.html.j2", "g2g_templates/vendor/qrcode.js", "g2g_build/phrases/en.json"):
+        assert want in names, want

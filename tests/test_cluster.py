@@ -168,3 +168,17 @@ def test_slm_batches_run_on_workers_and_merge_into_the_line_cache(tmp_path, mini
     again = pipeline.build_venue(mini, tmp_path / "b", render="slm")          # every line from the cache
     assert again["stages"]["site"] == "run" and again["lines"]["rendered"] == 0
     assert again["lines"]["cached"] == again["lines"]["patterns"]
+
+
+@pytest.mark.slow
+def test_an_slm_build_gives_the_same_bytes_on_a_local_cluster(mini, tmp_path):
+    """The mini venue with the real model, in-process (two torch threads) and on a
+    LocalCluster of two workers (one thread each): the same phrasebook, summaries, site and
+    HDF5 datasets, and the same counts."""
+    here = pipeline.build_venue(mini, tmp_path / "here", render="slm")
+    with cluster.runner(workers=2) as run:
+        there = pipeline.build_venue(mini, tmp_path / "there", render="slm", runner=run)
+    assert here["lines"] == there["lines"] and here["summaries"] == there["summaries"]
+    assert here["lines"]["rendered"] > 10 and here["lines"]["en"]["slm_rephrased"] > 0
+    assert tree_digest(tmp_path / "here" / "mini" / "site") == tree_digest(tmp_path / "there" / "mini" / "site")
+    same_h5(tmp_path / "here" / "mini" / "mini.h5", tmp_path / "there" / "mini" / "mini.h5")
