@@ -109,8 +109,15 @@ def runner(scheduler: str | None = None, workers: int | None = None):
     from distributed import Client, LocalCluster
     cluster = None
     if workers:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR)
+        import dask
+        # Dask starts workers with MALLOC_TRIM_THRESHOLD_ set, which also stops glibc raising
+        # its mmap threshold: every large tensor was then a fresh mapping, and the model ran
+        # about 35 % slower in a worker than in a plain process
+        environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+                   if not k.startswith("MALLOC_")}
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
     else:
         try:
