@@ -151,7 +151,7 @@ def run(quick=False):
         ln, en = report["lines"], report["lines"]["en"]
         pct = lambda k: f"{100 * en[k] / ln['requested']:.1f} %"
         sm = report["summaries"]
-        written = sm["en"]["slm_rephrased"] + sm["en"]["slm_copied"]
+        written = sm["en"]["slm_rephrased"]                     # a copy of the template is not written
         bad, checked = contradictions(dst, v)
         vrows.append([v, ln["requested"], ln["patterns"], f"**{pct('slm_rephrased')}**", pct("slm_copied"),
                       f"**{pct('fallback')}**", pct("template"),
@@ -161,7 +161,7 @@ def run(quick=False):
     out.append(table("Cold SLM builds (fresh pattern cache, converted model reused) and a no-op rebuild; "
                      "English lines by source",
                      ["venue", "unique lines", "patterns", "slm_rephrased", "slm_copied", "fallback",
-                      "template (screen departures)", "summaries the model wrote",
+                      "template (screen departures)", "summaries the model reworded",
                       "model lines failing a re-check on their route", "slm stage", "cold build", "no-op rebuild",
                       "patterns rendered on rebuild"], vrows))
     return out

@@ -44,6 +44,16 @@ def blocked_fraction(ink: np.ndarray, rows: int, cols: int) -> np.ndarray:
     return total / area
 
 
+def ink(image: np.ndarray, floor: FloorSpec, box: tuple[int, int, int, int]) -> np.ndarray:
+    """(h, w) bool: the ink of ``image`` in the pixel ``box`` (x0, y0, x1, y1), the floor's
+    ``masks`` painted free."""
+    x0, y0, x1, y1 = box
+    out = image[y0:y1, x0:x1] < floor.ink_below
+    for mx0, my0, mx1, my1 in floor.masks:
+        out[max(my0 - y0, 0):max(my1 - y0, 0), max(mx0 - x0, 0):max(mx1 - x0, 0)] = False
+    return out
+
+
 def build_grid(image: np.ndarray, floor: FloorSpec) -> Grid:
     """Turn a greyscale floor image into walkable cells.
 
@@ -81,10 +91,7 @@ def build_grid(image: np.ndarray, floor: FloorSpec) -> Grid:
     if rows > y1 - y0 or cols > x1 - x0:
         raise VenueError(f"{floor.image}: floors '{floor.id}'.grid = {[rows, cols]}: more cells "
                          f"than pixels in the {x1 - x0} x {y1 - y0} image area")
-    ink = image[y0:y1, x0:x1] < floor.ink_below
-    for mx0, my0, mx1, my1 in floor.masks:
-        ink[max(my0 - y0, 0):max(my1 - y0, 0), max(mx0 - x0, 0):max(mx1 - x0, 0)] = False
-    frac = blocked_fraction(ink, rows, cols)
+    frac = blocked_fraction(ink(image, floor, (x0, y0, x1, y1)), rows, cols)
     threshold = {"majority": 0.5, "any": 0.0}.get(floor.rule, floor.threshold)
     return Grid(floor=floor.id, free=frac <= threshold, crop=(x0, y0, x1, y1),
                 cell_px=((x1 - x0) / cols, (y1 - y0) / rows))

@@ -11,8 +11,9 @@ from pathlib import Path
 import imagesize
 import numpy as np
 
-from g2g_build import pipeline, store
+from g2g_build import pipeline, raster, store
 from g2g_build.errors import VenueError
+from g2g_build.model import FloorSpec
 
 DEFAULT_CELL_PX = 8
 
@@ -90,10 +91,10 @@ EXAMPLES = """# [[pois]]
 
 
 def _free_spot(image: np.ndarray, cell_px: int, rows: int, cols: int) -> tuple[int, int]:
-    """The centre (px) of the free cell nearest to the plan's middle."""
-    ink = image[:rows * cell_px, :cols * cell_px] < 128
-    frac = ink.reshape(rows, cell_px, cols, cell_px).mean(axis=(1, 3))
-    rr, cc = np.nonzero(frac <= 0.5)
+    """The centre (px) of the free cell nearest to the plan's middle, on the grid the
+    scaffold suggests (gridded as a build grids it, by the default majority rule)."""
+    grid = raster.build_grid(image, FloorSpec("L0", "L0", None, (rows, cols), crop=(0, 0, cols * cell_px, rows * cell_px)))
+    rr, cc = np.nonzero(grid.free)
     if not len(rr):
         raise VenueError("the first plan has no free cell: is it dark on light?")
     k = int(np.argmin((rr - rows / 2) ** 2 + (cc - cols / 2) ** 2))

@@ -467,7 +467,7 @@ def _sample(model, todo, keep, max_new_tokens) -> int:
     says whether the item now has what it needs. Returns the generated tokens."""
     tokens = 0
     for attempt, (temperature, n) in enumerate(DECODING["rounds"]):
-        rows = [(prompt, shots_for(kind, prompt, attempt % 2)) for kind, prompt, _ in todo for _ in range(n)]
+        rows = [row for kind, prompt, _ in todo for row in [(prompt, shots_for(kind, prompt, attempt % 2))] * n]
         texts, size = [], DECODING["batch"]
         for i in range(0, len(rows), size):
             got, produced = model.complete([r[0] for r in rows[i:i + size]], [r[1] for r in rows[i:i + size]],

@@ -20,7 +20,7 @@ import cv2
 import imagesize
 import numpy as np
 
-from g2g_build import limits
+from g2g_build import limits, raster
 from g2g_build.errors import VenueError
 from g2g_build.model import PORTAL_KINDS, FloorSpec, Grid, PoiSpec, PortalSpec, VenueSpec
 
@@ -176,7 +176,7 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise VenueError(f"{path}: TOML syntax error: {exc}") from None
-    field = ck.read
+    field = ck.read                                   # every field is read, its problem noted
     ck.keys(doc, TOP_KEYS, "")
     name = field(lambda: ck.get(doc, "name", "", str, required=True), "")
     cell = field(lambda: _cell_size(ck, doc), 1.0)
@@ -200,7 +200,7 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
     floors = tuple(f for f in (field(lambda: _floor(ck, t, i, root)) for i, t in enumerate(tables)) if f is not None)
     if not floors and not ck.errors:
         field(lambda: ck.fail("floors", [], "a venue needs at least one [[floors]] table"))
-    place = _placer(ck, floors, cell, {t.get("id") for t in tables})
+    place = _Placer(ck, floors, cell, {t.get("id") for t in tables})
     pois = [field(lambda: _poi(ck, t, i, place)) for i, t in enumerate(field(lambda: _tables(ck, doc, "pois"), []))]
     portals = [field(lambda: _portal(ck, t, i, place))
                for i, t in enumerate(field(lambda: _tables(ck, doc, "portals"), []))]
@@ -271,34 +271,42 @@ def _image_area(floor: FloorSpec) -> tuple[int, int, int, int] | None:
     return (0, 0, w, h) if w > 0 and h > 0 else None
 
 
-def _placer(ck: _Checker, floors, cell_size_m: float, declared=()):
-    """``place(field, floor, unit, [x, y]) -> (row, col)``: a position in image pixels of
-    the floor's plan (``px``) or in metres from the grid's top-left corner (``m``) as a
-    cell, so that a change of ``grid`` keeps every POI and portal where it is."""
-    by_id = {f.id: f for f in floors}
-    failed = set(declared) - set(by_id)              # floors whose own table had a problem
+class _Placer:
+    """Positions in image pixels of a floor's plan (``px``) or in metres from the grid's
+    top-left corner (``m``) as cells, so that a change of ``grid`` keeps every POI and portal
+    where it is. ``declared`` are the floor ids the file has, also those whose own table had
+    a problem: what stands on those is skipped, not reported again."""
 
-    def place(field: str, fid, unit: str, xy) -> tuple[int, int]:
+    def __init__(self, ck: _Checker, floors, cell_size_m: float, declared=()):
+        self.ck, self.cell_size_m = ck, cell_size_m
+        self.floors = {f.id: f for f in floors}
+        self.failed = set(declared) - set(self.floors)
+        self._areas = {}                                     # one image header read a floor
+
+    def floor(self, field: str, fid, shown=None) -> FloorSpec:
+        if fid in self.failed:
+            raise _Unreadable(fid)
+        if fid not in self.floors:
+            self.ck.fail(field, fid if shown is None else shown,
+                         f"no such floor (have {', '.join(map(repr, self.floors))})")
+        return self.floors[fid]
+
+    def cell(self, field: str, fid, unit: str, xy) -> tuple[int, int]:
+        ck = self.ck
         if (not isinstance(xy, list) or len(xy) != 2
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in xy)):
             ck.fail(field, xy, "expected [x, y], two numbers")
-        if fid in failed:
-            raise _Unreadable(fid)
-        if fid not in by_id:
-            ck.fail(field, [fid, *xy], f"no such floor (have {', '.join(map(repr, by_id))})")
-        f, (x, y) = by_id[fid], xy
-        rows, cols = f.grid
+        f, (x, y) = self.floor(field, fid, [fid, *xy]), xy
         if unit == "m":
-            return int(math.floor(y / cell_size_m)), int(math.floor(x / cell_size_m))
-        area = _image_area(f)
-        if area is None:
+            return int(math.floor(y / self.cell_size_m)), int(math.floor(x / self.cell_size_m))
+        if fid not in self._areas:
+            self._areas[fid] = _image_area(f)
+        if self._areas[fid] is None:
             ck.fail(field, xy, f"floor '{fid}' has no readable plan image to measure pixels on: give m or cell")
-        x0, y0, x1, y1 = area
+        (x0, y0, x1, y1), (rows, cols) = self._areas[fid], f.grid
         if not (x0 <= x < x1 and y0 <= y < y1):
             ck.fail(field, xy, f"outside floor '{fid}' plan area x {x0}..{x1}, y {y0}..{y1} (px)")
         return int((y - y0) * rows / (y1 - y0)), int((x - x0) * cols / (x1 - x0))
-    place.floors, place.failed = by_id, failed
-    return place
 
 
 OVERLAY_FLOOR_KEYS = {"id", "name", "names", "short_name"}
@@ -320,7 +328,7 @@ def _overlay(ck: _Checker, spec: VenueSpec, doc: dict) -> VenueSpec:
         floors[fid] = replace(f, name=ck.get(t, "name", where, str, f.name), names=ck.names(t, where) or f.names,
                               short_name=ck.get(t, "short_name", where, str, f.short_name))
     pois = {p.id: p for p in spec.pois}
-    place = _placer(ck, spec.floors, spec.cell_size_m)
+    place = _Placer(ck, spec.floors, spec.cell_size_m)
 
     def poi(i, t):
         where = f"pois[{i}]"
@@ -404,13 +412,9 @@ def _poi(ck: _Checker, t: dict, i: int, place) -> PoiSpec:
     where = f"pois[{i}]"
     ck.keys(t, POI_KEYS, where)
     unit = _position(ck, t, where, "cell")
-    floor = ck.get(t, "floor", where, str, required=True)
-    if floor in place.failed:
-        raise _Unreadable(floor)
-    if floor not in place.floors:
-        ck.fail(f"{where}.floor", floor, f"no such floor (have {', '.join(map(repr, place.floors))})")
+    floor = place.floor(f"{where}.floor", ck.get(t, "floor", where, str, required=True)).id
     cell = (ck.ints(t["cell"], 2, f"{where}.cell") if unit == "cell"
-            else place(f"{where}.{unit}", floor, unit, t[unit]))
+            else place.cell(f"{where}.{unit}", floor, unit, t[unit]))
     aliases = ck.get(t, "aliases", where, list, [])
     if not all(isinstance(a, str) for a in aliases):
         ck.fail(f"{where}.aliases", aliases, "expected a list of strings")
@@ -450,7 +454,7 @@ def _portal(ck: _Checker, t: dict, i: int, place) -> PortalSpec:
                 ck.fail(field, c, "expected [floor, row, col]")
             at = (c[0], c[1], c[2])
         else:
-            at = (c[0], *place(field, c[0], unit, c[1:]))
+            at = (c[0], *place.cell(field, c[0], unit, c[1:]))
         if cells and cells[-1] == at:
             ck.fail(field, c, "the same cell as the one before: a portal joins two places")
         cells.append(at)
@@ -583,8 +587,8 @@ def place_pois(spec: VenueSpec, grids: dict[str, Grid], path: Path, images: dict
     images = images or {}
     pois = []
     for i, p in enumerate(spec.pois):
-        cell = ck.read(lambda: _placed(ck, i, p, grids[p.floor], images.get(p.floor),
-                                       next(f for f in spec.floors if f.id == p.floor), spec.cell_size_m, path))
+        cell = ck.read(lambda: _placed(ck, i, p, grids[p.floor], images.get(p.floor), spec.floor(p.floor),
+                                       spec.cell_size_m, path))
         pois.append(replace(p, cell=cell) if cell else p)
     where = {}
     for i, p in enumerate(pois):
@@ -637,9 +641,7 @@ def _own_region(cell, grid: Grid, image: np.ndarray, floor: FloorSpec, radius: i
     cx, cy = int(x0 + (cell[1] + 0.5) * px_x), int(y0 + (cell[0] + 0.5) * px_y)
     rx, ry = int(radius * px_x) + 1, int(radius * px_y) + 1
     wx0, wy0, wx1, wy1 = max(cx - rx, x0), max(cy - ry, y0), min(cx + rx + 1, x1), min(cy + ry + 1, y1)
-    free = image[wy0:wy1, wx0:wx1] >= floor.ink_below
-    for mx0, my0, mx1, my1 in floor.masks:
-        free[max(my0 - wy0, 0):max(my1 - wy0, 0), max(mx0 - wx0, 0):max(mx1 - wx0, 0)] = True
+    free = ~raster.ink(image, floor, (wx0, wy0, wx1, wy1))
     ok = np.zeros(len(rr), bool)
     fy, fx = np.nonzero(free)
     if not len(fy):
