@@ -3,7 +3,9 @@
 Strategy: directions are numbered 0..7 counter-clockwise from east; ``offs[d]`` is the flat
 offset of direction ``d``. Bit 8 of a turn mask means "fresh" (at the source, or just off a
 portal): the next move may go any way without counting a turn.
-Lengths are exact sums of 1 and sqrt(2) in float64; two lengths are equal within EPS.
+``dcost[d]`` is the length of a move in direction ``d`` in units of the shorter cell side:
+1 and sqrt(2) for square cells (``routing.step_costs``), so lengths are exact sums of those
+in float64; two lengths are equal within EPS. The A* kernels are for square cells.
 """
 
 import numba
@@ -12,6 +14,7 @@ import numpy as np
 SQRT2 = np.sqrt(2.0)
 EPS = 1e-9
 FRESH = 256
+SQUARE = np.array([1.0, SQRT2] * 4)      # dcost of square cells
 
 
 @numba.njit(cache=True, inline="always")
@@ -25,7 +28,7 @@ def _move_ok(free, offs, u, d, corner_cut):
 
 
 @numba.njit(cache=True)
-def _settle_turns(st, offs, u, dist, m, mask, rptr, rsrc, rcost, corner_cut):
+def _settle_turns(st, offs, dcost, u, dist, m, mask, rptr, rsrc, rcost, corner_cut):
     """Fewest turns to reach u along tight (optimal) edges; store m[u] and its arrival mask.
     ``st``: bit 0 walkable, bit 1 settled."""
     best = 1 << 30
@@ -34,8 +37,7 @@ def _settle_turns(st, offs, u, dist, m, mask, rptr, rsrc, rcost, corner_cut):
         p = u - offs[d]
         if st[p] & 2 == 0 or not _move_ok(st, offs, p, d, corner_cut):
             continue
-        step = SQRT2 if d & 1 else 1.0
-        if abs(dist[p] + step - dist[u]) > EPS:
+        if abs(dist[p] + dcost[d] - dist[u]) > EPS:
             continue
         t = m[p] if (mask[p] & ((1 << d) | FRESH)) else m[p] + 1
         if t < best:
@@ -179,10 +181,10 @@ def _make_sssp(WITH_PATHS):
     only, as fast as a plain Dial's Dijkstra): the flag is a constant in each closure."""
 
     @numba.njit(cache=True, nogil=True)
-    def sssp(free, offs, pptr, pdst, pcost, rptr, rsrc, rcost, source, targets, corner_cut):
+    def sssp(free, offs, dcost, pptr, pdst, pcost, rptr, rsrc, rcost, source, targets, corner_cut):
         """Single-source routes to ``targets`` by a bucket-queue Dijkstra with turn tie-break.
 
-        Every edge costs at least 1, so all nodes in the bucket [k, k+1) are final when it is
+        Every edge costs at least 1 (``dcost`` and portals), so all nodes in the bucket [k, k+1) are final when it is
         reached (Dial's algorithm with unit-wide buckets); a ring of ceil(max cost) + 2 buckets
         suffices. Stops once every target is settled. ``free`` packs per node: bit 0 walkable,
         bit 2 has outgoing portals; the kernel adds bit 1, settled, in its own copy.
@@ -205,7 +207,7 @@ def _make_sssp(WITH_PATHS):
             if want[t] == 0 and free[t]:
                 want[t] = 1
                 remaining += 1
-        maxc = SQRT2
+        maxc = dcost.max()
         for c in pcost:
             maxc = max(maxc, c)
         nb = int(maxc) + 2
@@ -231,7 +233,7 @@ def _make_sssp(WITH_PATHS):
                 if su & 2:
                     continue
                 if WITH_PATHS and u != source:
-                    _settle_turns(st, offs, u, dist, m, mask, rptr, rsrc, rcost, corner_cut)
+                    _settle_turns(st, offs, dcost, u, dist, m, mask, rptr, rsrc, rcost, corner_cut)
                 st[u] = su | 2
                 settled += 1
                 if want[u]:
@@ -249,9 +251,7 @@ def _make_sssp(WITH_PATHS):
                     if d & 1:
                         if not corner_cut and (st[u + offs[d - 1]] & 1 == 0 or st[u + offs[(d + 1) & 7]] & 1 == 0):
                             continue
-                        nd = du + SQRT2
-                    else:
-                        nd = du + 1.0
+                    nd = du + dcost[d]
                     dv = dist[v]
                     if nd > dv + EPS:
                         continue
@@ -368,7 +368,7 @@ def _make_astar(WITH_PATHS):
             if st[u] & 2:
                 continue
             if WITH_PATHS and u != source:
-                _settle_turns(st, offs, u, g, m, mask, no_i, no_i, no_f, corner_cut)
+                _settle_turns(st, offs, SQUARE, u, g, m, mask, no_i, no_i, no_f, corner_cut)
             st[u] |= 2
             settled += 1
             if u == goal:

@@ -24,7 +24,9 @@ Turn grades follow Valhalla: ``< 45`` slight, ``45-135`` plain, ``135-170`` shar
 ``>= 170`` u-turn. The step rows are ``model.STEP_COLUMNS`` with the enums of
 ``model.STEP_ENUMS``.
 
-Cells are (floor index, row, col); ``grid`` is the stacked padded grid (``model.Graph``) as
+Cells are (floor index, row, col), ``ky`` x ``kx`` units of ``cell_m`` metres (both 1 but
+for oblong cells); every length and angle here is measured in those units, not in cells.
+``grid`` is the stacked padded grid (``model.Graph``) as
 a 2-D (rows, width) uint8 array, bit 0 walkable, so floor k's cell (r, c) is at
 (row0[k] + r, c + 1) and a sight line can never leave its floor.
 """
@@ -62,9 +64,9 @@ def spoken(m):
 
 
 @numba.njit(cache=True)
-def _heading(p0, p1, q0, q1):
+def _heading(p0, p1, q0, q1, ky, kx):
     """Degrees anticlockwise from east of the move (p0, p1) -> (q0, q1) (rows grow south)."""
-    return math.degrees(math.atan2(-(q0 - p0), q1 - p1))
+    return math.degrees(math.atan2(-(q0 - p0) * ky, (q1 - p1) * kx))
 
 
 @numba.njit(cache=True)
@@ -93,8 +95,9 @@ def _turn(delta):
 
 
 @numba.njit(cache=True)
-def _nearest_in_sight(grid, row0, k, r, c, h, cone, by_floor, floor_ptr, poi_r, poi_c, skip_a, skip_b, reach):
-    """The nearest POI on floor k within ``reach`` cells, in sight of (r, c) and within
+def _nearest_in_sight(grid, row0, k, r, c, h, cone, by_floor, floor_ptr, poi_r, poi_c, skip_a, skip_b, reach,
+                      ky, kx):
+    """The nearest POI on floor k within ``reach`` units, in sight of (r, c) and within
     ``cone`` degrees of heading ``h`` (180: any way), or -1; the first in POI order on equal
     distance. ``by_floor[floor_ptr[k]:floor_ptr[k + 1]]`` are floor k's POIs in POI order."""
     best, best_d = -1, reach
@@ -102,10 +105,10 @@ def _nearest_in_sight(grid, row0, k, r, c, h, cone, by_floor, floor_ptr, poi_r, 
         p = by_floor[q]
         if p == skip_a or p == skip_b:
             continue
-        d = math.hypot(poi_r[p] - r, poi_c[p] - c)
+        d = math.hypot((poi_r[p] - r) * ky, (poi_c[p] - c) * kx)
         if d > best_d or (d == best_d and best >= 0):
             continue
-        if cone < 180 and (d < 1 or abs(_delta(h, _heading(r, c, poi_r[p], poi_c[p]))) > cone):
+        if cone < 180 and (d < 1 or abs(_delta(h, _heading(r, c, poi_r[p], poi_c[p], ky, kx))) > cone):
             continue
         if line_of_sight(grid, row0[k] + r, c + 1, row0[k] + poi_r[p], poi_c[p] + 1):
             best, best_d = p, d
@@ -113,10 +116,10 @@ def _nearest_in_sight(grid, row0, k, r, c, h, cone, by_floor, floor_ptr, poi_r, 
 
 
 @numba.njit(cache=True)
-def _past(grid, row0, k, poly, i0, i1, by_floor, floor_ptr, poi_r, poi_c, skip_a, skip_b, skip_c, radius):
+def _past(grid, row0, k, poly, i0, i1, by_floor, floor_ptr, poi_r, poi_c, skip_a, skip_b, skip_c, radius, ky, kx):
     """The POI on floor k in sight of the walk poly[i0..i1] (stacked cells) and closest to it,
-    within ``radius`` cells, or -1. The walk is sampled at its vertices and every
-    ``radius / 4`` cells between them."""
+    within ``radius`` units, or -1. The walk is sampled at its vertices and every
+    ``radius / 4`` units between them."""
     spacing = max(1.0, radius / 4)
     rmin, rmax = poly[i0:i1 + 1, 0].min(), poly[i0:i1 + 1, 0].max()     # every sample lies in this box
     cmin, cmax = poly[i0:i1 + 1, 1].min(), poly[i0:i1 + 1, 1].max()
@@ -126,16 +129,17 @@ def _past(grid, row0, k, poly, i0, i1, by_floor, floor_ptr, poi_r, poi_c, skip_a
         if p == skip_a or p == skip_b or p == skip_c:
             continue
         pr, pc = row0[k] + poi_r[p], poi_c[p] + 1
-        if math.hypot(max(rmin - pr, 0, pr - rmax), max(cmin - pc, 0, pc - cmax)) >= best_d:
+        if math.hypot(max(rmin - pr, 0, pr - rmax) * ky, max(cmin - pc, 0, pc - cmax) * kx) >= best_d:
             continue                                   # no sample of the walk comes nearer
         for s in range(i0, i1 + 1):
             n = 1
             if s < i1:
-                n = max(1, int(math.hypot(poly[s + 1, 0] - poly[s, 0], poly[s + 1, 1] - poly[s, 1]) / spacing))
+                n = max(1, int(math.hypot((poly[s + 1, 0] - poly[s, 0]) * ky, (poly[s + 1, 1] - poly[s, 1]) * kx)
+                               / spacing))
             for t in range(n):
                 sr = int(round(poly[s, 0] + (poly[s + 1, 0] - poly[s, 0]) * t / n)) if s < i1 else poly[s, 0]
                 sc = int(round(poly[s, 1] + (poly[s + 1, 1] - poly[s, 1]) * t / n)) if s < i1 else poly[s, 1]
-                d = math.hypot(pr - sr, pc - sc)
+                d = math.hypot((pr - sr) * ky, (pc - sc) * kx)
                 if d < best_d and line_of_sight(grid, sr, sc, pr, pc):
                     best, best_d = p, d
     return best
@@ -165,7 +169,7 @@ def _leg_points(grid, row0, corners, a, b):
 
 @numba.njit(cache=True)
 def _simplify(pts, tol):
-    """Douglas-Peucker: the indices of ``pts`` (M, 2) kept at tolerance ``tol`` cells."""
+    """Douglas-Peucker: the indices of ``pts`` (M, 2) kept at tolerance ``tol``."""
     n = pts.shape[0]
     keep = np.zeros(n, np.bool_)
     keep[0] = True
@@ -231,18 +235,18 @@ def _set_length(steps, i, metres):
 
 
 @numba.njit(cache=True)
-def arrive_side(poly, anchor_r, anchor_c, min_cells):
+def arrive_side(poly, anchor_r, anchor_c, min_len, ky, kx):
     """SIDE_LEFT / RIGHT / AHEAD of the anchor from the last leg ``poly`` (M, 2 floor cells):
-    against the last straight piece of at least ``min_cells``, from its end (the module
+    against the last straight piece of at least ``min_len`` units, from its end (the module
     docstring)."""
     m = poly.shape[0]
     if m < 2:
         return SIDE_AHEAD
     s = m - 2
-    while s > 0 and math.hypot(poly[s + 1, 0] - poly[s, 0], poly[s + 1, 1] - poly[s, 1]) < min_cells:
+    while s > 0 and math.hypot((poly[s + 1, 0] - poly[s, 0]) * ky, (poly[s + 1, 1] - poly[s, 1]) * kx) < min_len:
         s -= 1
-    dr, dc = poly[s + 1, 0] - poly[s, 0], poly[s + 1, 1] - poly[s, 1]
-    vr, vc = anchor_r - poly[s + 1, 0], anchor_c - poly[s + 1, 1]
+    dr, dc = (poly[s + 1, 0] - poly[s, 0]) * ky, (poly[s + 1, 1] - poly[s, 1]) * kx
+    vr, vc = (anchor_r - poly[s + 1, 0]) * ky, (anchor_c - poly[s + 1, 1]) * kx
     if math.hypot(vr, vc) < 1.0:
         return SIDE_AHEAD
     cross = dc * -vr - -dr * vc                # x = col, y = -row
@@ -253,34 +257,37 @@ def arrive_side(poly, anchor_r, anchor_c, min_cells):
 
 
 @numba.njit(cache=True)
-def _fork(grid, r, c, h, cells):
-    """Is the way straight on from stacked cell (r, c) at heading ``h`` open for ``cells``?
-    Then a slight bend there is a choice worth announcing; otherwise the walk just follows
-    the corridor."""
+def _fork(grid, r, c, h, reach, ky, kx):
+    """Is the way straight on from stacked cell (r, c) at heading ``h`` open for ``reach``
+    units? Then a slight bend there is a choice worth announcing; otherwise the walk just
+    follows the corridor."""
     a = math.radians(h)
-    return line_of_sight(grid, r, c, int(round(r - math.sin(a) * cells)), int(round(c + math.cos(a) * cells)))
+    return line_of_sight(grid, r, c, int(round(r - math.sin(a) * reach / ky)), int(round(c + math.cos(a) * reach / kx)))
 
 
 @numba.njit(cache=True)
 def _name_past(steps, cur, grid, row0, k, poly, leg_pt, by_floor, floor_ptr, poi_r, poi_c, origin, target,
-               radius):
+               radius, ky, kx):
     """Name the POI a finished walking step passes, when it is long enough to need one."""
     if cur >= 0 and steps[cur, EXACT] >= PAST_M * 100:
         steps[cur, PAST] = _past(grid, row0, k, poly, steps[cur, PT0] - leg_pt, steps[cur, PT1] - leg_pt,
-                                 by_floor, floor_ptr, poi_r, poi_c, origin, target, steps[cur, LANDMARK], radius)
+                                 by_floor, floor_ptr, poi_r, poi_c, origin, target, steps[cur, LANDMARK], radius, ky, kx)
 
 
 @numba.njit(cache=True)
 def _walk_leg(steps, nst, grid, row0, k, poly, leg_pt, first_leg, last_leg, into_kind, origin, target, facing,
-              by_floor, floor_ptr, poi_r, poi_c, cell_m, min_seg, radius):
+              by_floor, floor_ptr, poi_r, poi_c, cell_m, ky, kx, min_seg, radius):
     """Append the walking steps of one drawn leg (stacked cells). Returns the steps, their
     count and what the arrival takes over: its turn (-1 for none), metres and first point."""
     if poly.shape[0] < 2:
         return steps, nst, -1, 0.0, -1
-    keep = _simplify(poly.astype(np.float64), SIMPLIFY * min_seg / cell_m)
+    scaled = poly.astype(np.float64)
+    scaled[:, 0] *= ky
+    scaled[:, 1] *= kx
+    keep = _simplify(scaled, SIMPLIFY * min_seg / cell_m)
     cum = np.zeros(poly.shape[0])                     # drawn metres from the leg's start
     for q in range(1, poly.shape[0]):
-        cum[q] = cum[q - 1] + math.hypot(poly[q, 0] - poly[q - 1, 0], poly[q, 1] - poly[q - 1, 1]) * cell_m
+        cum[q] = cum[q - 1] + math.hypot(scaled[q, 0] - scaled[q - 1, 0], scaled[q, 1] - scaled[q - 1, 1]) * cell_m
     cur, ref, walked, longest = -1, 0.0, 0.0, 0.0
     pending, pend_at, door_h = 0.0, -1, np.nan
     end_m = END_FOLD * min_seg
@@ -288,7 +295,7 @@ def _walk_leg(steps, nst, grid, row0, k, poly, leg_pt, first_leg, last_leg, into
         i0, i1 = keep[s], keep[s + 1]
         p0, p1, q0, q1 = poly[i0, 0], poly[i0, 1], poly[i1, 0], poly[i1, 1]
         length = cum[i1] - cum[i0]                      # what is drawn; the heading is the simplified one
-        h = _heading(p0, p1, q0, q1)
+        h = _heading(p0, p1, q0, q1, ky, kx)
         last = s == keep.size - 2
         if cur < 0:                                    # the leg's first step
             if (length < min_seg or (first_leg and pending == 0 and length < end_m)) and not last:
@@ -307,7 +314,8 @@ def _walk_leg(steps, nst, grid, row0, k, poly, leg_pt, first_leg, last_leg, into
             elif not first_leg:
                 steps[nst, PKIND] = into_kind
             steps[nst, LANDMARK] = _nearest_in_sight(grid, row0, k, p0 - row0[k], p1 - 1, h, TOWARDS_DEG, by_floor,
-                                                     floor_ptr, poi_r, poi_c, origin, target, 2 * radius)
+                                                     floor_ptr, poi_r, poi_c, origin, target, 2 * radius,
+                                                     ky, kx)
             walked, longest = pending + length, length
             steps[nst, PT0], steps[nst, PT1] = leg_pt, leg_pt + i1
             cur, ref, pending = nst, h, 0.0
@@ -317,10 +325,10 @@ def _walk_leg(steps, nst, grid, row0, k, poly, leg_pt, first_leg, last_leg, into
         d = _delta(ref, h)
         if last and last_leg and length < end_m and (abs(d) >= BEND_DEG or pend_at >= 0):
             _name_past(steps, cur, grid, row0, k, poly, leg_pt, by_floor, floor_ptr, poi_r, poi_c, origin,
-                       target, radius)
+                       target, radius, ky, kx)
             at = pend_at if pend_at >= 0 else i0
             return steps, nst, _turn(d) if abs(d) >= BEND_DEG else -1, pending + length, leg_pt + at
-        slight = abs(d) < 45 and not _fork(grid, poly[i0, 0], poly[i0, 1], ref, 2 * min_seg / cell_m)
+        slight = abs(d) < 45 and not _fork(grid, poly[i0, 0], poly[i0, 1], ref, 2 * min_seg / cell_m, ky, kx)
         if abs(d) < BEND_DEG or slight or (length < min_seg and last):
             walked += pending + length                 # a bend too slight to announce
             _set_length(steps, cur, walked)
@@ -336,32 +344,34 @@ def _walk_leg(steps, nst, grid, row0, k, poly, leg_pt, first_leg, last_leg, into
             pending += length                          # part of a bend: joins the turn after it
             continue
         _name_past(steps, cur, grid, row0, k, poly, leg_pt, by_floor, floor_ptr, poi_r, poi_c, origin, target,
-                   radius)
+                   radius, ky, kx)
         at = pend_at if pend_at >= 0 else i0
         steps = _new_step(steps, nst, TURN_STEP, k)
         steps[nst, TURN], steps[nst, HEADING] = _turn(d), _compass(h)
         steps[nst, LANDMARK] = _nearest_in_sight(grid, row0, k, poly[at, 0] - row0[k], poly[at, 1] - 1, 0.0, 180.0,
-                                                 by_floor, floor_ptr, poi_r, poi_c, origin, target, radius)
+                                                 by_floor, floor_ptr, poi_r, poi_c, origin, target, radius, ky, kx)
         walked, longest = pending + length, length
         steps[nst, PT0], steps[nst, PT1] = leg_pt + at, leg_pt + i1
         cur, ref, pending, pend_at = nst, h, 0.0, -1
         _set_length(steps, cur, walked)
         nst += 1
-    _name_past(steps, cur, grid, row0, k, poly, leg_pt, by_floor, floor_ptr, poi_r, poi_c, origin, target, radius)
+    _name_past(steps, cur, grid, row0, k, poly, leg_pt, by_floor, floor_ptr, poi_r, poi_c, origin, target, radius,
+               ky, kx)
     return steps, nst, -1, 0.0, -1
 
 
 @numba.njit(cache=True, nogil=True)
 def origin_steps(grid, row0, width, corners, ptr, origin, poi_floor, poi_r, poi_c, anchor_r, anchor_c, facing,
                  by_floor, floor_ptr, hop_src, hop_dst, hop_portal, hop_cost, portal_kind, ordinal, cell_m,
-                 min_seg, radius):
+                 ky, kx, min_seg, radius):
     """Drawn legs and steps of every route from POI ``origin``.
 
     ``corners`` (K, 3) / ``ptr`` (N+1,) are the router's paths to each POI (empty where
     unreachable); ``anchor_*`` where each POI is (float cells), ``facing`` the heading
     (degrees anticlockwise from east) a visitor faces at each kiosk, NaN elsewhere;
     ``hop_*`` the profile's portal edges as stacked node pairs sorted by source, with their
-    portal index and cost; ``portal_kind`` per portal; ``ordinal`` per floor.
+    portal index and cost; ``portal_kind`` per portal; ``ordinal`` per floor; ``radius``
+    the landmark radius in units.
     Returns points (M, 4: leg, floor, row, col), point_ptr (N+1,), steps (S, NCOL), step_ptr.
     """
     n = ptr.size - 1
@@ -409,7 +419,7 @@ def origin_steps(grid, row0, width, corners, ptr, origin, poi_floor, poi_r, poi_
                 nst += 1
             steps, nst, a_turn, a_len, a_pt0 = _walk_leg(
                 steps, nst, grid, row0, k, poly, leg_pt, leg == 0, i == b, portal_kind[hop] if hop >= 0 else -1,
-                origin, j, facing[origin], by_floor, floor_ptr, poi_r, poi_c, cell_m, min_seg, radius)
+                origin, j, facing[origin], by_floor, floor_ptr, poi_r, poi_c, cell_m, ky, kx, min_seg, radius)
             prev_end = npt - 1
             last_poly = poly
             leg, start, hop = leg + 1, i, nxt
@@ -425,7 +435,7 @@ def origin_steps(grid, row0, width, corners, ptr, origin, poi_floor, poi_r, poi_
         floor_poly[:, 1] = last_poly[:, 1] - 1
         steps = _new_step(steps, nst, ARRIVE, poi_floor[j])
         steps[nst, LANDMARK], steps[nst, TURN] = j, a_turn
-        steps[nst, SIDE] = arrive_side(floor_poly, anchor_r[j], anchor_c[j], min_seg / cell_m)
+        steps[nst, SIDE] = arrive_side(floor_poly, anchor_r[j], anchor_c[j], min_seg / cell_m, ky, kx)
         steps[nst, EXACT] = int(math.floor(a_len * 100 + 0.5))
         steps[nst, PT0], steps[nst, PT1] = (a_pt0 if a_pt0 >= 0 else npt - 1), npt - 1
         nst += 1

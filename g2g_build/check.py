@@ -68,7 +68,7 @@ def check(venue_dir: Path, out: Path = Path("build")) -> dict:
     colour = {main: MAIN} | {r: OTHERS[i % len(OTHERS)] for i, r in enumerate(others)}
     floor_of = {p.id: p.floor for p in placed.pois} | {pt.id: pt.cells[0][0] for pt in placed.portals}
     stuck = [{"poi": p.id, "name": p.name, "floor": p.floor, "region": others.index(poi_region[p.id]) + 1,
-              "cells": sizes[poi_region[p.id]], "m2": round(sizes[poi_region[p.id]] * spec.cell_size_m ** 2),
+              "cells": sizes[poi_region[p.id]], "m2": round(sizes[poi_region[p.id]] * spec.cell_m[0] * spec.cell_m[1]),
               "colour": "#%02x%02x%02x" % colour[poi_region[p.id]][::-1]}
              for p in placed.pois if poi_region[p.id] != main]
     snapped = {p.id: (before.cell, p.cell) for before, p in zip(spec.pois, placed.pois) if before.cell != p.cell}

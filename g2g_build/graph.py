@@ -9,11 +9,13 @@ from g2g_build.model import PROFILES, Graph, Grid, PortalSpec
 
 
 def build_graph(grids: list[Grid], portals: tuple[PortalSpec, ...], profile: str,
-                cell_size_m: float) -> Graph:
+                cell_size_m: float, cell_shape: tuple[float, float] = (1.0, 1.0)) -> Graph:
     """Stack floors and add the portals that ``profile`` may use.
 
     A portal with cells [a, b, c] links consecutive cells (a-b, b-c) in both directions, or
     only forwards when ``one_way``; each hop costs ``cost_m`` metres, at least one cell.
+    Lengths are in units of ``cell_size_m``, a cell's shorter side when ``cell_shape`` (its
+    height and width in those units) is not square.
 
     Parameters
     ----------
@@ -21,6 +23,7 @@ def build_graph(grids: list[Grid], portals: tuple[PortalSpec, ...], profile: str
     portals : tuple of PortalSpec
     profile : {"default", "step_free"}
     cell_size_m : float
+    cell_shape : (float, float)
 
     Returns
     -------
@@ -64,4 +67,4 @@ def build_graph(grids: list[Grid], portals: tuple[PortalSpec, ...], profile: str
     return Graph(floors=floors, shapes=tuple(g.free.shape for g in grids), free=free.ravel(),
                  width=width, row0=tuple(row0), portal_src=np.array(src, np.int64),
                  portal_dst=np.array(dst, np.int64), portal_cost=np.array(cost, np.float64),
-                 portal_id=tuple(ids))
+                 portal_id=tuple(ids), cell_shape=tuple(cell_shape))

@@ -67,12 +67,12 @@ def _rings(geom) -> list[np.ndarray]:
 
 
 class Frame:
-    """lon/lat -> grid cells (row, col) of ``cell_m`` metres, north up."""
+    """lon/lat -> grid cells (row, col) of ``cell_m`` = (height, width) metres, north up."""
 
-    def __init__(self, points: np.ndarray, cell_m: float, margin: int = 2):
+    def __init__(self, points: np.ndarray, cell_m: tuple[float, float], margin: int = 2):
         self.lon0, self.lat0 = points[:, 0].mean(), points[:, 1].mean()
-        self.kx = 111320.0 * math.cos(math.radians(self.lat0)) / cell_m
-        self.ky = 110540.0 / cell_m
+        self.kx = 111320.0 * math.cos(math.radians(self.lat0)) / cell_m[1]
+        self.ky = 110540.0 / cell_m[0]
         xy = self.xy(points)
         self.x0, self.y0 = xy[:, 0].min() - margin, xy[:, 1].min() - margin
         self.cols = int(math.ceil(xy[:, 0].max() - self.x0)) + margin
@@ -128,7 +128,7 @@ def _checked(path: Path, features: list) -> list:
     return out
 
 
-def _load(path: Path, cell_m: float):
+def _load(path: Path, cell_m: tuple[float, float]):
     """Features, levels by ordinal, features by level and the frame; read once per version
     of the file (keyed by its size and mtime, so an edited file is read again)."""
     st = Path(path).stat()
@@ -136,7 +136,7 @@ def _load(path: Path, cell_m: float):
 
 
 @lru_cache(maxsize=4)
-def _load_version(path: Path, cell_m: float, size: int, mtime_ns: int):
+def _load_version(path: Path, cell_m: tuple[float, float], size: int, mtime_ns: int):
     features = _checked(path, store.read_imdf(path))
     levels = sorted((f for f in features if f["feature_type"] == "level"),
                     key=lambda f: (f["properties"]["ordinal"], str(f.get("id"))))
@@ -146,10 +146,10 @@ def _load_version(path: Path, cell_m: float, size: int, mtime_ns: int):
     if not rings:
         raise VenueError(f"{path}: no unit or level has a geometry")
     frame = Frame(np.concatenate(rings), cell_m)
-    extent = max(frame.rows, frame.cols) * cell_m
-    if extent > limits.MAX_IMDF_EXTENT_M or frame.rows * frame.cols > limits.MAX_FLOOR_CELLS:
-        raise VenueError(f"{path}: the venue spans {frame.cols * cell_m:.0f} x {frame.rows * cell_m:.0f} m "
-                         f"({frame.rows} x {frame.cols} cells of {cell_m} m): at most "
+    (cy, cx), (rows, cols) = cell_m, (frame.rows, frame.cols)
+    if max(rows * cy, cols * cx) > limits.MAX_IMDF_EXTENT_M or rows * cols > limits.MAX_FLOOR_CELLS:
+        raise VenueError(f"{path}: the venue spans {cols * cx:.0f} x {rows * cy:.0f} m "
+                         f"({rows} x {cols} cells of {cy:g} x {cx:g} m): at most "
                          f"{limits.MAX_IMDF_EXTENT_M:.0f} m and {limits.MAX_FLOOR_CELLS} cells a level")
     by_level = {lv["id"]: [] for lv in levels}
     for f in features:
@@ -171,7 +171,7 @@ def _mask(frame, rings, thickness=None) -> np.ndarray:
     return m.astype(bool)
 
 
-def level_grid(path: Path, cell_m: float, level_id: str) -> np.ndarray:
+def level_grid(path: Path, cell_m: tuple[float, float], level_id: str) -> np.ndarray:
     """(rows, cols) bool walkable cells of one level."""
     features, levels, by_level, frame = _load(Path(path), cell_m)
     level = next(lv for lv in levels if lv["id"] == level_id)
@@ -214,7 +214,7 @@ def _nearest_free(free, unit_mask, cell):
 
 def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
     """Floors, POIs and portals of an IMDF venue (``source = "imdf"`` in venue.toml)."""
-    cell_m = common["cell_size_m"]
+    cell_m = tuple(common["cell_size_m"] * k for k in common["cell_shape"])
     features, levels, by_level, frame = _load(Path(path), cell_m)
     floors, pois, stacks = [], [], []
     counters: dict[str, int] = {}
@@ -270,13 +270,13 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
     if closed:
         log.warning("%s: %d units have no opening to their level's concourse and are left out: %s",
                     path, len(closed), ", ".join(closed[:8]) + (" ..." if len(closed) > 8 else ""))
-    portals = _stack_portals(stacks, cell_m)
+    portals = _stack_portals(stacks)
     if not pois:
         raise VenueError(f"{path}: no POI could be placed on a walkable cell")
     return VenueSpec(floors=tuple(floors), pois=tuple(pois), portals=tuple(portals), imdf=Path(path), **common)
 
 
-def _stack_portals(stacks, cell_m) -> list[PortalSpec]:
+def _stack_portals(stacks) -> list[PortalSpec]:
     """Portal units whose footprints overlap on consecutive ordinals join into one portal."""
     ordinals = sorted({s[2] for s in stacks})
     used, portals = set(), []
@@ -303,7 +303,7 @@ def _stack_portals(stacks, cell_m) -> list[PortalSpec]:
 
 
 def build_grid(spec: VenueSpec, floor: FloorSpec) -> Grid:
-    features, levels, by_level, frame = _load(Path(spec.imdf), spec.cell_size_m)
+    features, levels, by_level, frame = _load(Path(spec.imdf), spec.cell_m)
     level = next(lv for lv, f in zip(levels, spec.floors) if f.id == floor.id)
-    free = level_grid(spec.imdf, spec.cell_size_m, level["id"])
+    free = level_grid(spec.imdf, spec.cell_m, level["id"])
     return Grid(floor=floor.id, free=free, crop=(0, 0, frame.cols, frame.rows), cell_px=(1.0, 1.0))

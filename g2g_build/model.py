@@ -72,7 +72,7 @@ class PortalSpec:
 class VenueSpec:
     name: str
     root: Path                   # the venue folder
-    cell_size_m: float
+    cell_size_m: float           # a square cell's side; of an oblong cell, its shorter side
     floors: tuple[FloorSpec, ...]
     pois: tuple[PoiSpec, ...]
     portals: tuple[PortalSpec, ...]
@@ -86,6 +86,13 @@ class VenueSpec:
     imdf: Path | None = None     # source = "imdf": the GeoJSON / zip it came from
     theme_logo: Path | None = None   # [theme] logo: an image in the venue folder, shown in the header
     theme_accent: str = ""           # [theme] accent: the page's accent colour ("#0b5cad")
+    cell_shape: tuple[float, float] = (1.0, 1.0)   # cell_size_m = [y, x]: (y, x) / the shorter
+
+    @property
+    def cell_m(self) -> tuple[float, float]:
+        """A cell's (height, width) in metres; ``cell_size_m`` is the shorter of the two, the
+        unit of lengths in cells."""
+        return self.cell_size_m * self.cell_shape[0], self.cell_size_m * self.cell_shape[1]
 
     def floor(self, floor_id: str) -> FloorSpec:
         return next(f for f in self.floors if f.id == floor_id)
@@ -123,6 +130,7 @@ class Graph:
     portal_dst: np.ndarray     # (P,) int64 node
     portal_cost: np.ndarray    # (P,) float64, in cells
     portal_id: tuple[str, ...]
+    cell_shape: tuple[float, float] = (1.0, 1.0)   # a cell's (height, width) in units of its shorter side
 
     def __post_init__(self):
         _frozen_array(self, "free", np.uint8)

@@ -56,6 +56,7 @@ class Search:
     graph: Graph
     packed: np.ndarray         # graph.free with bit 2 on portal cells
     offs: np.ndarray
+    dcost: np.ndarray          # the eight moves' costs (routing.step_costs)
     csr: tuple                 # portal edges out of and into each node
     nodes: np.ndarray          # (N,) int64 POI nodes
     steps_args: tuple          # the venue half of _steps.origin_steps' arguments
@@ -82,7 +83,7 @@ def prepare(graph: Graph, spec: VenueSpec) -> Search:
                   np.array([portal_pos[graph.portal_id[h]] for h in hops], np.int64), graph.portal_cost[hops],
                   np.array([PORTAL_KINDS.index(p.kind) for p in spec.portals], np.int64),
                   np.array([f.ordinal for f in spec.floors], np.int64),
-                  cell_m, spec.min_segment_m, spec.landmark_radius_m / cell_m)
+                  cell_m, *spec.cell_shape, spec.min_segment_m, spec.landmark_radius_m / cell_m)
     nodes = [graph.node(p.floor, *p.cell) for p in spec.pois]
     return Search(graph, *search_tables(graph), np.array(nodes, np.int64), steps_args)
 
@@ -99,7 +100,7 @@ def build_origin(search: Search, i: int) -> tuple[OriginRoutes, float, float]:
     them with the seconds of the search and of the steps (a task's result on a cluster)."""
     g = search.graph
     t0 = time.perf_counter()
-    dist, turns, flat, ptr, _ = _kernels.sssp_routes(search.packed, search.offs, *search.csr,
+    dist, turns, flat, ptr, _ = _kernels.sssp_routes(search.packed, search.offs, search.dcost, *search.csr,
                                                      search.nodes[i], search.nodes, False)
     corners = _node_cells(g, flat)
     t1 = time.perf_counter()

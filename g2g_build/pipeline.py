@@ -302,9 +302,10 @@ def _origin_keys(spec, profile, grid_keys):
     usable = [asdict(p) for p in spec.portals if p.kind in PROFILES[profile]]
     table = cachemod.key("routes", VERSIONS["routes"],
                          {"pois": [[p.id, p.floor, list(p.cell)] for p in spec.pois], "portals": usable,
-                          "cell_size_m": spec.cell_size_m, "floors": [f.id for f in spec.floors]},
+                          "cell_size_m": spec.cell_size_m, "cell_shape": list(spec.cell_shape),
+                          "floors": [f.id for f in spec.floors]},
                          [grid_keys[f.id] for f in spec.floors] + [_code_key("routes")])
-    steps = {"spec": [spec.cell_size_m, spec.min_segment_m, spec.landmark_radius_m,
+    steps = {"spec": [spec.cell_size_m, list(spec.cell_shape), spec.min_segment_m, spec.landmark_radius_m,
                       [(f.id, f.ordinal) for f in spec.floors]]}
     return table, steps
 
@@ -327,7 +328,8 @@ def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, befor
     def task(i):
         """(function, arguments) that compute origin i; the graph is made at the first miss."""
         if not search:
-            gr = graph.build_graph([grids[f.id] for f in spec.floors], spec.portals, profile, spec.cell_size_m)
+            gr = graph.build_graph([grids[f.id] for f in spec.floors], spec.portals, profile, spec.cell_size_m,
+                                   spec.cell_shape)
             search.append(runner.share(origin.prepare(gr, spec)))
         return origin.build_origin, (search[0], i)
 

@@ -1,4 +1,5 @@
-"""Shortest routes on occupancy grids: 8-connected, cost 1 / sqrt(2), no corner cutting.
+"""Shortest routes on occupancy grids: 8-connected, cost 1 / sqrt(2), no corner cutting
+(a venue's graph may have oblong cells: ``step_costs``).
 
 Public wrappers over ``_kernels``: they validate and coerce inputs, call a kernel and wrap
 the result. Among optimal paths the one with the fewest direction changes is returned.
@@ -40,6 +41,19 @@ def _threads() -> int:
 
 def _offsets(width: int) -> np.ndarray:
     return np.array([1, -width + 1, -width, -width - 1, -1, width - 1, width, width + 1], np.int64)
+
+
+def step_costs(shape=(1.0, 1.0)) -> np.ndarray:
+    """The length of a move in each of the eight directions (0 = east, anticlockwise) on
+    cells ``shape`` = (height, width) units tall and wide.
+
+    Examples
+    --------
+    >>> step_costs((1.0, 2.0)).round(3).tolist()
+    [2.0, 2.236, 1.0, 2.236, 2.0, 2.236, 1.0, 2.236]
+    """
+    h, w = shape
+    return np.array([w, np.sqrt(h * h + w * w), h, np.sqrt(h * h + w * w)] * 2)
 
 
 def _pad(free) -> np.ndarray:
@@ -132,7 +146,7 @@ def query_lengths(free, starts, goals, *, corner_cutting=False, method="astar") 
         if not (flat[s[i]] and flat[g[i]]):
             return np.inf
         if method == "dijkstra":
-            return _kernels.sssp_lengths(flat, offs, no_ptr, no_i, no_f, no_ptr, no_i, no_f,
+            return _kernels.sssp_lengths(flat, offs, _kernels.SQUARE, no_ptr, no_i, no_f, no_ptr, no_i, no_f,
                                          s[i], g[i:i + 1], corner_cutting)[0][0]
         return _kernels.astar_length(flat, offs, width, s[i], g[i], corner_cutting,
                                      *_workspace(flat.size))[0]
@@ -200,7 +214,7 @@ def pairwise_lengths(free, cells, *, corner_cutting=False, stats: dict | None = 
         # moves are symmetric, so source i only needs the cells after it; it stops on reaching them
         if not flat[nodes[i]]:
             return np.full(n - i, np.inf), 0
-        out = _kernels.sssp_lengths(flat, offs, no_ptr, no_i, no_f, no_ptr, no_i, no_f,
+        out = _kernels.sssp_lengths(flat, offs, _kernels.SQUARE, no_ptr, no_i, no_f, no_ptr, no_i, no_f,
                                     nodes[i], nodes[i:], corner_cutting)
         return out[0], out[4]
 
@@ -218,14 +232,14 @@ def pairwise_lengths(free, cells, *, corner_cutting=False, stats: dict | None = 
 
 def search_tables(graph: Graph):
     """What ``_kernels.sssp_routes`` takes of a graph: the packed grid (bit 0 walkable,
-    bit 2 has portals), the eight neighbour offsets, and the portal edges out of and into
-    each node as CSR (pointers, other end, cost)."""
+    bit 2 has portals), the eight neighbour offsets and their move costs, and the portal
+    edges out of and into each node as CSR (pointers, other end, cost)."""
     n = graph.free.size
     packed = graph.free.copy()
     packed[graph.portal_src] |= 4
     csr = (*_csr(n, graph.portal_src, graph.portal_dst, graph.portal_cost),
            *_csr(n, graph.portal_dst, graph.portal_src, graph.portal_cost))
-    return packed, _offsets(graph.width), csr
+    return packed, _offsets(graph.width), step_costs(graph.cell_shape), csr
 
 
 def all_pairs(graph: Graph, poi_nodes, profile: str, *, progress=None) -> RouteTable:
@@ -247,10 +261,10 @@ def all_pairs(graph: Graph, poi_nodes, profile: str, *, progress=None) -> RouteT
         ``dist`` in cells (inf where unreachable), fewest-turn optimal paths as corner cells.
     """
     nodes = np.ascontiguousarray(poi_nodes, np.int64)
-    packed, offs, csr = search_tables(graph)
+    packed, offs, dcost, csr = search_tables(graph)
 
     def one(s):
-        out = _kernels.sssp_routes(packed, offs, *csr, s, nodes, False)
+        out = _kernels.sssp_routes(packed, offs, dcost, *csr, s, nodes, False)
         if progress:
             progress(1)
         return out

@@ -381,7 +381,8 @@ def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
     portals = [json.dumps({"id": p.id, "kind": p.kind, "name": p.name, "one_way": p.one_way, "cost_m": p.cost_m,
                            "cells": [list(c) for c in p.cells]}) for p in spec.portals]
     f.create_dataset("portals", data=np.array(portals, dtype=h5py.string_dtype("utf-8")).reshape(-1))
-    f.attrs.update({"venue": spec.name, "cell_size_m": spec.cell_size_m, "languages": list(spec.languages),
+    cell = spec.cell_size_m if spec.cell_shape == (1.0, 1.0) else list(spec.cell_m)     # as venue.toml gives it
+    f.attrs.update({"venue": spec.name, "cell_size_m": cell, "languages": list(spec.languages),
                     "floor_order": [fl.id for fl in spec.floors],
                     "poi_names": json.dumps({lang: [p.name_in(lang) for p in spec.pois] for lang in spec.languages})})
 

@@ -179,7 +179,7 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
     field = ck.read                                   # every field is read, its problem noted
     ck.keys(doc, TOP_KEYS, "")
     name = field(lambda: ck.get(doc, "name", "", str, required=True), "")
-    cell = field(lambda: _cell_size(ck, doc), 1.0)
+    cell, shape, oblong = field(lambda: _cell_size(ck, doc), (1.0, (1.0, 1.0), None))
     source = field(lambda: _source(ck, doc), "images")
     langs = field(lambda: _languages(ck, ck.get(doc, "languages", "", list, ["en", "it"])), ("en",))
     speeds = {key: field(lambda: _positive(ck, doc, key, default), default)
@@ -187,7 +187,7 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
                                    ("min_segment_m", 2.0), ("landmark_radius_m", 12.0))}
     logo, accent = field(lambda: _theme(ck, doc, root), (None, ""))
     field(lambda: _overrides(ck, root))
-    common = dict(name=name, root=root, cell_size_m=cell, theme_logo=logo, theme_accent=accent,
+    common = dict(name=name, root=root, cell_size_m=cell, cell_shape=shape, theme_logo=logo, theme_accent=accent,
                   public_url=field(lambda: _public_url(ck, ck.get(doc, "public_url", "", str, "",
                                                                   limit=limits.MAX_URL)), ""),
                   title=field(lambda: ck.get(doc, "title", "", str, name), name), languages=tuple(langs), **speeds)
@@ -197,10 +197,10 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
         from g2g_build import imdf  # the IMDF importer makes floors, POIs and portals
         return check_venue(_overlay(ck, imdf.venue_from_imdf(inside(ck, "imdf", rel, root), common, doc, ck), doc), ck)
     tables = field(lambda: _tables(ck, doc, "floors"), [])
-    floors = tuple(f for f in (field(lambda: _floor(ck, t, i, root)) for i, t in enumerate(tables)) if f is not None)
+    floors = tuple(f for f in (field(lambda: _floor(ck, t, i, root, oblong)) for i, t in enumerate(tables)) if f is not None)
     if not floors and not ck.errors:
         field(lambda: ck.fail("floors", [], "a venue needs at least one [[floors]] table"))
-    place = _Placer(ck, floors, cell, {t.get("id") for t in tables})
+    place = _Placer(ck, floors, (cell * shape[0], cell * shape[1]), {t.get("id") for t in tables})
     pois = [field(lambda: _poi(ck, t, i, place)) for i, t in enumerate(field(lambda: _tables(ck, doc, "pois"), []))]
     portals = [field(lambda: _portal(ck, t, i, place))
                for i, t in enumerate(field(lambda: _tables(ck, doc, "portals"), []))]
@@ -239,11 +239,18 @@ def _overrides(ck: _Checker, root: Path) -> None:
             ck.read(lambda: inside(ck, f"templates/{rel}", f"templates/{rel}", root))
 
 
-def _cell_size(ck: _Checker, doc: dict) -> float:
-    cell = float(ck.get(doc, "cell_size_m", "", (int, float), required=True))
-    if not 0.05 <= cell <= 10:
-        ck.fail("cell_size_m", cell, "expected 0.05 to 10 metres per cell")
-    return cell
+def _cell_size(ck: _Checker, doc: dict):
+    """``cell_size_m = 0.5`` (square cells) or ``[y, x]`` (a cell's height and width):
+    (the shorter side, the cell's shape in units of it, the pair or None)."""
+    given = ck.get(doc, "cell_size_m", "", (int, float, list), required=True)
+    pair = given if isinstance(given, list) else [given, given]
+    if (len(pair) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in pair)
+            or not all(0.05 <= v <= 10 for v in pair)):
+        ck.fail("cell_size_m", given, "expected 0.05 to 10 metres per cell, or [y, x]: a cell's height and width "
+                "in metres, each 0.05 to 10")
+    y, x = map(float, pair)
+    unit = min(y, x)
+    return unit, (y / unit, x / unit), ((y, x) if isinstance(given, list) and y != x else None)
 
 
 def _source(ck: _Checker, doc: dict) -> str:
@@ -277,8 +284,8 @@ class _Placer:
     where it is. ``declared`` are the floor ids the file has, also those whose own table had
     a problem: what stands on those is skipped, not reported again."""
 
-    def __init__(self, ck: _Checker, floors, cell_size_m: float, declared=()):
-        self.ck, self.cell_size_m = ck, cell_size_m
+    def __init__(self, ck: _Checker, floors, cell_m: tuple[float, float], declared=()):
+        self.ck, self.cell_m = ck, cell_m
         self.floors = {f.id: f for f in floors}
         self.failed = set(declared) - set(self.floors)
         self._areas = {}                                     # one image header read a floor
@@ -298,7 +305,7 @@ class _Placer:
             ck.fail(field, xy, "expected [x, y], two numbers")
         f, (x, y) = self.floor(field, fid, [fid, *xy]), xy
         if unit == "m":
-            return int(math.floor(y / self.cell_size_m)), int(math.floor(x / self.cell_size_m))
+            return int(math.floor(y / self.cell_m[0])), int(math.floor(x / self.cell_m[1]))
         if fid not in self._areas:
             self._areas[fid] = _image_area(f)
         if self._areas[fid] is None:
@@ -328,7 +335,7 @@ def _overlay(ck: _Checker, spec: VenueSpec, doc: dict) -> VenueSpec:
         floors[fid] = replace(f, name=ck.get(t, "name", where, str, f.name), names=ck.names(t, where) or f.names,
                               short_name=ck.get(t, "short_name", where, str, f.short_name))
     pois = {p.id: p for p in spec.pois}
-    place = _Placer(ck, spec.floors, spec.cell_size_m)
+    place = _Placer(ck, spec.floors, spec.cell_m)
 
     def poi(i, t):
         where = f"pois[{i}]"
@@ -356,7 +363,10 @@ def _tables(ck: _Checker, doc: dict, key: str) -> list:
     return tables
 
 
-def _floor(ck: _Checker, t: dict, i: int, root: Path) -> FloorSpec:
+def _floor(ck: _Checker, t: dict, i: int, root: Path, oblong) -> FloorSpec:
+    """One [[floors]] table. Its cells must be square on the plan unless ``cell_size_m`` is
+    a pair (``oblong``, metres y and x), which overrides the plan's shape with a warning
+    when the two disagree."""
     where = f"floors[{i}]"
     ck.keys(t, FLOOR_KEYS, where)
     fid = ck.ident(t, where)
@@ -380,14 +390,19 @@ def _floor(ck: _Checker, t: dict, i: int, root: Path) -> FloorSpec:
     masks = tuple(ck.ints(m, 4, f"{where}.mask[{j}]")
                   for j, m in enumerate(ck.get(t, "mask", where, list, [])))
     area = _image_area(FloorSpec(fid, fid, image, (rows, cols), crop=crop))
-    if area is not None:                              # one cell_size_m: cells must be square
+    if area is not None:
         w, h = area[2] - area[0], area[3] - area[1]
         px_x, px_y = w / cols, h / rows
-        if abs(px_x / px_y - 1) > SQUARE_TOLERANCE:
+        if oblong and abs((px_x / px_y) / (oblong[1] / oblong[0]) - 1) > SQUARE_TOLERANCE:
+            log.warning("%s: %s.grid = %s: cells of %.2f x %.2f px (x, y) on the plan, but cell_size_m = [%g, %g] "
+                        "(y, x) makes them %g x %g m: the plan is not to scale, or the pair is swapped",
+                        ck.path, where, [rows, cols], px_x, px_y, *oblong, oblong[1], oblong[0])
+        elif not oblong and abs(px_x / px_y - 1) > SQUARE_TOLERANCE:
             ck.fail(f"{where}.grid", [rows, cols],
                     f"cells of {px_x:.2f} x {px_y:.2f} px on the {w} x {h} px plan are not square, so one "
                     f"cell_size_m cannot hold along both axes: a square grid is "
-                    f"[{max(2, round(h / px_x))}, {cols}] or [{rows}, {max(2, round(w / px_y))}]")
+                    f"[{max(2, round(h / px_x))}, {cols}] or [{rows}, {max(2, round(w / px_y))}] (or give "
+                    f"cell_size_m = [y, x])")
     return FloorSpec(id=fid, name=ck.get(t, "name", where, str, fid), names=ck.names(t, where),
                      short_name=ck.get(t, "short_name", where, str, ""), image=image,
                      grid=(rows, cols), rule=rule, threshold=threshold,
@@ -588,7 +603,7 @@ def place_pois(spec: VenueSpec, grids: dict[str, Grid], path: Path, images: dict
     pois = []
     for i, p in enumerate(spec.pois):
         cell = ck.read(lambda: _placed(ck, i, p, grids[p.floor], images.get(p.floor), spec.floor(p.floor),
-                                       spec.cell_size_m, path))
+                                       spec.cell_size_m, spec.cell_shape, path))
         pois.append(replace(p, cell=cell) if cell else p)
     where = {}
     for i, p in enumerate(pois):
@@ -606,7 +621,7 @@ def place_pois(spec: VenueSpec, grids: dict[str, Grid], path: Path, images: dict
     return replace(spec, pois=tuple(pois))
 
 
-def _placed(ck, i, p, grid: Grid, image, floor: FloorSpec, cell_size_m: float, path) -> tuple[int, int]:
+def _placed(ck, i, p, grid: Grid, image, floor: FloorSpec, unit_m: float, shape, path) -> tuple[int, int]:
     free = grid.free
     if free[p.cell]:
         return p.cell
@@ -616,19 +631,19 @@ def _placed(ck, i, p, grid: Grid, image, floor: FloorSpec, cell_size_m: float, p
     rr, cc = np.nonzero(free)
     if not len(rr):
         ck.fail(f"pois[{i}].floor", p.floor, "floor has no walkable cell")
-    d2 = (rr - p.cell[0]) ** 2 + (cc - p.cell[1]) ** 2
+    d2 = ((rr - p.cell[0]) * shape[0]) ** 2 + ((cc - p.cell[1]) * shape[1]) ** 2     # in units of unit_m
     if image is not None:
-        ok = _own_region(p.cell, grid, image, floor, math.ceil(SNAP_RADIUS_M / cell_size_m), rr, cc)
+        ok = _own_region(p.cell, grid, image, floor, math.ceil(SNAP_RADIUS_M / unit_m), rr, cc)
         if not ok.any():
             ck.fail(f"pois[{i}].cell", list(p.cell),
                     f"'{p.id}' is on a blocked cell of floor '{p.floor}' with no free cell of its own room within "
-                    f"{SNAP_RADIUS_M:g} m (the nearest free cell is {math.sqrt(d2.min()) * cell_size_m:.1f} m away, "
+                    f"{SNAP_RADIUS_M:g} m (the nearest free cell is {math.sqrt(d2.min()) * unit_m:.1f} m away, "
                     "across ink or further): give the position of a free spot")
-        d2 = np.where(ok, d2, np.iinfo(d2.dtype).max)
+        d2 = np.where(ok, d2, np.inf)
     k = int(np.argmin(d2))
     cell = (int(rr[k]), int(cc[k]))
     log.warning("%s: pois[%d] '%s' snapped from %s to free cell %s (%.1f m)", path, i, p.id, list(p.cell), list(cell),
-                math.sqrt(d2[k]) * cell_size_m)
+                math.sqrt(d2[k]) * unit_m)
     return cell
 
 

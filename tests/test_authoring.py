@@ -5,6 +5,8 @@ import re
 import shutil
 import statistics
 
+import h5py
+import numpy as np
 import pytest
 
 from g2g_build import pipeline, venue
@@ -20,38 +22,59 @@ def _in_px(text: str, px: int) -> str:
     return re.sub(r"^cells = ", "px = ", text, flags=re.M)
 
 
+def _side_and_heading(route):
+    """The arrival side and the departure's compass word."""
+    return route["steps"][-1]["side"], route["steps"][0]["heading"]
+
+
 @pytest.mark.slow
-def test_orio_in_plan_pixels_survives_a_doubled_grid(tmp_path):
-    """orio's POIs and portals in px (8 px a cell), built at its grid and at twice the
-    resolution with cell_size_m halved: every POI lands on the cell under the same pixel (its
-    own shop: snapping, where a finer cell is ink, stays in its room), and route lengths move
-    by a few per cent at most."""
+@pytest.mark.parametrize("variant", ["fine", "oblong"])
+def test_orio_in_plan_pixels_survives_a_changed_grid(tmp_path, variant):
+    """orio's POIs and portals in px (8 px a cell), built at its grid and again at twice the
+    resolution with cell_size_m halved ("fine"), or with twice the rows only and
+    ``cell_size_m = [0.25, 0.5]``, cells half as tall as wide ("oblong"): every POI lands on
+    the cell under the same pixel (its own shop: snapping, where a finer cell is ink, stays in
+    its room); route lengths move by a few per cent at most, and arrival sides and departure
+    headings, measured in metres, mostly agree."""
     src = ROOT / "venues" / "orio"
     text = _in_px((src / "venue.toml").read_text(), 8)
     assert "cell = " not in text and "cells = " not in text
-    fine = (text.replace("cell_size_m = 0.5", "cell_size_m = 0.25").replace("grid = [80, 130]", "grid = [160, 260]")
-            .replace("grid = [80, 100]", "grid = [160, 200]"))
+    if variant == "fine":
+        changed = (text.replace("cell_size_m = 0.5", "cell_size_m = 0.25").replace("grid = [80, 130]", "grid = [160, 260]")
+                   .replace("grid = [80, 100]", "grid = [160, 200]"))
+        scale = (2, 2)
+    else:
+        changed = (text.replace("cell_size_m = 0.5", "cell_size_m = [0.25, 0.5]")
+                   .replace("grid = [80, 130]", "grid = [160, 130]").replace("grid = [80, 100]", "grid = [160, 100]"))
+        scale = (2, 1)
     builds = {}
-    for name, toml in (("coarse", text), ("fine", fine)):
+    for name, toml in (("coarse", text), (variant, changed)):
         dst = tmp_path / name / "orio"
         shutil.copytree(src, dst)
         (dst / "venue.toml").write_text(toml.replace('\nfloor = "', '\nsnap = true\nfloor = "'))
         builds[name] = pipeline.build_venue(dst, tmp_path / name / "out", render="template")
     coarse = venue.parse_venue(text, src / "venue.toml", src)
-    fine_spec = venue.parse_venue(fine, src / "venue.toml", src)
+    changed_spec = venue.parse_venue(changed, src / "venue.toml", src)
     original = venue.parse_venue((src / "venue.toml").read_text(), src / "venue.toml", src)
-    for o, c, f in zip(original.pois, coarse.pois, fine_spec.pois):
-        assert c.cell == o.cell and f.cell == (2 * o.cell[0] + 1, 2 * o.cell[1] + 1), (o.id, o.cell, f.cell)
-    lengths = {name: {(o, t): r["distance_m"] for _, o, t, r in routes_of(tmp_path / name / "out" / "orio", "default")}
-               for name in builds}
+    for o, c, f in zip(original.pois, coarse.pois, changed_spec.pois):
+        want = tuple(k * v + (k > 1) for k, v in zip(scale, o.cell))
+        assert c.cell == o.cell and f.cell == want, (o.id, o.cell, f.cell)
+    routes = {name: {(o, t): r for _, o, t, r in routes_of(tmp_path / name / "out" / "orio", "default")}
+              for name in builds}
     n = len(original.pois)
-    assert lengths["coarse"].keys() == lengths["fine"].keys() and len(lengths["coarse"]) == n * (n - 1)
-    built = {p["id"]: p["cell"] for p in read_venue(tmp_path / "fine" / "out" / "orio")["pois"]}
-    for f in fine_spec.pois:                          # snapped, if at all, a step or two within its shop
+    assert routes["coarse"].keys() == routes[variant].keys() and len(routes["coarse"]) == n * (n - 1)
+    built = {p["id"]: p["cell"] for p in read_venue(tmp_path / variant / "out" / "orio")["pois"]}
+    for f in changed_spec.pois:                       # snapped, if at all, a step or two within its shop
         assert max(abs(a - b) for a, b in zip(built[f.id], f.cell)) <= 2, (f.id, f.cell, built[f.id])
-    change = [abs(lengths["fine"][k] / lengths["coarse"][k] - 1) for k in lengths["coarse"]]
-    print(f"route length change: median {statistics.median(change):.2%}, max {max(change):.2%}")
+    change = [abs(routes[variant][k]["distance_m"] / routes["coarse"][k]["distance_m"] - 1) for k in routes["coarse"]]
+    agree = [statistics.mean(_side_and_heading(routes[variant][k])[w] == _side_and_heading(routes["coarse"][k])[w]
+                             for k in routes["coarse"]) for w in (0, 1)]
+    print(f"{variant}: route length change median {statistics.median(change):.2%}, max {max(change):.2%}; "
+          f"the same arrival side in {agree[0]:.1%}, departure heading in {agree[1]:.1%}")
     assert statistics.median(change) < 0.03 and max(change) < 0.15
+    assert agree[0] > 0.75 and agree[1] > 0.8           # oblong cells with square-cell headings: 70 %
+    with h5py.File(tmp_path / variant / "out" / "orio" / "orio.h5") as f:
+        assert np.atleast_1d(f.attrs["cell_size_m"]).tolist() == ([0.25, 0.5] if variant == "oblong" else [0.25])
 
 
 def test_check_draws_the_grid_and_finds_a_shut_in_poi(mini, tmp_path):

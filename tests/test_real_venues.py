@@ -51,9 +51,9 @@ def test_vegalsa_from_imdf(built):
 
 def test_imdf_rooms_are_walled_except_at_doors():
     path = ROOT / "venues" / "vegalsa" / "mall.geojson"
-    features, levels, by_level, frame = imdf._load(path, 0.5)
+    features, levels, by_level, frame = imdf._load(path, (0.5, 0.5))
     level = next(lv for lv in levels if lv["properties"]["ordinal"] == 0)
-    free = imdf.level_grid(path, 0.5, level["id"])
+    free = imdf.level_grid(path, (0.5, 0.5), level["id"])
     room = next(u for u in by_level[level["id"]] if u["feature_type"] == "unit" and u["properties"]["category"] == "room")
     inside = imdf._mask(frame, imdf._rings(room["geometry"]))
     ring = imdf._mask(frame, imdf._rings(room["geometry"]), thickness=1)

@@ -14,8 +14,9 @@ from tests.conftest import shared
 S2 = math.sqrt(2)
 
 
-def grid_csr(free, corner_cutting=False):
-    """The grid as a scipy graph (an independent construction for cross-checks)."""
+def grid_csr(free, corner_cutting=False, shape=(1.0, 1.0)):
+    """The grid as a scipy graph (an independent construction for cross-checks); cells
+    ``shape`` = (height, width) long."""
     h, w = free.shape
     ids = -np.ones(free.shape, np.int64)
     ids[free] = np.arange(free.sum())
@@ -30,12 +31,12 @@ def grid_csr(free, corner_cutting=False):
                     if (dr or dc) and 0 <= rr < h and 0 <= cc < w and free[rr, cc]:
                         if dr and dc and not corner_cutting and not (free[r, cc] and free[rr, c]):
                             continue
-                        src.append(ids[r, c]); dst.append(ids[rr, cc]); wt.append(S2 if dr and dc else 1.0)
+                        src.append(ids[r, c]); dst.append(ids[rr, cc]); wt.append(math.hypot(dr * shape[0], dc * shape[1]))
     n = int(free.sum())
     return coo_matrix((wt, (src, dst)), shape=(n, n)).tocsr(), ids
 
 
-def check_path(free, cells, length, start, goal, corner_cutting=False):
+def check_path(free, cells, length, start, goal, corner_cutting=False, shape=(1.0, 1.0)):
     assert tuple(cells[0]) == tuple(start) and tuple(cells[-1]) == tuple(goal)
     total = 0.0
     for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:]):
@@ -44,7 +45,7 @@ def check_path(free, cells, length, start, goal, corner_cutting=False):
         assert free[r1, c1]
         if dr and dc and not corner_cutting:
             assert free[r0, c1] and free[r1, c0], "corner cut"
-        total += S2 if dr and dc else 1.0
+        total += math.hypot(dr * shape[0], dc * shape[1])
     assert total == pytest.approx(length, abs=1e-9)
 
 
@@ -156,3 +157,30 @@ def test_movingai_sample_every_map():
         d = routing.pairwise_lengths(free, pts)
         for i, s in enumerate(sample):
             assert abs(d[i, i + 4] - s.optimal) <= s.tol, (m.name, s)
+
+
+@pytest.mark.parametrize("shape", [(1.0, 1.6), (2.5, 1.0)])
+def test_oblong_cells_match_scipy(shape):
+    """cell_size_m = [y, x]: a move costs its length in metres; the router's lengths, corner
+    paths and fewest turns hold against scipy on a graph with those weights."""
+    rng = np.random.default_rng(7)
+    free = rng.random((23, 31)) > 0.3
+    rr, cc = np.nonzero(free)
+    pick = rng.choice(len(rr), 8, replace=False)
+    cells = np.stack([rr[pick], cc[pick]], 1)
+    csr, ids = grid_csr(free, shape=shape)
+    nodes = ids[cells[:, 0], cells[:, 1]]
+    ref = sp_shortest(csr, indices=nodes)[:, nodes]
+    g = build_graph([Grid("A", free, (0, 0, 31, 23), (1, 1))], (), "default", 1.0, shape)
+    t = routing.all_pairs(g, [g.node("A", *c) for c in cells], "default")
+    np.testing.assert_allclose(t.dist, ref, atol=1e-9)
+    assert np.isfinite(ref).sum() > 20
+    square = routing.all_pairs(build_graph([Grid("A", free, (0, 0, 31, 23), (1, 1))], (), "default", 1.0),
+                               [g.node("A", *c) for c in cells], "default")
+    assert not np.allclose(np.nan_to_num(square.dist, posinf=0), np.nan_to_num(t.dist, posinf=0))
+    for i in range(8):
+        for j in range(8):
+            if i != j and np.isfinite(ref[i, j]):
+                full = routing.expand_corners(t.path(i, j)[:, 1:])
+                check_path(free, full, ref[i, j], cells[i], cells[j], shape=shape)
+                assert turns(full) == t.turns[i, j]

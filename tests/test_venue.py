@@ -1,3 +1,4 @@
+import re
 from pathlib import Path
 
 import pytest
@@ -157,3 +158,29 @@ def test_snapping_stays_in_the_pois_own_room(tmp_path, caplog):
                                          r"away"):
         venue.place_pois(venue.parse_venue(text.replace("cell = [7, 9]", "cell = [16, 3]"), Path("venue.toml"),
                                            tmp_path), grids, Path("venue.toml"), images)
+
+
+def _oblong(text: str, pair: str) -> str:
+    """mini at 20 x 10 cells a floor (1 px tall, 2 px wide: 1 x 2 m on its 1 m/px plans)."""
+    text = text.replace("cell_size_m = 1.0", f"cell_size_m = {pair}").replace("grid = [20, 20]", "grid = [20, 10]")
+    text = re.sub(r"cell = \[(\d+), (\d+)\]", lambda m: f"cell = [{m[1]}, {int(m[2]) // 2}]", text)
+    return re.sub(r'\["([AB])", (\d+), (\d+)\]', lambda m: f'["{m[1]}", {m[2]}, {int(m[3]) // 2}]', text)
+
+
+def test_oblong_cells_given_as_a_pair(caplog):
+    """cell_size_m = [y, x] allows cells that are not square; lengths are in units of the
+    shorter side, positions in metres divide by each side, and a pair that contradicts the
+    plan's cell shape (swapped) is a warning."""
+    spec = parse(_oblong(TEXT, "[1.0, 2.0]").replace("cell = [16, 1]", "m = [3.9, 16.7]"))
+    assert spec.cell_size_m == 1.0 and spec.cell_shape == (1.0, 2.0) and spec.cell_m == (1.0, 2.0)
+    assert spec.pois[1].cell == (16, 1) and spec.portals[0].cells[0] == ("A", 2, 8)
+    assert "not to scale" not in caplog.text
+    spec = parse(_oblong(TEXT, "[2.0, 1.0]"))
+    assert spec.cell_size_m == 1.0 and spec.cell_shape == (2.0, 1.0)
+    assert re.search(r"floors\[0\].grid = \[20, 10\]: cells of 2.00 x 1.00 px \(x, y\) on the plan, but "
+                     r"cell_size_m = \[2, 1\] \(y, x\) makes them 1 x 2 m: the plan is not to scale, or the pair "
+                     r"is swapped", caplog.text)
+    assert parse(TEXT.replace("cell_size_m = 1.0", "cell_size_m = [1.0, 1.0]")).cell_shape == (1.0, 1.0)
+    for bad in ("[0.5]", "[0.5, 20]", '[0.5, "x"]'):
+        with pytest.raises(VenueError, match=r"cell_size_m = .*: expected 0.05 to 10 metres per cell, or \[y, x\]"):
+            parse(TEXT.replace("cell_size_m = 1.0", f"cell_size_m = {bad}"))
