@@ -1,7 +1,7 @@
 """Where the per-origin tasks and SLM line batches run: in this process, or on Dask.
 
 ``Runner`` is the one interface the pipeline uses. In-process it is a thread pool over the
-free cores (the kernels release the GIL). With ``--workers N`` it starts a LocalCluster of N
+free cores (the kernels release the GIL, and so does the model, one torch thread a task). With ``--workers N`` it starts a LocalCluster of N
 worker processes on loopback; with ``--scheduler ADDRESS`` (or ``G2G_SCHEDULER``) it joins a
 running scheduler. No shared filesystem is needed: the client scatters each profile's graph
 and venue arrays to every worker once, tasks return their compact per-origin arrays, and the
@@ -77,25 +77,31 @@ class Runner:
                 yield i, value, ran
 
     def map_unordered(self, fn, items):
-        """``fn(*args)`` for every ``args`` in ``items``, yielded as they complete (any order),
-        a few in flight per slot; in-process, one after another here (the model uses the
-        cores itself)."""
+        """``(i, fn(*items[i]))`` for every task, yielded as they complete (any order), with a
+        few in flight per slot: in-process on a thread each slot, on a cluster on its workers."""
         if self.client is None:
-            for args in items:
-                yield fn(*args)
+            from concurrent.futures import as_completed
+            with ThreadPoolExecutor(self.threads) as pool:
+                futures = {pool.submit(fn, *args): i for i, args in enumerate(items)}
+                for fut in as_completed(futures):
+                    yield futures[fut], fut.result()
             return
         from distributed import as_completed
-        items = iter(items)
+        pending = iter(enumerate(items))
         running = as_completed()
-        for args in items:
-            running.add(self.client.submit(fn, *args, pure=False))
-            if running.count() >= IN_FLIGHT_PER_WORKER * self.slots:
-                break
+        index = {}
+
+        def submit():
+            i, args = next(pending, (None, None))
+            if i is not None:
+                fut = self.client.submit(fn, *args, pure=False)
+                index[fut.key] = i
+                running.add(fut)
+        for _ in range(IN_FLIGHT_PER_WORKER * self.slots):
+            submit()
         for fut in running:
-            yield fut.result()
-            args = next(items, None)
-            if args is not None:
-                running.add(self.client.submit(fn, *args, pure=False))
+            yield index.pop(fut.key), fut.result()
+            submit()
 
 
 @contextmanager
@@ -115,7 +121,10 @@ def runner(scheduler: str | None = None, workers: int | None = None):
         # about 35 % slower in a worker than in a plain process
         environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
                    if not k.startswith("MALLOC_")}
-        with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        # nor with the statistical profiler, which samples every task thread's stack each
+        # 10 ms: on 2 cores that cost the 2-worker SLM build about 12 %
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": environ,
+                              "distributed.worker.profile.enabled": False}):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                    dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)

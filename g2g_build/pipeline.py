@@ -218,8 +218,9 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
             if l:
                 lost[profile] = l
         with timer("phrases"):
-            lines = _phrase(spec, book, render, model, cache, timer, runner)
-            summaries, summary_sources, summary_counts = _summaries(spec, sbook, render, model, cache, timer, runner)
+            lines, line_job = _phrase(spec, book, render, model, cache)
+            summaries, summary_sources, summary_counts, summary_job = _summaries(spec, sbook, render, model, cache)
+            _write_english(line_job, summary_job, lines, summaries, summary_sources, model, timer, runner)
         store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"])
         store.fill_summaries_h5(h5.f, sbook, summaries, summary_sources)
     finally:
@@ -377,47 +378,63 @@ def _write_origin(spec, profile, i, res, books, gen, h5, before, ids):
     return changed, lost, int((~np.isfinite(res.dist)).sum())
 
 
-def _summaries(spec, sbook, render, model, cache, timer, runner):
-    """The summary book's entries in every language from the templates, English from the
-    SLM where it verifies. Returns (texts by language, English sources, counts)."""
+def _summaries(spec, sbook, render, model, cache):
+    """The summary book's entries in every language from the templates. Returns (texts by
+    language, English sources, counts, and the SLM's English job or None)."""
     n = int(sbook.used.sum())
     texts = {lang: sbook.templates(lang, {f.id: f.name_in(lang) for f in spec.floors}, [f.id for f in spec.floors])
              for lang in spec.languages}
     counts = {"requested": n, **{lang: {s: n if s == "template" else 0 for s in LINE_SOURCES} for lang in spec.languages}}
     sources = ["template"] * len(sbook)
-    if render == "slm" and "en" in spec.languages and n:
-        from g2g_build import slm
-        counts["en"]["template"] = 0
-        with timer("slm"):
-            texts["en"], sources = slm.render_summaries(
-                texts["en"], sbook.keys, {p.id: p.name_in("en") for p in spec.pois},
-                {f.id: f.name_in("en") for f in spec.floors}, [f.id for f in spec.floors], model, cache, counts,
-                runner)
-    return texts, sources, counts
+    if render != "slm" or "en" not in spec.languages or not n:
+        return texts, sources, counts, None
+    from g2g_build import slm
+    counts["en"]["template"] = 0
+    job = slm.summary_job(texts["en"], sbook.keys, {p.id: p.name_in("en") for p in spec.pois},
+                          {f.id: f.name_in("en") for f in spec.floors}, [f.id for f in spec.floors], model, cache,
+                          counts)
+    return texts, sources, counts, job
 
 
-def _phrase(spec, book, render, model, cache, timer, runner):
-    """The phrasebook's text: every line in every language from the templates, English
-    lines from the SLM where it verifies. Returns {"text", "template", "source" (per
-    English line: template, slm_rephrased, slm_copied or fallback), "counts", "model"}."""
+def _phrase(spec, book, render, model, cache):
+    """The phrasebook's text: every line in every language from the templates. Returns
+    ({"text", "template", "source" (per English line: template, slm_rephrased, slm_copied or
+    fallback), "counts", "model", "used" (the ids of the lines in use)}, and the SLM's English
+    job or None)."""
     names = {"poi": [p.id for p in spec.pois], "floor": [f.id for f in spec.floors],
              "portal": [p.id for p in spec.portals]}
     poi_names = {lang: {p.id: p.name_in(lang) for p in spec.pois} for lang in spec.languages}
     floor_names = {lang: {f.id: f.name_in(lang) for f in spec.floors} for lang in spec.languages}
     text = {lang: book.templates(lang, names, poi_names[lang], floor_names[lang]) for lang in spec.languages}
     template = {lang: list(lines) for lang, lines in text.items()}
-    source = ["template"] * len(book)
     used = np.flatnonzero(book.used).tolist()
     counts = {"requested": len(used), "patterns": 0, "cached": 0, "rendered": 0,
               **{lang: {s: len(used) if s == "template" else 0 for s in LINE_SOURCES} for lang in spec.languages}}
-    timer.mark("phrases", True)
+    out = {"text": text, "template": template, "source": ["template"] * len(book), "counts": counts,
+           "model": "template", "used": used}
     if render == "template" or "en" not in spec.languages:      # the model writes English only
-        return {"text": text, "template": template, "source": source, "counts": counts, "model": "template"}
+        return out, None
     from g2g_build import slm
     counts["en"]["template"] = 0
-    lines, sources, model_id = slm.render_lines([text["en"][i] for i in used], [book.step(i, names) for i in used],
-                                                poi_names["en"], floor_names["en"], model, cache, counts, timer,
-                                                runner)
-    for i, line, src in zip(used, lines, sources):
-        text["en"][i], source[i] = line, src
-    return {"text": text, "template": template, "source": source, "counts": counts, "model": model_id}
+    return out, slm.line_job([text["en"][i] for i in used], [book.step(i, names) for i in used], poi_names["en"],
+                             floor_names["en"], model, cache, counts)
+
+
+def _write_english(line_job, summary_job, lines, summaries, summary_sources, model, timer, runner):
+    """The SLM's English lines and summaries, one stream of tasks (summaries first: theirs
+    are the longest), into ``lines`` and ``summaries`` where they verify."""
+    timer.mark("phrases", True)
+    jobs = [job for job in (summary_job, line_job) if job is not None]
+    todo = [job for job in jobs if job.todo]
+    if jobs:
+        timer.mark("slm", bool(todo))
+    if todo:
+        from g2g_build import slm
+        with timer("slm"):
+            slm.write(todo, model, runner)
+    if line_job is not None:
+        texts, sources, lines["model"] = line_job.result()
+        for i, line, src in zip(lines["used"], texts, sources):
+            lines["text"]["en"][i], lines["source"][i] = line, src
+    if summary_job is not None:
+        summaries["en"], summary_sources[:] = summary_job.result()

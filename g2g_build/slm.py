@@ -20,6 +20,7 @@ import inspect
 import json
 import logging
 import os
+import threading
 import time
 from pathlib import Path
 
@@ -33,10 +34,10 @@ from g2g_build.verify import check_line
 log = logging.getLogger(__name__)
 # (temperature, samples a pattern) per round, a round for the patterns still without a
 # variant, the first pair of worked examples then the next (then the first, greedy); "batch"
-# rows a model call, "task" patterns a task (one first-round call; on a cluster, the unit a
-# worker takes), "variants" kept a pattern
+# rows a model call, "task" line patterns and "summary_task" summaries at most a task (the
+# unit a thread or a worker takes; one first-round call), "variants" kept a pattern
 DECODING = {"rounds": [[0.7, 8], [0.4, 8], [0.0, 1]], "top_k": 64, "top_p": 0.9, "max_new_tokens": 48, "batch": 96,
-            "task": 12, "variants": 3, "seed": 1234}
+            "task": 8, "summary_task": 4, "variants": 3, "seed": 1234}
 DEFAULT_GGUF = "SmolLM2-135M-Instruct.Q4_1.gguf"
 MODEL_CACHE = Path.home() / ".cache" / "g2g_build" / "models"   # or $G2G_MODEL_CACHE
 SYSTEM = ("You write walking directions for visitors of a building. Given facts, write one short "
@@ -194,14 +195,14 @@ def bundled_gguf() -> Path:
 class Model:
     """A local causal LM on the CPU (bf16), loaded from a folder or a GGUF file."""
 
-    def __init__(self, path: Path | None, cache_dir: Path, dtype: str = "bfloat16"):
+    def __init__(self, path: Path | None, cache_dir: Path, dtype: str = "bfloat16", threads: int | None = None):
         """``dtype``: bfloat16 (fastest here, the CPU has AMX), float32, or int8 (float32
-        weights quantised dynamically)."""
+        weights quantised dynamically); ``threads`` for torch, else ``free_cores()``."""
         os.environ.setdefault("HF_HUB_OFFLINE", "1")
         import torch
         from transformers import AutoModelForCausalLM, AutoTokenizer
         self.torch = torch
-        torch.set_num_threads(free_cores())
+        torch.set_num_threads(threads or free_cores())
         src = Path(path) if path else bundled_gguf()
         if not src.exists():
             raise VenueError(f"--model {src}: no such file or folder")
@@ -386,12 +387,56 @@ def code_version() -> str:
     return hashlib.sha256(src.encode()).hexdigest()[:16]
 
 
-def render_lines(lines, steps, names, floor_names, model_path, cache, counts, timer, runner):
-    """The English lines as the model words them, verified, and the source of each.
+class Job:
+    """Model work of one kind for ``write``: ``todo`` requests not yet cached, in the order
+    they are written, ``size`` at most a task; ``known`` what is written (the cache entry,
+    which ``save()`` stores); ``model_id`` the model that wrote it, once ``write`` ran; and
+    ``result()``, the job's output from what is known."""
 
-    ``lines`` are the template lines in id order and ``steps`` the Step each states.
-    Returns (texts, sources, model id); ``counts`` gets ``patterns``, ``cached`` and
-    ``rendered`` (patterns), and the English counts by source.
+    def __init__(self, render, todo: list, known: dict, context: tuple, size: int, save, result):
+        self.render, self.todo, self.known, self.context, self.size = render, todo, known, context, size
+        self.save, self.result, self.model_id = save, result, ""
+
+    def tasks(self, model_path) -> list[tuple]:
+        """``worker_task`` arguments: ``todo`` cut into the fewest tasks of at most ``size``,
+        as even as possible (a short last task would leave a worker idle)."""
+        k = -(-len(self.todo) // self.size)
+        cut = [len(self.todo) * i // k for i in range(k + 1)]
+        return [(self.render, model_path, self.context, self.todo[a:b]) for a, b in zip(cut, cut[1:])]
+
+
+def write(jobs: list[Job], model_path, runner) -> None:
+    """Every job's tasks as one stream on the runner, in the jobs' order (the longest kind
+    first, so that no worker is left with a long task at the end, and none waits for the
+    others between kinds). Results go into their job's ``known`` as tasks complete; a job is
+    saved every ten of its tasks, so that progress survives a crash, and at the end."""
+    tasks = [(job, args) for job in jobs for args in job.tasks(model_path)]
+    done = dict.fromkeys(jobs, 0)
+    t0, tokens, items = time.perf_counter(), 0, 0
+    bar = tqdm(total=sum(len(job.todo) for job in jobs), desc="SLM", unit="item", disable=None)
+    for i, ((got, produced), model_id) in runner.map_unordered(worker_task, [args for _, args in tasks]):
+        job = tasks[i][0]
+        job.known.update(got)
+        job.model_id = model_id
+        done[job] += 1
+        if done[job] % 10 == 0:
+            job.save()
+        tokens, items = tokens + produced, items + len(got)
+        secs = time.perf_counter() - t0
+        bar.update(len(got))
+        bar.set_postfix_str(f"{items / secs:.1f}/s, {tokens / secs:.0f} tok/s")
+    bar.close()
+    for job in jobs:
+        job.save()
+
+
+def line_job(lines, steps, names, floor_names, model_path, cache, counts) -> Job:
+    """The English lines' model work; its ``result()``, once ``write`` ran: the lines as the
+    model words them where they verify, their sources and the model id.
+
+    ``lines`` are the template lines in id order and ``steps`` the Step each states;
+    ``counts`` gets ``patterns``, ``cached`` and ``rendered`` (patterns), and, from
+    ``result``, the English counts by source.
     """
     words = phrasing.load_phrases("en")["words"]
     values = [wording.facts(step, names, floor_names) for step in steps]
@@ -402,37 +447,39 @@ def render_lines(lines, steps, names, floor_names, model_path, cache, counts, ti
             requests.setdefault(pat, (pat, wording.describe(step, wording.stand_in(v), words), step, v))
     model_key = _cache_key(model_path)
     known = cache.get_json("patterns", model_key) or {}
-    todo = [p for p in requests if p not in known]
+    # by kind, the examples shown and length, so that a model call's rows are alike
+    todo = sorted((p for p in requests if p not in known),
+                  key=lambda p: (requests[p][2].kind, shots_for(requests[p][2].kind, requests[p][1]), len(requests[p][1])))
     counts.update(patterns=len(requests), cached=len(requests) - len(todo), rendered=len(todo))
-    model_id = known.get("__model__", {}).get("id", "")
-    timer.mark("slm", bool(todo))
-    if todo:
-        with timer("slm"):
-            # by kind, the examples shown and length, so that a model call's rows are alike
-            order = sorted(todo, key=lambda p: (requests[p][2].kind, shots_for(requests[p][2].kind, requests[p][1]),
-                                                len(requests[p][1])))
-            model_id = _run(render_batch, [(p, *requests[p]) for p in order], known, (names, floor_names),
-                            model_path, runner, "SLM patterns", lambda: cache.put_json("patterns", model_key, known))
-            known["__model__"] = {"id": model_id}
-            cache.put_json("patterns", model_key, known)
-    texts, sources = [], []
-    for template, pat, step, v in zip(lines, pats, steps, values):
-        if not _for_model(step):
-            texts.append(template)
-            sources.append("template")
-            counts["en"]["template"] += 1
-            continue
-        got = known[pat]
-        text, source = template, "slm_copied" if got["copied"] else "fallback"
-        for variant in wording.ordered(got["variants"], template):
-            filled = wording.fill(variant, v)
-            if _check(filled, step, names, floor_names) is None:
-                text, source = filled, "slm_rephrased" if filled != template else "slm_copied"
-                break
-        texts.append(text)
-        sources.append(source)
-        counts["en"][source] += 1
-    return texts, sources, model_id or str(model_path or DEFAULT_GGUF)
+
+    def save():
+        if job.model_id:
+            known["__model__"] = {"id": job.model_id}
+        cache.put_json("patterns", model_key, known)
+
+    def result():
+        texts, sources = [], []
+        for template, pat, step, v in zip(lines, pats, steps, values):
+            if not _for_model(step):
+                texts.append(template)
+                sources.append("template")
+                counts["en"]["template"] += 1
+                continue
+            got = known[pat]
+            text, source = template, "slm_copied" if got["copied"] else "fallback"
+            for variant in wording.ordered(got["variants"], template):
+                filled = wording.fill(variant, v)
+                if _check(filled, step, names, floor_names) is None:
+                    text, source = filled, "slm_rephrased" if filled != template else "slm_copied"
+                    break
+            texts.append(text)
+            sources.append(source)
+            counts["en"][source] += 1
+        model_id = job.model_id or known.get("__model__", {}).get("id", "")
+        return texts, sources, model_id or str(model_path or DEFAULT_GGUF)
+    job = Job(render_batch, [(p, *requests[p]) for p in todo], known, (names, floor_names), DECODING["task"], save,
+              result)
+    return job
 
 
 def _cache_key(model_path, *extra) -> str:
@@ -538,10 +585,11 @@ def summary_batch(model, context, batch) -> tuple[dict, int]:
     return got, _sample(model, [("summary", item[1], item) for item in batch], keep, 2 * DECODING["max_new_tokens"])
 
 
-def render_summaries(entries, keys, names, floor_names, floors, model_path, cache, counts, runner):
-    """The English summary entries as the model words them where they verify, in tasks like
-    the lines'. ``entries`` are the template entries by id ("" where unused), ``keys`` the
-    summary keys. Returns (texts, sources) and fills ``counts["en"]``."""
+def summary_job(entries, keys, names, floor_names, floors, model_path, cache, counts) -> Job:
+    """The English summary entries' model work; its ``result()``, once ``write`` ran: the
+    entries as the model words them where they verify, and their sources (filling
+    ``counts["en"]``). ``entries`` are the template entries by id ("" where unused), ``keys``
+    the summary keys."""
     from g2g_build.model import STEP_ENUMS
     words = phrasing.load_phrases("en")["words"]
     where = {"left": "on your left", "right": "on your right", "ahead": "straight ahead"}
@@ -561,60 +609,35 @@ def render_summaries(entries, keys, names, floor_names, floors, model_path, cach
     key = _cache_key(model_path, "summaries")
     known = cache.get_json("summaries", key) or {}
     todo = [r for e, r in requests.items() if e not in known]
-    if todo:
-        _run(summary_batch, todo, known, (names, floor_names), model_path, runner, "SLM summaries",
-             lambda: cache.put_json("summaries", key, known))
-        cache.put_json("summaries", key, known)
-    out, sources = list(entries), ["template"] * len(entries)
-    for i, entry in enumerate(entries):
-        if entry:
-            out[i], sources[i] = known[entry]["text"], known[entry]["source"]
-            counts["en"][sources[i]] += 1
-    return out, sources
+
+    def result():
+        out, sources = list(entries), ["template"] * len(entries)
+        for i, entry in enumerate(entries):
+            if entry:
+                out[i], sources[i] = known[entry]["text"], known[entry]["source"]
+                counts["en"][sources[i]] += 1
+        return out, sources
+    return Job(summary_batch, todo, known, (names, floor_names), DECODING["summary_task"],
+               lambda: cache.put_json("summaries", key, known), result)
 
 
 _WORKER_MODELS: dict = {}
+_LOADING = threading.Lock()
 
 
 def _load(model_path):
-    """The model, loaded once per process."""
-    model = _WORKER_MODELS.get((Model, model_path))           # (a test may swap the class)
-    if model is None:
-        model = _WORKER_MODELS[(Model, model_path)] = Model(model_path, MODEL_CACHE)
-        log.info("model %s loaded in %.1f s", model.id, model.load_s)
+    """The model, loaded once per process, on one torch thread: tasks run one a thread."""
+    with _LOADING:
+        model = _WORKER_MODELS.get((Model, model_path))       # (a test may swap the class)
+        if model is None:
+            model = _WORKER_MODELS[(Model, model_path)] = Model(model_path, MODEL_CACHE, threads=1)
+            log.info("model %s loaded in %.1f s", model.id, model.load_s)
     return model
 
 
 def worker_task(render, model_path, context, batch):
-    """``render`` (``render_batch`` or ``summary_batch``) of one task, in-process or on a
-    Dask worker: the model is loaded once per process and kept (a worker's equivalent of a
-    plugin), on a worker with as many torch threads as it has."""
-    if (Model, model_path) not in _WORKER_MODELS:
-        try:
-            from distributed import get_worker
-            os.environ["G2G_TORCH_THREADS"] = str(get_worker().state.nthreads)
-        except (ImportError, ValueError):
-            pass
+    """``render`` (``render_batch`` or ``summary_batch``) of one task, in a thread of this
+    process or on a Dask worker: the model is loaded once per process and kept (a worker's
+    equivalent of a plugin). Returns (its result, the model id)."""
     model = _load(model_path)
     return render(model, context, batch), model.id
-
-
-def _run(render, todo, known, context, model_path, runner, desc, save) -> str:
-    """``render`` over ``todo`` requests in tasks of ``DECODING["task"]`` (in the order
-    given), on the runner; results go into ``known`` as tasks complete, saved every ten
-    tasks so that progress survives a crash. Returns the model id."""
-    size = DECODING["task"]
-    tasks = [(render, model_path, context, todo[i:i + size]) for i in range(0, len(todo), size)]
-    t0, tokens, done, model_id = time.perf_counter(), 0, 0, ""
-    bar = tqdm(total=len(todo), desc=desc, unit="item", disable=None)
-    for n, ((got, produced), model_id) in enumerate(runner.map_unordered(worker_task, tasks)):
-        known.update(got)
-        tokens += produced
-        done += len(got)
-        secs = time.perf_counter() - t0
-        bar.update(len(got))
-        bar.set_postfix_str(f"{done / secs:.1f}/s, {tokens / secs:.0f} tok/s")
-        if n % 10 == 9:
-            save()
-    bar.close()
-    return model_id

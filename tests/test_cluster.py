@@ -172,7 +172,7 @@ def test_slm_batches_run_on_workers_and_merge_into_the_line_cache(tmp_path, mini
 
 @pytest.mark.slow
 def test_an_slm_build_gives_the_same_bytes_on_a_local_cluster(mini, tmp_path):
-    """The mini venue with the real model, in-process (two torch threads) and on a
+    """The mini venue with the real model, in-process (two threads, one torch thread each) and on a
     LocalCluster of two workers (one thread each): the same phrasebook, summaries, site and
     HDF5 datasets, and the same counts."""
     here = pipeline.build_venue(mini, tmp_path / "here", render="slm")
