@@ -4,7 +4,7 @@ workers (one thread each), and an SLM build of vegalsa in-process and on 2 worke
 import shutil
 import time
 
-from bench.common import ROOT, table
+from bench.common import ROOT, same_build, table
 from bench.scale import make_venue
 from g2g_build import cluster, pipeline
 
@@ -25,11 +25,12 @@ def run(quick=False, parts=("scale", "slm")):
         venue = ROOT / "build" / "bench-dist" / "venues" / f"scale{n}"
         make_venue(venue, n)
         times = {w: timed_build(venue, out / f"w{w}", "template", w)[0] for w in (None, 1, 2)}
+        same = all(same_build(out / "wNone" / venue.name, out / f"w{w}" / venue.name) for w in (1, 2))
         rows = [[f"scale, {n} POIs (template)", f"{times[None]:.0f} s", f"{times[1]:.0f} s", f"{times[2]:.0f} s",
-                 f"**{times[1] / times[2]:.2f}x**", f"{100 * (times[2] / times[None] - 1):+.0f} %"]]
+                 f"**{times[1] / times[2]:.2f}x**", f"{100 * (times[2] / times[None] - 1):+.0f} %", same]]
         tables.append(table("Distributed: in-process vs LocalCluster (1 thread a worker), same run",
                             ["build", "in-process", "1 worker", "2 workers", "scaling (1 -> 2 workers)",
-                             "2 workers vs in-process"], rows))
+                             "2 workers vs in-process", "same bytes"], rows))
     if "slm" in parts:
         # every line pattern and summary of vegalsa written with a fresh cache (the converted
         # model is reused); the same tasks however run, so the same bytes
@@ -38,12 +39,13 @@ def run(quick=False, parts=("scale", "slm")):
         for w, (secs, rep) in runs.items():
             ln, sm = rep["lines"], rep["summaries"]
             stage = rep["seconds"].get("slm", 0)
+            same = "-" if w is None else same_build(out / "slmNone" / "vegalsa", out / f"slm{w}" / "vegalsa")
             slm_rows.append([w or "in-process", ln["rendered"], sm["requested"], ln["requested"], f"{stage:.0f} s",
-                             f"**{ln['requested'] / stage:.0f}**", f"{secs:.0f} s"])
+                             f"**{ln['requested'] / stage:.0f}**", f"{secs:.0f} s", same])
         stage = {w: rep["seconds"]["slm"] for w, (_, rep) in runs.items()}
         tables.append(table(f"Distributed: SLM build of vegalsa (fresh pattern cache); scaling 1 -> 2 workers "
                             f"**{stage[1] / stage[2]:.2f}x**, 2 workers vs in-process "
                             f"**{100 * (stage[2] / stage[None] - 1):+.0f} %** (slm stage)",
                             ["workers", "patterns written", "summaries", "lines", "slm stage", "lines/s",
-                             "whole build"], slm_rows))
+                             "whole build", "same bytes as in-process"], slm_rows))
     return tables

@@ -49,6 +49,7 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str]) -> dict:
         "name": spec.name, "title": spec.title, "public_url": spec.public_url,
         "languages": list(spec.languages), "profiles": profiles, "idle_reset_s": 90,
         "speed_mps": {p: speed(spec, p) for p in profiles},
+        "cell_shape": list(spec.cell_shape),          # a cell's height and width (the map's units)
         "floors": [{"id": f.id, "name": f.name, "names": _names(spec, f), "short_name": f.short_name,
                     "image": f"floors/{f.id}.png", "ordinal": f.ordinal,
                     "rows": int(grids[f.id].free.shape[0]), "cols": int(grids[f.id].free.shape[1])}

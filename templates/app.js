@@ -13,6 +13,9 @@
   V.floors.forEach(function (f) { floorById.set(f.id, f); });
   window.G2G_DATA = window.G2G_DATA || {};
   var $ = function (id) { return document.getElementById(id); };
+  // the map's units: a cell is KX wide and KY tall (1 and 1 but for oblong cells)
+  var KY = V.cell_shape[0], KX = V.cell_shape[1];
+  function at(rc) { return [(rc[1] + 0.5) * KX, (rc[0] + 0.5) * KY]; }   // a cell's centre on the map
 
   function nm(item) { return (item.names && item.names[state.lang]) || item.name; }
   function tabLabel(f) { return f.short_name || nm(f); }
@@ -154,15 +157,15 @@
       tabs.appendChild(tab);
       var panel = el("div", { "class": "panel", id: "panel-" + f.id, role: "tabpanel", "aria-labelledby": "tab-" + f.id });
       var h = el("h2", { id: "title-" + f.id }); panel.appendChild(h);
-      var cx = f.cols / 2, cy = f.rows / 2, box = [0, 0, f.cols, f.rows];
+      var fw = f.cols * KX, fh = f.rows * KY, cx = fw / 2, cy = fh / 2, box = [0, 0, fw, fh];
       if (turn !== null) {
-        var a = turn * Math.PI / 180, w = Math.abs(f.cols * Math.cos(a)) + Math.abs(f.rows * Math.sin(a)),
-            hh = Math.abs(f.cols * Math.sin(a)) + Math.abs(f.rows * Math.cos(a));
+        var a = turn * Math.PI / 180, w = Math.abs(fw * Math.cos(a)) + Math.abs(fh * Math.sin(a)),
+            hh = Math.abs(fw * Math.sin(a)) + Math.abs(fh * Math.cos(a));
         box = [cx - w / 2, cy - hh / 2, w, hh];
       }
       var svg = el("svg", { viewBox: box.join(" "), role: "img", id: "map-" + f.id }, true);
       var map = el("g", { "class": "map", transform: turn !== null ? "rotate(" + (-turn) + " " + cx + " " + cy + ")" : "" }, true);
-      map.appendChild(el("image", { href: f.image, x: 0, y: 0, width: f.cols, height: f.rows, preserveAspectRatio: "none" }, true));
+      map.appendChild(el("image", { href: f.image, x: 0, y: 0, width: fw, height: fh, preserveAspectRatio: "none" }, true));
       overlays[f.id] = el("g", { "class": "overlay" }, true);
       map.appendChild(overlays[f.id]);
       svg.appendChild(map);
@@ -183,7 +186,7 @@
 
   function youAreHere(g, p, r) {
     /* An arrow at the kiosk pointing the way the reader faces: up, once the map is turned. */
-    var x = p.cell[1] + 0.5, y = p.cell[0] + 0.5;
+    var x = at(p.cell)[0], y = at(p.cell)[1];
     g.appendChild(el("polygon", { "class": "you-are-here", fill: "#1b7f3b", stroke: "#fff", "stroke-width": r / 3,
                                   points: [x, y - 2 * r, x + r, y + r, x, y + 0.4 * r, x - r, y + r].join(" "),
                                   transform: "rotate(" + forwardUp() + " " + x + " " + y + ")" }, true));
@@ -199,9 +202,9 @@
       var g = overlays[f.id];
       g.textContent = "";
       $("tab-" + f.id).textContent = tabLabel(f) + (legsByFloor.has(f.id) ? " •" : "");
-      var sw = Math.max(f.cols, f.rows) / 160;
+      var sw = Math.max(f.cols * KX, f.rows * KY) / 160;
       (legsByFloor.get(f.id) || []).forEach(function (poly) {
-        var pts = poly.map(function (rc) { return (rc[1] + 0.5) + "," + (rc[0] + 0.5); }).join(" ");
+        var pts = poly.map(function (rc) { return at(rc).join(","); }).join(" ");
         g.appendChild(el("polyline", { "class": "route", points: pts, "stroke-width": sw }, true));
       });
       if (route) {
@@ -220,7 +223,7 @@
   }
 
   function marker(svg, rc, color, r, cls) {
-    svg.appendChild(el("circle", { cx: rc[1] + 0.5, cy: rc[0] + 0.5, r: r, fill: color, stroke: "#fff", "stroke-width": r / 3, "class": cls }, true));
+    svg.appendChild(el("circle", { cx: at(rc)[0], cy: at(rc)[1], r: r, fill: color, stroke: "#fff", "stroke-width": r / 3, "class": cls }, true));
   }
 
   function showFloor(id) {

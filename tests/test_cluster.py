@@ -10,7 +10,6 @@ import sys
 import threading
 import time
 
-import h5py
 import numpy as np
 import pytest
 
@@ -18,17 +17,11 @@ from g2g_build import cluster, pipeline, slm
 from g2g_build.errors import BuildError
 from tests.conftest import ROOT
 from tests.stub_model import RewritingModel
-from tests.test_incremental import _edit, tree_digest
+from bench.common import h5_datasets, tree_digest
+from tests.test_incremental import _edit
 
 pytest.importorskip("distributed")
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
-
-
-def h5_datasets(path):
-    out = {}
-    with h5py.File(path) as f:
-        f.visititems(lambda name, obj: out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None)
-    return out
 
 
 def same_h5(a, b):

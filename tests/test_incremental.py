@@ -2,26 +2,20 @@
 
 import fcntl
 import json
-import hashlib
 import os
 import shutil
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import cv2
 import pytest
 
+from bench.common import tree_digest
 from g2g_build import pipeline
 from g2g_build.errors import BuildError, VenueError
 from tests.conftest import ROOT
-
-
-def tree_digest(site: Path) -> dict:
-    return {str(p.relative_to(site)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(site.rglob("*")) if p.is_file()}
 
 
 def test_noop_rebuild_reuses_everything(tmp_path, mini):

@@ -17,10 +17,11 @@ import cv2
 import numpy as np
 import pytest
 
+from bench.common import tree_digest
 from g2g_build import pipeline, site
 from g2g_build.errors import BuildError, VenueError
 from tests.conftest import MINI, ROOT, routes_of
-from tests.test_incremental import _edit, tree_digest
+from tests.test_incremental import _edit
 
 
 @pytest.fixture

@@ -289,3 +289,27 @@ def test_kiosk_with_facing_turns_the_map_forward_up(browser, orio_site):
     assert pg.locator("#title-L1").inner_text() == "Primo piano"
     assert pg.locator("#here").inner_text() == "You are here: Punto informazioni"
     pg.close()
+
+
+def test_oblong_cells_keep_the_plans_shape(tmp_path, browser):
+    """mini on 20 x 10 cells of 1 x 2 m (cell_size_m = [1.0, 2.0]): the map is drawn in
+    metres, so each floor's box is the plan's 20 x 20, and the route and the markers sit at
+    cell centres scaled by the cell's width and height."""
+    from tests.test_venue import _oblong
+    venue = tmp_path / "venues" / "mini"
+    shutil.copytree(MINI, venue)
+    (venue / "venue.toml").write_text(_oblong((MINI / "venue.toml").read_text(), "[1.0, 2.0]"))
+    pipeline.build_venue(venue, tmp_path / "build", render="template")
+    vout = tmp_path / "build" / "mini"
+    pg = browser.new_page()
+    pg.goto(f"{url(vout)}/index.html?kiosk=desk&to=cafe")
+    assert_route_shown(pg, vout, "desk", "cafe")
+    assert pg.evaluate("G2G_VENUE.cell_shape") == [1.0, 2.0]
+    assert pg.locator("#map-A").get_attribute("viewBox") == "0 0 20 20"
+    assert pg.locator("#map-A image").get_attribute("width") == "20"
+    full = route_json(vout, "desk", "cafe")
+    pts = pg.locator("#panel-A polyline.route").first.get_attribute("points")
+    assert pts == " ".join(f"{(c + 0.5) * 2:g},{r + 0.5:g}" for r, c in full["legs"][0]["polyline"])
+    end = pg.locator("#panel-A circle.end-marker")
+    assert (end.get_attribute("cx"), end.get_attribute("cy")) == ("3", "16.5")     # cafe, cell (16, 1)
+    pg.close()
