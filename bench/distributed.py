@@ -2,6 +2,7 @@
 workers (one thread each), and an SLM build of vegalsa in-process and on 2 workers."""
 
 import shutil
+import statistics
 import time
 
 from bench.common import ROOT, same_build, table
@@ -33,19 +34,24 @@ def run(quick=False, parts=("scale", "slm")):
                              "2 workers vs in-process", "same bytes"], rows))
     if "slm" in parts:
         # every line pattern and summary of vegalsa written with a fresh cache (the converted
-        # model is reused); the same tasks however run, so the same bytes
-        runs = {w: timed_build(ROOT / "venues" / "vegalsa", out / f"slm{w}", "slm", w) for w in (None, 1, 2)}
+        # model is reused); the same tasks however run, so the same bytes. The three builds
+        # take turns, three rounds (one when quick): medians, as the SLM stage is short
+        rounds = [{w: timed_build(ROOT / "venues" / "vegalsa", out / f"slm{w}", "slm", w) for w in (None, 1, 2)}
+                  for _ in range(1 if quick else 3)]
+        stage = {w: statistics.median(r[w][1]["seconds"]["slm"] for r in rounds) for w in (None, 1, 2)}
         slm_rows = []
-        for w, (secs, rep) in runs.items():
+        for w in (None, 1, 2):
+            secs = statistics.median(r[w][0] for r in rounds)
+            rep = rounds[-1][w][1]
             ln, sm = rep["lines"], rep["summaries"]
-            stage = rep["seconds"].get("slm", 0)
             same = "-" if w is None else same_build(out / "slmNone" / "vegalsa", out / f"slm{w}" / "vegalsa")
-            slm_rows.append([w or "in-process", ln["rendered"], sm["requested"], ln["requested"], f"{stage:.0f} s",
-                             f"**{ln['requested'] / stage:.0f}**", f"{secs:.0f} s", same])
-        stage = {w: rep["seconds"]["slm"] for w, (_, rep) in runs.items()}
-        tables.append(table(f"Distributed: SLM build of vegalsa (fresh pattern cache); scaling 1 -> 2 workers "
-                            f"**{stage[1] / stage[2]:.2f}x**, 2 workers vs in-process "
+            runs = ", ".join(f"{r[w][1]['seconds']['slm']:.0f}" for r in rounds)
+            slm_rows.append([w or "in-process", ln["rendered"], sm["requested"], ln["requested"],
+                             f"{stage[w]:.0f} s ({runs})", f"**{ln['requested'] / stage[w]:.0f}**", f"{secs:.0f} s",
+                             same])
+        tables.append(table(f"Distributed: SLM build of vegalsa (fresh pattern cache), medians of {len(rounds)}; "
+                            f"scaling 1 -> 2 workers **{stage[1] / stage[2]:.2f}x**, 2 workers vs in-process "
                             f"**{100 * (stage[2] / stage[None] - 1):+.0f} %** (slm stage)",
-                            ["workers", "patterns written", "summaries", "lines", "slm stage", "lines/s",
+                            ["workers", "patterns written", "summaries", "lines", "slm stage (each run)", "lines/s",
                              "whole build", "same bytes as in-process"], slm_rows))
     return tables

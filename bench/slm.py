@@ -88,13 +88,14 @@ def generate_rate(lm, batch, prompt=120, new=32):
 
 def model_cost(cache):
     """SmolLM2-135M (the bundled model) beside a random-weight model of TinyLlama-1.1B-Chat's
-    exact shape (the paper's model), bf16, same prompts and run."""
+    exact shape (the paper's model), in this CPU's dtype, same prompts and run."""
     import torch
     from transformers import LlamaConfig, LlamaForCausalLM
     rows = []
-    smol = slm.Model(None, cache).lm
+    model = slm.Model(None, cache)
+    smol = model.lm
     default = torch.get_default_dtype()
-    torch.set_default_dtype(torch.bfloat16)
+    torch.set_default_dtype(getattr(torch, model.dtype))
     try:
         t = time.perf_counter()
         tiny = LlamaForCausalLM(LlamaConfig(**TINYLLAMA)).eval()
@@ -106,7 +107,7 @@ def model_cost(cache):
         r1, r16 = generate_rate(lm, 1), generate_rate(lm, 16)
         rows.append([name, f"{params:.0f} M", f"{r1:.1f}", f"**{r16:.0f}**"])
     ratio = float(rows[0][3].strip("*")) / float(rows[1][3].strip("*"))
-    return table(f"Model cost on this machine: generated tok/s, bf16, 120-token prompts, 32 new tokens "
+    return table(f"Model cost on this machine: generated tok/s, {model.dtype}, 120-token prompts, 32 new tokens "
                  f"(the 1.1B model was built in {made:.0f} s; SmolLM2 is {ratio:.1f}x faster batched)",
                  ["model", "parameters", "batch 1", "batch 16"], rows)
 
@@ -120,10 +121,12 @@ def run(quick=False):
     rounds = " then ".join(f"{n} at T={t}" for t, n in slm.DECODING["rounds"])
     # a fresh model encodes each set of worked examples once (cold); a second pass finds them
     # encoded, as every pattern after the first few of a build does (warm)
-    bf16 = slm.Model(None, cache, dtype="bfloat16")
-    for dtype, size, passes in (("bfloat16", slm.DECODING["batch"], ("cold", "warm")), ("bfloat16", 16, ("warm",)),
-                                ("float32", slm.DECODING["batch"], ("cold",))):
-        model = bf16 if dtype == "bfloat16" else slm.Model(None, cache, dtype=dtype)
+    # in this CPU's dtype (what builds use), and the other one for comparison
+    chosen = slm.Model(None, cache)
+    other = "float32" if chosen.dtype == "bfloat16" else "bfloat16"
+    for dtype, size, passes in ((chosen.dtype, slm.DECODING["batch"], ("cold", "warm")), (chosen.dtype, 16, ("warm",)),
+                                (other, slm.DECODING["batch"], ("cold",))):
+        model = chosen if dtype == chosen.dtype else slm.Model(None, cache, dtype=dtype)
         saved, slm.DECODING["batch"] = slm.DECODING["batch"], size
         try:
             for when in passes:
