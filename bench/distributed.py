@@ -7,11 +7,14 @@ import time
 
 from bench.common import ROOT, same_build, table
 from bench.scale import make_venue
-from g2g_build import cluster, pipeline
+from g2g_build import cluster, pipeline, slm
 
 
 def timed_build(venue, out, render, workers):
+    """One build as an operator's fresh process runs it: without the model this process
+    loaded for an earlier build (its worked examples' KV encoded: ~40 s of vegalsa's SLM)."""
     shutil.rmtree(out, ignore_errors=True)
+    slm._WORKER_MODELS.clear()
     with cluster.runner(workers=workers) as run:
         t = time.perf_counter()
         report = pipeline.build_venue(venue, out, render=render, runner=run)
