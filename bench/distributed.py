@@ -12,7 +12,7 @@ from g2g_build import cluster, pipeline, slm
 
 def timed_build(venue, out, render, workers):
     """One build as an operator's fresh process runs it: without the model this process
-    loaded for an earlier build (its worked examples' KV encoded: ~40 s of vegalsa's SLM)."""
+    loaded for an earlier build (its worked examples' KV encoded: ~20 s of vegalsa's SLM)."""
     shutil.rmtree(out, ignore_errors=True)
     slm._WORKER_MODELS.clear()
     with cluster.runner(workers=workers) as run:

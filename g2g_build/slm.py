@@ -412,12 +412,12 @@ class Job:
         self.render, self.todo, self.known, self.context, self.size = render, todo, known, context, size
         self.save, self.result, self.model_id = save, result, ""
 
-    def tasks(self, model_path) -> list[tuple]:
+    def tasks(self, model_path, dtype) -> list[tuple]:
         """``worker_task`` arguments: ``todo`` cut into the fewest tasks of at most ``size``,
         as even as possible (a short last task would leave a worker idle)."""
         k = -(-len(self.todo) // self.size)
         cut = [len(self.todo) * i // k for i in range(k + 1)]
-        return [(self.render, model_path, self.context, self.todo[a:b]) for a, b in zip(cut, cut[1:])]
+        return [(self.render, model_path, dtype, self.context, self.todo[a:b]) for a, b in zip(cut, cut[1:])]
 
 
 def write(jobs: list[Job], model_path, runner) -> None:
@@ -425,7 +425,10 @@ def write(jobs: list[Job], model_path, runner) -> None:
     first, so that no worker is left with a long task at the end, and none waits for the
     others between kinds). Results go into their job's ``known`` as tasks complete; a job is
     saved every ten of its tasks, so that progress survives a crash, and at the end."""
-    tasks = [(job, args) for job in jobs for args in job.tasks(model_path)]
+    # this machine's dtype, which the cache's key names, on every worker: one wording a build
+    # however run, also on a cluster of other CPUs
+    dtype = default_dtype()
+    tasks = [(job, args) for job in jobs for args in job.tasks(model_path, dtype)]
     done = dict.fromkeys(jobs, 0)
     t0, tokens, items = time.perf_counter(), 0, 0
     bar = tqdm(total=sum(len(job.todo) for job in jobs), desc="SLM", unit="item", disable=None)
@@ -640,19 +643,20 @@ _WORKER_MODELS: dict = {}
 _LOADING = threading.Lock()
 
 
-def _load(model_path):
+def _load(model_path, dtype):
     """The model, loaded once per process, on one torch thread: tasks run one a thread."""
     with _LOADING:
-        model = _WORKER_MODELS.get((Model, model_path))       # (a test may swap the class)
+        key = (Model, model_path, dtype)                        # (a test may swap the class)
+        model = _WORKER_MODELS.get(key)
         if model is None:
-            model = _WORKER_MODELS[(Model, model_path)] = Model(model_path, MODEL_CACHE, threads=1)
+            model = _WORKER_MODELS[key] = Model(model_path, MODEL_CACHE, dtype=dtype, threads=1)
             log.info("model %s loaded in %.1f s", model.id, model.load_s)
     return model
 
 
-def worker_task(render, model_path, context, batch):
+def worker_task(render, model_path, dtype, context, batch):
     """``render`` (``render_batch`` or ``summary_batch``) of one task, in a thread of this
     process or on a Dask worker: the model is loaded once per process and kept (a worker's
     equivalent of a plugin). Returns (its result, the model id)."""
-    model = _load(model_path)
+    model = _load(model_path, dtype)
     return render(model, context, batch), model.id

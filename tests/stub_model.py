@@ -16,7 +16,7 @@ class RewritingModel:
     calls: list = []
     loads = 0
 
-    def __init__(self, path, cache_dir, threads=None):
+    def __init__(self, path, cache_dir, dtype=None, threads=None):
         RewritingModel.loads += 1
         self.id = "stub@1"
         self.load_s = 0.0
