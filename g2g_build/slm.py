@@ -425,8 +425,8 @@ def write(jobs: list[Job], model_path, runner) -> None:
     first, so that no worker is left with a long task at the end, and none waits for the
     others between kinds). Results go into their job's ``known`` as tasks complete; a job is
     saved every ten of its tasks, so that progress survives a crash, and at the end."""
-    # this machine's dtype, which the cache's key names, on every worker: one wording a build
-    # however run, also on a cluster of other CPUs
+    # this machine's dtype, which the cache's key names, on every worker (a worker's CPU with
+    # other kernels may still word a line differently; every line is verified either way)
     dtype = default_dtype()
     tasks = [(job, args) for job in jobs for args in job.tasks(model_path, dtype)]
     done = dict.fromkeys(jobs, 0)
