@@ -1,24 +1,40 @@
 """Distributed benchmark: the 500-POI scale venue in-process and on LocalClusters of 1 and 2
-workers (one thread each), and an SLM build of vegalsa in-process and on 2 workers."""
+workers (one thread each), and an SLM build of vegalsa the same three ways."""
 
+import json
 import shutil
 import statistics
+import subprocess
+import sys
 import time
 
 from bench.common import ROOT, same_build, table
 from bench.scale import make_venue
-from g2g_build import cluster, pipeline, slm
+from g2g_build import cluster, pipeline
 
 
 def timed_build(venue, out, render, workers):
-    """One build as an operator's fresh process runs it: without the model this process
-    loaded for an earlier build (its worked examples' KV encoded: ~20 s of vegalsa's SLM)."""
+    """One build in this process (the template builds, whose libraries are loaded already)."""
     shutil.rmtree(out, ignore_errors=True)
-    slm._WORKER_MODELS.clear()
     with cluster.runner(workers=workers) as run:
         t = time.perf_counter()
         report = pipeline.build_venue(venue, out, render=render, runner=run)
         return time.perf_counter() - t, report
+
+
+def operator_build(venue, out, workers):
+    """One SLM build as an operator runs it, ``python -m g2g_build build`` in its own process:
+    it imports torch and transformers, starts its cluster and loads the model afresh, as each
+    of its workers does (a model kept from an earlier build in this process, its worked
+    examples encoded, was worth ~20 s of vegalsa's SLM stage). Returns (wall s, report)."""
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [sys.executable, "-m", "g2g_build", "build", str(venue), "--out", str(out), "--render", "slm",
+           *(["--workers", str(workers)] if workers else [])]
+    t = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    if done.returncode:
+        raise RuntimeError(f"{' '.join(cmd)}: exit {done.returncode}\n{done.stderr[-2000:]}")
+    return time.perf_counter() - t, json.loads((out / venue.name / "report.json").read_text())
 
 
 def run(quick=False, parts=("scale", "slm")):
@@ -39,7 +55,7 @@ def run(quick=False, parts=("scale", "slm")):
         # every line pattern and summary of vegalsa written with a fresh cache (the converted
         # model is reused); the same tasks however run, so the same bytes. The three builds
         # take turns, three rounds (one when quick): medians, as the SLM stage is short
-        rounds = [{w: timed_build(ROOT / "venues" / "vegalsa", out / f"slm{w}", "slm", w) for w in (None, 1, 2)}
+        rounds = [{w: operator_build(ROOT / "venues" / "vegalsa", out / f"slm{w}", w) for w in (None, 1, 2)}
                   for _ in range(1 if quick else 3)]
         stage = {w: statistics.median(r[w][1]["seconds"]["slm"] for r in rounds) for w in (None, 1, 2)}
         slm_rows = []
@@ -48,13 +64,13 @@ def run(quick=False, parts=("scale", "slm")):
             rep = rounds[-1][w][1]
             ln, sm = rep["lines"], rep["summaries"]
             same = "-" if w is None else same_build(out / "slmNone" / "vegalsa", out / f"slm{w}" / "vegalsa")
-            runs = ", ".join(f"{r[w][1]['seconds']['slm']:.0f}" for r in rounds)
+            runs = ", ".join(f"{r[w][1]['seconds']['slm']:.1f}" for r in rounds)
             slm_rows.append([w or "in-process", ln["rendered"], sm["requested"], ln["requested"],
-                             f"{stage[w]:.0f} s ({runs})", f"**{ln['requested'] / stage[w]:.0f}**", f"{secs:.0f} s",
+                             f"{stage[w]:.1f} s ({runs})", f"**{ln['requested'] / stage[w]:.0f}**", f"{secs:.0f} s",
                              same])
         tables.append(table(f"Distributed: SLM build of vegalsa (fresh pattern cache), medians of {len(rounds)}; "
-                            f"scaling 1 -> 2 workers **{stage[1] / stage[2]:.2f}x**, 2 workers vs in-process "
-                            f"**{100 * (stage[2] / stage[None] - 1):+.0f} %** (slm stage)",
+                            f"scaling 1 -> 2 workers **{stage[1] / stage[2]:.3f}x**, 2 workers vs in-process "
+                            f"**{100 * (stage[2] / stage[None] - 1):+.1f} %** (slm stage)",
                             ["workers", "patterns written", "summaries", "lines", "slm stage (each run)", "lines/s",
-                             "whole build", "same bytes as in-process"], slm_rows))
+                             "whole build (its process)", "same bytes as in-process"], slm_rows))
     return tables

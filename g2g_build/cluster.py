@@ -77,8 +77,11 @@ class Runner:
                 yield i, value, ran
 
     def map_unordered(self, fn, items):
-        """``(i, fn(*items[i]))`` for every task, yielded as they complete (any order), with a
-        few in flight per slot: in-process on a thread each slot, on a cluster on its workers."""
+        """``(i, fn(*items[i]))`` for every task, yielded as they complete (any order), in
+        ``items``' order as slots free up: in-process on a thread each slot, on a cluster one
+        task a worker thread. These tasks are long (SLM batches, 10-60 s), so none is queued on
+        a worker, where it could wait behind a long one while another worker is idle: a task
+        ahead cost vegalsa's 2-worker SLM build 10 s of 96."""
         if self.client is None:
             from concurrent.futures import as_completed
             with ThreadPoolExecutor(self.threads) as pool:
@@ -97,7 +100,7 @@ class Runner:
                 fut = self.client.submit(fn, *args, pure=False)
                 index[fut.key] = i
                 running.add(fut)
-        for _ in range(IN_FLIGHT_PER_WORKER * self.slots):
+        for _ in range(self.slots):
             submit()
         for fut in running:
             yield index.pop(fut.key), fut.result()

@@ -105,6 +105,27 @@ def test_a_worker_killed_mid_build_changes_nothing(venue, in_process, tmp_path):
     same_h5(in_process / f"{venue.name}.h5", tmp_path / "b" / venue.name / f"{venue.name}.h5")
 
 
+def _nap(seconds):
+    from distributed import get_worker
+    time.sleep(seconds)
+    return get_worker().address
+
+
+def test_a_free_worker_takes_the_next_task_none_waits_behind_a_long_one():
+    """SLM tasks are long: a worker holds one at a time, and the next goes to whichever
+    worker is free, never into a worker's queue where it could wait behind a long one."""
+    with cluster.runner(workers=2) as run:
+        run.client.run(lambda: None)                      # both workers up
+        naps, held = [0.5, 6.0] + [0.5] * 6, []          # the 6 s task outlasts the rest
+        where = {}
+        for i, address in run.map_unordered(_nap, [(s,) for s in naps]):
+            where[i] = address
+            held.append(max(len(keys) for keys in run.client.processing().values()))
+    assert max(held) == 1
+    assert len(set(where.values())) == 2
+    assert where[1] not in {where[i] for i in range(2, len(naps))}
+
+
 def test_a_scheduler_that_is_not_there_is_exit_1_naming_it(tmp_path, mini):
     address = f"tcp://127.0.0.1:{free_port()}"
     t = time.perf_counter()
