@@ -13,13 +13,13 @@ from bench.scale import make_venue
 from g2g_build import cluster, pipeline
 
 
-def timed_build(venue, out, render, workers):
-    """One build in this process (the template builds, whose libraries are loaded already)."""
+def timed_build(venue, out, workers):
+    """Seconds of one template build in this process (its cluster started before the clock)."""
     shutil.rmtree(out, ignore_errors=True)
     with cluster.runner(workers=workers) as run:
         t = time.perf_counter()
-        report = pipeline.build_venue(venue, out, render=render, runner=run)
-        return time.perf_counter() - t, report
+        pipeline.build_venue(venue, out, render="template", runner=run)
+        return time.perf_counter() - t
 
 
 def operator_build(venue, out, workers):
@@ -44,7 +44,7 @@ def run(quick=False, parts=("scale", "slm")):
         n = 100 if quick else 500
         venue = ROOT / "build" / "bench-dist" / "venues" / f"scale{n}"
         make_venue(venue, n)
-        times = {w: timed_build(venue, out / f"w{w}", "template", w)[0] for w in (None, 1, 2)}
+        times = {w: timed_build(venue, out / f"w{w}", w) for w in (None, 1, 2)}
         same = all(same_build(out / "wNone" / venue.name, out / f"w{w}" / venue.name) for w in (1, 2))
         rows = [[f"scale, {n} POIs (template)", f"{times[None]:.0f} s", f"{times[1]:.0f} s", f"{times[2]:.0f} s",
                  f"**{times[1] / times[2]:.2f}x**", f"{100 * (times[2] / times[None] - 1):+.0f} %", same]]

@@ -117,11 +117,20 @@ def test_a_free_worker_takes_the_next_task_none_waits_behind_a_long_one():
     with cluster.runner(workers=2) as run:
         run.client.run(lambda: None)                      # both workers up
         naps, held = [0.5, 6.0] + [0.5] * 6, []          # the 6 s task outlasts the rest
-        where = {}
-        for i, address in run.map_unordered(_nap, [(s,) for s in naps]):
-            where[i] = address
-            held.append(max(len(keys) for keys in run.client.processing().values()))
-    assert max(held) == 1
+        done = threading.Event()
+
+        def watch():                                      # what each worker holds, every 20 ms
+            while not done.is_set():
+                held.append(max(map(len, run.client.processing().values()), default=0))
+                time.sleep(0.02)
+        watcher = threading.Thread(target=watch)
+        watcher.start()
+        try:
+            where = dict(run.map_unordered(_nap, [(s,) for s in naps]))
+        finally:
+            done.set()
+            watcher.join()
+    assert len(held) > 100 and max(held) == 1
     assert len(set(where.values())) == 2
     assert where[1] not in {where[i] for i in range(2, len(naps))}
 
