@@ -1,9 +1,11 @@
 """Content keys and the artefact cache under ``build/<venue>/cache/<stage>/<key>.*``.
 
-Every entry is its sha256 (32 bytes) followed by its payload (compact JSON or an ``.npz``
-of arrays), written to a temp name and renamed. An entry whose checksum or format is wrong
-(a crash, a full disk, a hand edit) is dropped with one warning and recomputed. The build
-records the entries it used in its generation, so ``prune`` can drop the rest.
+Every entry is its sha256 (32 bytes), a header naming its stage and key, and its payload
+(compact JSON or an ``.npz`` of arrays), written to a temp name and renamed. An entry whose
+checksum, format or header is wrong (a crash, a full disk, a hand edit, a file copied under
+another name) is dropped with one warning and recomputed. The build records the entries it
+used in its generation, so ``prune`` can drop the rest; nothing that is not the tool's own
+(``foreign``) is ever deleted.
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import io
 import json
 import logging
 import os
+import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +49,9 @@ def library_versions(names) -> list[str]:
 
 
 class FileHashes:
-    """doit's cheap-first check for raw inputs: same (mtime, size) -> stored hash, else rehash."""
+    """doit's cheap-first check for raw inputs: the same (mtime, size, ctime, inode, device)
+    -> the stored hash, else rehash. ``touch -d``, an archive or Nix can set an edited file's
+    mtime back, but not its ctime, which any write or utime call moves to now."""
 
     def __init__(self, cache: "Cache"):
         self.cache = cache
@@ -53,10 +59,10 @@ class FileHashes:
 
     def __call__(self, file: Path) -> str:
         st = os.stat(file)
-        sig = [st.st_mtime_ns, st.st_size]
+        sig = [st.st_mtime_ns, st.st_size, st.st_ctime_ns, st.st_ino, st.st_dev]
         entry = self.known.get(str(file))
-        if entry and entry[:2] == sig:
-            return entry[2]
+        if entry and entry[:-1] == sig:
+            return entry[-1]
         digest = hashlib.sha256(Path(file).read_bytes()).hexdigest()
         self.known[str(file)] = [*sig, digest]
         return digest
@@ -65,7 +71,18 @@ class FileHashes:
         self.cache.put_json("files", "hashes", self.known)
 
 
+MAGIC = b"G2G-CACHE-1\n"
+STAGES = ("grid", "origin", "patterns", "summaries", "files")     # cache/<stage>/ folders, the tool's own
+COSTLY = ("patterns", "summaries")      # the model's work: kept by the prune after a build, used or not
+_ENTRY = re.compile(r"^[0-9a-f]{32}\.(json|npz)$|^hashes\.json$")
+
+
 class Cache:
+    """``cache/<stage>/<key>.<ext>``: each entry is its sha256 (32 bytes), then ``MAGIC``, a
+    JSON line naming its stage and key, and its payload. A read checks all three: an entry
+    that is damaged, or valid but under another name (copied or swapped by hand), is dropped
+    with one warning and recomputed; so is a stage folder that is not a folder."""
+
     def __init__(self, root: Path):
         self.root = Path(root)
         self.used: set[str] = set()        # entries read or written by this build
@@ -73,20 +90,40 @@ class Cache:
     def _path(self, stage, k, ext):
         return self.root / stage / f"{k}.{ext}"
 
-    def _read(self, path: Path) -> bytes | None:
+    def _read(self, stage, k, ext) -> bytes | None:
+        path = self._path(stage, k, ext)
         try:
             blob = path.read_bytes()
         except FileNotFoundError:
+            return None
+        except NotADirectoryError:
+            self._not_a_folder(path.parent)
+            return None
+        except IsADirectoryError:
+            self._drop(path, "a folder, not an entry")
             return None
         payload = blob[32:]
         if len(blob) < 32 or hashlib.sha256(payload).digest() != blob[:32]:
             self._drop(path, "checksum mismatch")
             return None
+        head, _, body = payload[len(MAGIC):].partition(b"\n")
+        try:
+            said = json.loads(head) if payload.startswith(MAGIC) else None
+        except ValueError:
+            said = None
+        if said != {"stage": stage, "key": k}:
+            self._drop(path, f"it holds {said or 'an entry of an older format'}, not stage {stage!r} key {k!r}")
+            return None
         self._use(path)
-        return payload
+        return body
 
-    def _write(self, path: Path, payload: bytes) -> None:
-        store.atomic_write(path, hashlib.sha256(payload).digest() + payload)
+    def _write(self, stage, k, ext, payload: bytes) -> None:
+        path = self._path(stage, k, ext)
+        if path.parent.exists() and not path.parent.is_dir():
+            self._not_a_folder(path.parent)
+        head = MAGIC + json.dumps({"stage": stage, "key": k}, sort_keys=True).encode() + b"\n"
+        blob = head + payload
+        store.atomic_write(path, hashlib.sha256(blob).digest() + blob)
         self._use(path)
 
     def _use(self, path: Path) -> None:
@@ -94,29 +131,34 @@ class Cache:
 
     def _drop(self, path: Path, why: str) -> None:
         log.warning("%s: damaged cache entry (%s): dropped, recomputing", path, why)
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+
+    def _not_a_folder(self, path: Path) -> None:
+        log.warning("%s: a cache stage that is not a folder: dropped, recomputing its entries", path)
         path.unlink(missing_ok=True)
 
     def get_json(self, stage, k):
-        path = self._path(stage, k, "json")
-        payload = self._read(path)
+        payload = self._read(stage, k, "json")
         if payload is None:
             return None
         try:
             return json.loads(payload)
         except ValueError as exc:
-            self._drop(path, str(exc))
+            self._drop(self._path(stage, k, "json"), str(exc))
             return None
 
     def put_json(self, stage, k, obj):
-        self._write(self._path(stage, k, "json"),
-                    json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False).encode())
+        self._write(stage, k, "json", json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False).encode())
 
     def get_npz(self, stage, k, fields=None) -> dict | None:
         """The arrays of an entry; with ``fields``, only an entry holding exactly those."""
-        path = self._path(stage, k, "npz")
-        payload = self._read(path)
+        payload = self._read(stage, k, "npz")
         if payload is None:
             return None
+        path = self._path(stage, k, "npz")
         try:
             with np.load(io.BytesIO(payload), allow_pickle=False) as z:
                 out = {name: z[name] for name in z.files}
@@ -131,24 +173,46 @@ class Cache:
     def put_npz(self, stage, k, arrays: dict):
         buf = io.BytesIO()
         np.savez(buf, **arrays)
-        self._write(self._path(stage, k, "npz"), buf.getvalue())
+        self._write(stage, k, "npz", buf.getvalue())
 
 
 def remove_temp_files(root: Path) -> int:
     """Delete the temp files of writes a crash interrupted; returns how many."""
     n = 0
-    for path in Path(root).glob("*/.*.tmp"):
-        path.unlink(missing_ok=True)
-        n += 1
+    for stage in STAGES:
+        folder = Path(root) / stage
+        if folder.is_dir():
+            for path in folder.glob(".*.tmp"):
+                path.unlink(missing_ok=True)
+                n += 1
     return n
 
 
+def foreign(root: Path) -> list[Path]:
+    """What under ``root`` is not the tool's own: anything but the stage folders and, in
+    them, entries named by a key (or the file hashes) and the temp files of writes."""
+    out = []
+    for entry in sorted(Path(root).iterdir()) if Path(root).is_dir() else ():
+        if entry.name not in STAGES:
+            out.append(entry)
+        elif entry.is_dir() and not entry.is_symlink():
+            out += [p for p in sorted(entry.iterdir())
+                    if not (p.is_file() and not p.is_symlink() and (_ENTRY.match(p.name) or p.name.endswith(".tmp")))]
+    return out
+
+
 def prune(root: Path, keep: set[str]) -> int:
-    """Delete every entry not in ``keep`` (paths relative to ``root``); returns how many."""
+    """Delete every entry of the tool's own (``foreign`` aside) not in ``keep`` (paths
+    relative to ``root``); returns how many. The file hashes are kept."""
     n = 0
-    for path in Path(root).glob("*/*"):
-        rel = str(path.relative_to(root))
-        if path.is_file() and rel not in keep and not rel.startswith("files/"):
-            path.unlink(missing_ok=True)
-            n += 1
+    alien = set(foreign(root))
+    for stage in STAGES:
+        folder = Path(root) / stage
+        if stage == "files" or not folder.is_dir() or folder.is_symlink() or folder in alien:
+            continue
+        for path in folder.iterdir():
+            rel = f"{stage}/{path.name}"
+            if path not in alien and rel not in keep and not path.name.endswith(".tmp"):
+                path.unlink(missing_ok=True)
+                n += 1
     return n

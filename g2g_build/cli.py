@@ -6,6 +6,7 @@ import json
 import logging
 import sys
 import time
+import traceback
 from pathlib import Path
 
 import click
@@ -30,8 +31,8 @@ def cli(verbose):
 @click.option("--model", default=None, help="Path of a local chat model (default: bundled SmolLM2).")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Run the per-origin tasks and SLM batches on this Dask scheduler (or $G2G_SCHEDULER).")
-@click.option("--workers", type=click.IntRange(1, 256), default=None,
-              help="Start a LocalCluster of N worker processes on this machine for the build.")
+@click.option("--workers", type=click.IntRange(1), default=None,
+              help="Start a LocalCluster of N worker processes on this machine (at most one a core).")
 def build(venue_dirs, out, render, model, scheduler, workers):
     """Build venues' kiosk sites (several share one cluster; a report each, then a summary)."""
     if scheduler and workers:
@@ -150,9 +151,12 @@ def summary(r: dict) -> str:
 
 
 def main():
+    verbose = any(a in ("-v", "--verbose") for a in sys.argv[1:2])
     try:
         cli.main(standalone_mode=False)
     except G2GError as exc:
+        if verbose and exc.__cause__ is not None:
+            traceback.print_exception(exc.__cause__)
         click.echo(f"error: {exc.format_message()}", err=True)
         sys.exit(exc.exit_code)
     except click.exceptions.Abort:
@@ -160,6 +164,8 @@ def main():
     except click.ClickException as exc:
         exc.show()
         sys.exit(2)
-    except Exception as exc:   # an internal failure: one line, exit 1
+    except Exception as exc:   # an internal failure: one line (and its traceback with -v), exit 1
+        if verbose:
+            traceback.print_exc()
         click.echo(f"internal error: {type(exc).__name__}: {exc}", err=True)
         sys.exit(1)

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 
 from g2g_build import routing
-from g2g_build.errors import BuildError
+from g2g_build.errors import BuildError, VenueError
 
 log = logging.getLogger(__name__)
 IN_FLIGHT_PER_WORKER = 2
@@ -107,11 +108,38 @@ class Runner:
             submit()
 
 
+WORKER_BYTES = 1 << 30       # what one worker process may need (the model and a task's arrays)
+_ADDRESS = re.compile(r"^(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):\d{1,5}$")
+
+
+def max_workers() -> tuple[int, str]:
+    """How many worker processes this machine can hold: one a core this process may run
+    on, within the memory available; and why."""
+    import psutil
+    cores = len(os.sched_getaffinity(0))
+    free = psutil.virtual_memory().available
+    return max(1, min(cores, free // WORKER_BYTES)), (f"{cores} cores for this process, {free / 2**30:.1f} GB "
+                                                      f"available, about {WORKER_BYTES / 2**30:.0f} GB a worker")
+
+
+def check_options(scheduler: str | None, workers: int | None) -> None:
+    """A scheduler address Dask can dial, and no more workers than the machine holds."""
+    if scheduler and not _ADDRESS.match(scheduler):
+        raise VenueError(f"--scheduler {scheduler!r} (or $G2G_SCHEDULER): expected a Dask scheduler address, "
+                         "tcp://HOST:PORT (or tls://HOST:PORT)")
+    if workers:
+        most, why = max_workers()
+        if workers > most:
+            raise VenueError(f"--workers {workers}: at most {most} on this machine ({why}); a cluster of more "
+                             "machines is started with `dask scheduler` and `dask worker` (--scheduler)")
+
+
 @contextmanager
 def runner(scheduler: str | None = None, workers: int | None = None):
     """A Runner: in-process, on a LocalCluster of ``workers`` processes (one thread each,
     loopback only), or on the scheduler at ``scheduler`` (default ``$G2G_SCHEDULER``)."""
     scheduler = scheduler or os.environ.get("G2G_SCHEDULER") or None
+    check_options(scheduler, workers)
     if not scheduler and not workers:
         yield Runner()
         return

@@ -8,6 +8,7 @@ drawn legs, the paper's terse commands, the structured steps, the text in every 
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from pathlib import Path
 
 import h5py
@@ -26,8 +27,23 @@ class Routes:
         path = vout / f"{vout.name}.h5"
         if not path.is_file():
             raise VenueError(f"{path}: not found (build the venue first)")
-        self.f = h5py.File(path, "r")
-        f = self.f
+        self.path = path
+        with self._reading():
+            self.f = h5py.File(path, "r")
+            self._read(self.f)
+
+    @contextmanager
+    def _reading(self):
+        """A damaged file (truncated, not HDF5, another layout) is bad input, named."""
+        try:
+            yield
+        except (OSError, KeyError, ValueError, TypeError) as exc:
+            if getattr(self, "f", None) is not None:
+                self.f.close()
+            raise VenueError(f"{self.path}: not a readable build ({type(exc).__name__}: {str(exc)[:120]}): "
+                             "rebuild the venue") from None
+
+    def _read(self, f):
         self.ids = [x.decode() for x in f["pois"]["id"]]
         self.pos = {pid: i for i, pid in enumerate(self.ids)}
         self.floors = [str(x) for x in f.attrs["floor_order"]]
@@ -74,6 +90,10 @@ class Routes:
 
     def _origin(self, profile: str, i: int):
         """Origin ``i``'s rows of every table, and ``at(j)``: the route to POI j."""
+        with self._reading():
+            return self._origin_rows(profile, i)
+
+    def _origin_rows(self, profile: str, i: int):
         g = self._group(profile)
         n = len(self.ids)
         distance = g["distance_m"][i]

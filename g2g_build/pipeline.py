@@ -33,7 +33,7 @@ log = logging.getLogger(__name__)
 VERSIONS = {"grid": 1, "routes": 1, "steps": 1}
 # Each stage's key also covers the source of the modules it runs, so an upgrade of the tool
 # never reuses an artefact made by older code.
-CODE = {"grid": ("raster", "imdf", "model"), "routes": ("graph", "routing", "_kernels", "model"),
+CODE = {"grid": ("raster", "imdf", "store", "model"), "routes": ("graph", "routing", "_kernels", "model"),
         "steps": ("origin", "_steps", "_sight", "model")}
 # ... and the versions of the libraries whose results shape its output
 LIBRARIES = {"grid": ("numpy", "opencv-python-headless"), "routes": ("numpy", "numba"),
@@ -42,11 +42,15 @@ BUNDLE_LIBRARIES = ("numpy", "numba", "opencv-python-headless", "h5py", "jinja2"
                     "tokenizers", "gguf")
 
 
+def _module_source(module: str) -> bytes:
+    """The source of one of the package's modules."""
+    return (Path(__file__).parent / f"{module}.py").read_bytes()
+
+
 @lru_cache(maxsize=None)
 def _code_key(stage: str) -> str:
     """Hash of the source a stage runs and of its libraries' versions (once per process)."""
-    here = Path(__file__).parent
-    blob = b"".join((here / f"{m}.py").read_bytes() for m in CODE[stage] if (here / f"{m}.py").is_file())
+    blob = b"".join(_module_source(m) for m in CODE[stage])
     blob += "\n".join(cachemod.library_versions(LIBRARIES[stage])).encode()
     return hashlib.sha256(blob).hexdigest()[:16]
 
@@ -96,9 +100,11 @@ def _lock(path: Path):
 
 class _Timer:
     """Wall seconds per stage, which stages ran, and (``cpu``) the seconds the per-origin
-    kernels took summed over threads: {"search", "steps"}."""
+    kernels took summed over threads: {"search", "steps"}. A stage that cannot write names
+    ``where`` (the build folder) when the error itself names no path."""
 
-    def __init__(self):
+    def __init__(self, where: Path):
+        self.where = where
         self.stages, self.seconds = {}, {}
         self.cpu = {"search": 0.0, "steps": 0.0}
 
@@ -110,7 +116,7 @@ class _Timer:
         except G2GError:
             raise
         except Exception as exc:
-            if (err := _write_error(exc, stage)) is not None:
+            if (err := _write_error(exc, self.where)) is not None:
                 raise err from None
             log.error("stage %s failed", stage)
             raise BuildError(f"stage {stage} failed: {type(exc).__name__}: {exc}") from exc
@@ -157,8 +163,9 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
 
 def _build(venue_dir, name, vout, toml_path, render, model, runner):
     with _lock(vout / ".lock"):
+        store.mark(vout, name)
         t0 = time.perf_counter()
-        timer = _Timer()
+        timer = _Timer(vout)
         with timer("venue"):
             spec = venue.parse_venue(store.read_text(toml_path), toml_path, venue_dir)
         timer.mark("venue", True)
@@ -236,10 +243,18 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
 
 def clean(vout: Path, keep: int = 2) -> dict:
     """Keep the newest ``keep`` generations (and the committed one) and the cache entries
-    they used; remove the rest and whatever a crash left behind."""
+    they used; remove the rest and whatever a crash left behind. Only in a folder a build
+    made (its marker, ``store.MARKER``), and only when everything in its ``gens/`` and
+    ``cache/`` is the tool's own: otherwise exit 2 and nothing is removed."""
     vout = Path(vout)
-    if not (vout / "gens").is_dir() and not (vout / "cache").is_dir():
-        raise VenueError(f"{vout}: not a build folder (no gens/ or cache/)")
+    if vout.is_symlink() or not vout.is_dir() or store.read_marker(vout) != vout.name:
+        raise VenueError(f"{vout}: not a build folder of g2g_build (no {store.MARKER} naming venue "
+                         f"{vout.name!r}; a build writes one): nothing removed")
+    alien = store.foreign(vout)
+    if alien:
+        shown = ", ".join(str(p.relative_to(vout)) for p in alien[:5]) + (", …" if len(alien) > 5 else "")
+        raise VenueError(f"{vout}: {len(alien)} entries the tool did not make ({shown}): move them out of gens/ "
+                         "and cache/ first; nothing removed")
     with _lock(vout / ".lock"):
         return store.prune(vout, max(keep, 1), cachemod.Cache(vout / "cache"))
 

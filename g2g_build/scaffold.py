@@ -5,7 +5,10 @@ two to route between: add the second) and commented examples of POIs and portals
 
 from __future__ import annotations
 
+import json
+import math
 import shutil
+import tomllib
 from pathlib import Path
 
 import imagesize
@@ -32,14 +35,16 @@ def init(venue_dir: Path, images: list[Path], imdf: Path | None, cell_size_m: fl
         raise VenueError(f"{venue_dir}: give --image (one per floor, lowest first) or --imdf, not both or neither")
     if not 0.05 <= cell_size_m <= 10:
         raise VenueError(f"--cell-size {cell_size_m}: expected 0.05 to 10 metres per cell")
+    if px_per_m is not None and not (math.isfinite(px_per_m) and 0 < px_per_m <= 10000):
+        raise VenueError(f"--px-per-m {px_per_m}: expected a positive number of plan pixels per metre")
     sources = images or [imdf]
     for src in sources:
         if not Path(src).is_file():
             raise VenueError(f"{src}: file not found")
-    head = [f'name = "{name}"', f'title = "{name.replace("-", " ").replace("_", " ").title()}"',
+    head = [f"name = {_toml(name)}", f'title = {_toml(name.replace("-", " ").replace("_", " ").title())}',
             f"cell_size_m = {cell_size_m:g}", 'languages = ["en", "it"]']
     if imdf:
-        body = ['source = "imdf"', f'imdf = "{Path(imdf).name}"', "",
+        body = ['source = "imdf"', f"imdf = {_toml(Path(imdf).name)}", "",
                 "# floors, POIs and portals come from the IMDF file; rename or add them here, e.g.",
                 '# [[floors]]\n# id = "<an IMDF level id>"\n# name = "Ground Floor"', "", EXAMPLES]
     else:
@@ -54,7 +59,7 @@ def init(venue_dir: Path, images: list[Path], imdf: Path | None, cell_size_m: fl
             rows, cols = h // cell_px, w // cell_px
             if rows < 2 or cols < 2:
                 raise VenueError(f"{src}: {w} x {h} px is too small for cells of {cell_px} px")
-            body += ["[[floors]]", f'id = "L{k}"', f'name = "Floor {k}"', f'image = "{Path(src).name}"',
+            body += ["[[floors]]", f'id = "L{k}"', f'name = "Floor {k}"', f"image = {_toml(Path(src).name)}",
                      f"grid = [{rows}, {cols}]                # square cells of {cell_px} px = {cell_size_m:g} m",
                      f"crop = [0, 0, {cols * cell_px}, {rows * cell_px}]",
                      'rule = "majority"                  # or "any" for plans drawn with 1-px lines',
@@ -68,12 +73,29 @@ def init(venue_dir: Path, images: list[Path], imdf: Path | None, cell_size_m: fl
         body += ["[[pois]]", 'id = "start"', 'name = "Entrance"            # rename it, move it (px = [x, y] on the plan)',
                  'floor = "L0"', f"px = [{first[0]}, {first[1]}]", "kiosk = true", "",
                  "# a venue routes between at least two POIs: add the next one, e.g.", EXAMPLES]
+    text = "\n".join(head + [""] + body) + "\n"
+    tomllib.loads(text)                                  # what init writes always parses
+    copies = [(Path(src), venue_dir / Path(src).name) for src in sources
+              if Path(src).resolve() != (venue_dir / Path(src).name).resolve()]
+    names = [dst.name for _, dst in copies]
+    for src, dst in copies:
+        if names.count(dst.name) > 1:
+            raise VenueError(f"{src}: another plan has the name {dst.name!r}: rename one (init copies them into "
+                             f"{venue_dir})")
+        if (dst.exists() or dst.is_symlink()) and not (dst.is_file() and dst.read_bytes() == src.read_bytes()):
+            raise VenueError(f"{dst}: already exists and is not {src}: init does not overwrite it (move it away, "
+                             "or pass the file that is in the folder)")
     venue_dir.mkdir(parents=True, exist_ok=True)
-    for src in sources:
-        if Path(src).resolve().parent != venue_dir.resolve():
-            shutil.copy2(src, venue_dir / Path(src).name)
-    store.atomic_write(toml, ("\n".join(head + [""] + body) + "\n").encode())
+    for src, dst in copies:
+        if not dst.exists():
+            shutil.copy2(src, dst)
+    store.atomic_write(toml, text.encode())
     return toml
+
+
+def _toml(text: str) -> str:
+    """``text`` as a TOML basic string (JSON's escapes are TOML's)."""
+    return json.dumps(text, ensure_ascii=False)
 
 
 EXAMPLES = """# [[pois]]

@@ -8,14 +8,18 @@ that the page decodes (``app.js``: ``decodeRoute``).
 from __future__ import annotations
 
 import json
+import traceback
 from decimal import ROUND_HALF_UP, Decimal
 from importlib import resources
 from pathlib import Path
 
 import cv2
 import jinja2
+import jinja2.nodes
 import numpy as np
+from jinja2.sandbox import SandboxedEnvironment
 
+from g2g_build.errors import VenueError
 from g2g_build.model import VenueSpec
 
 MAX_IMAGE_PX = 2000
@@ -93,22 +97,114 @@ def origin_file(profile: str, origin: str, body: bytes) -> bytes:
 
 
 TEMPLATE_FILES = ("index.html.j2", "app.js", "style.css", "vendor/qrcode.js", "vendor/qrcode.LICENSE", "check.html.j2")
+# the values each page template is rendered with, and a sample of each (``check_templates``
+# renders a venue's overrides with them before any routing)
+TEMPLATE_VALUES = {
+    "index.html.j2": {"title": "Venue", "lang": "en", "languages": ["en", "it"],
+                      "theme": {"css": True, "logo": "theme/logo.png"}},
+    "check.html.j2": {"title": "Venue", "venue": "venue", "pois": 2, "main_pois": 1, "regions": 2,
+                      "floors": [{"id": "L0", "name": "Ground", "png": "floor-L0.png", "thumb": "thumb-L0.png",
+                                  "free": 10, "cells": 20}],
+                      "warnings": [{"text": "a warning", "floor": "L0"}, {"text": "another", "floor": None}],
+                      "stuck": [{"poi": "p", "name": "P", "floor": "L0", "region": 1, "cells": 3, "m2": 1,
+                                 "colour": "#ff8800"}]},
+}
+
+
+def _own(venue_root, name: str) -> Path | None:
+    """The venue's override of template ``name``, if it has one; it must resolve (symlinks
+    followed at every depth) inside the venue folder."""
+    if venue_root is None:
+        return None
+    root = Path(venue_root)
+    path = root / "templates" / name
+    if not (path.is_file() or path.is_symlink()):
+        return None
+    if not path.resolve().is_relative_to(root.resolve()):
+        raise VenueError(f"{path}: resolves to {path.resolve()}, outside the venue folder")
+    return path
 
 
 def template_files(venue_root=None) -> dict[str, bytes]:
     """The kiosk's templates by name: the shipped ones (``templates/``, the package
     ``g2g_templates``), each replaced by the venue's own ``templates/<name>`` where it has one."""
     shipped = resources.files("g2g_templates")
-    own = Path(venue_root) / "templates" if venue_root else None
-    return {name: (own / name).read_bytes() if own and (own / name).is_file() else shipped.joinpath(name).read_bytes()
-            for name in TEMPLATE_FILES}
+    out = {}
+    for name in TEMPLATE_FILES:
+        own = _own(venue_root, name)
+        out[name] = own.read_bytes() if own else shipped.joinpath(name).read_bytes()
+    return out
+
+
+def _environment(files: dict[str, bytes]) -> SandboxedEnvironment:
+    """A sandboxed jinja2 environment that loads only the page templates of ``files``:
+    autoescaped, strict about undefined names, no attribute a template could reach code by."""
+    texts = {name: data.decode("utf-8") for name, data in files.items() if name.endswith(".j2")}
+    loader = jinja2.FunctionLoader(lambda name: (texts[name], name, lambda: True) if name in texts else None)
+    return SandboxedEnvironment(autoescape=True, undefined=jinja2.StrictUndefined, loader=loader)
 
 
 def render(files: dict[str, bytes], name: str, **values) -> str:
-    """A template of ``files`` rendered with autoescaping: every value is text, whatever the
-    template (an operator's own override too) does with it."""
-    env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
-    return env.from_string(files[name].decode("utf-8")).render(**values)
+    """A page template of ``files`` rendered in the sandbox with autoescaping: every value is
+    text, whatever the template (an operator's own override too) does with it."""
+    if set(values) != set(TEMPLATE_VALUES[name]):
+        raise ValueError(f"{name}: rendered with {sorted(values)}, declared {sorted(TEMPLATE_VALUES[name])}")
+    return _environment(files).get_template(name).render(**values)
+
+
+def check_templates(venue_root) -> list[str]:
+    """Every problem of a venue's page templates, before any routing: each must be UTF-8,
+    parse, name only the values it is given, include only page templates, and render in the
+    sandbox with a sample of its values. One message per problem, naming file and line."""
+    root = Path(venue_root)
+    try:
+        files = template_files(root)
+    except VenueError as exc:
+        return [str(exc)]
+    problems = []
+    for name, data in files.items():
+        if name.endswith(".j2"):
+            try:
+                data.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                line = data[:exc.start].count(b"\n") + 1
+                problems.append(f"{root / 'templates' / name}:{line}: not UTF-8 text (byte 0x{data[exc.start]:02x}): "
+                                "save it as UTF-8")
+    if problems:
+        return problems
+    env = _environment(files)
+    for name, values in TEMPLATE_VALUES.items():
+        if _own(root, name) is None:
+            continue
+        where = f"{root / 'templates' / name}"
+        try:
+            tree = env.parse(files[name].decode("utf-8"), name)
+        except jinja2.TemplateSyntaxError as exc:
+            problems.append(f"{where}:{exc.lineno}: template syntax error: {exc.message}")
+            continue
+        known = set(values) | set(env.globals)
+        unknown = [(n.lineno, n.name) for n in tree.find_all(jinja2.nodes.Name)
+                   if n.ctx == "load" and n.name not in known and n.name not in _assigned(tree)]
+        for line, var in unknown:
+            problems.append(f"{where}:{line}: unknown name {var!r}: the page is given {', '.join(sorted(values))}")
+        if unknown:
+            continue
+        try:
+            env.get_template(name).render(**values)
+        except jinja2.TemplateError as exc:
+            frame = next((f for f in reversed(traceback.extract_tb(exc.__traceback__)) if f.filename in files), None)
+            at = f"{root / 'templates' / frame.filename}:{frame.lineno}" if frame else where
+            pages = ", ".join(n for n in TEMPLATE_FILES if n.endswith(".j2"))
+            why = (f"no such template {exc.name!r} (a page may include only {pages})"
+                   if isinstance(exc, jinja2.TemplateNotFound) else f"{type(exc).__name__}: {exc}")
+            problems.append(f"{at}: {why}")
+    return problems
+
+
+def _assigned(tree) -> set[str]:
+    """Names a template binds itself (loop variables, set, macros)."""
+    names = {n.name for n in tree.find_all(jinja2.nodes.Name) if n.ctx in ("store", "param")}
+    return names | {m.name for m in tree.find_all(jinja2.nodes.Macro)} | {"loop", "caller", "varargs", "kwargs"}
 
 
 def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str],

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import tempfile
 import time
@@ -267,17 +268,54 @@ def verify(gen: Path, name: str) -> bool:
         return False
 
 
+GENERATION = re.compile(r"^g-\d{20}$")      # gens/g-<ns>: a committed generation
+STAGING = re.compile(r"^\.tmp-[A-Za-z0-9_]+$")   # gens/.tmp-…: one being staged (mkdtemp)
+MARKER = ".g2g-build.json"                   # build/<venue>/.g2g-build.json: a build made this folder
+
+
+def mark(vout: Path, name: str) -> None:
+    """Say that ``vout`` is a build folder of venue ``name`` (before anything is written in it)."""
+    path = Path(vout) / MARKER
+    if read_marker(vout) != name:
+        write_json(path, {"tool": "g2g_build", "layout": 1, "venue": name})
+
+
+def read_marker(vout: Path) -> str | None:
+    """The venue a build folder's marker names, or None when it has none the tool wrote."""
+    path = Path(vout) / MARKER
+    try:
+        if path.is_symlink() or not path.is_file() or path.stat().st_size > 4096:
+            return None
+        doc = json.loads(path.read_text("utf-8"))
+    except (OSError, ValueError):
+        return None
+    ok = isinstance(doc, dict) and doc.get("tool") == "g2g_build" and doc.get("layout") == 1
+    return doc.get("venue") if ok and isinstance(doc.get("venue"), str) else None
+
+
+def foreign(vout: Path) -> list[Path]:
+    """What in a build folder's ``gens/`` and ``cache/`` the tool did not make."""
+    from g2g_build import cache as cachemod
+    gens = Path(vout) / "gens"
+    out = [g for g in sorted(gens.iterdir()) if not (g.is_dir() and not g.is_symlink()
+                                                     and (GENERATION.match(g.name) or STAGING.match(g.name)))] \
+        if gens.is_dir() else []
+    return out + cachemod.foreign(Path(vout) / "cache")
+
+
 def prune(vout: Path, keep: int, cache=None, auto: bool = False) -> dict:
     """Remove staging folders and temp files a crash left, all but the newest ``keep``
     generations (never the committed one) and, given the ``cache``, its entries that no
-    kept generation used. ``auto`` (after a build) spares the SLM lines and file hashes,
-    which are costly to make again; ``clean`` removes them too when unused."""
+    kept generation used. ``auto`` (after a build) spares the model's patterns and
+    summaries, which are costly to make again; ``clean`` removes them too when unused.
+    Only what the tool made is ever removed (``foreign``)."""
     from g2g_build import cache as cachemod
     gens = Path(vout) / "gens"
     current = committed(vout)
-    done = sorted((g for g in gens.iterdir() if g.name.startswith("g-")), key=lambda g: g.name) if gens.is_dir() else []
+    ours = [g for g in gens.iterdir() if g.is_dir() and not g.is_symlink()] if gens.is_dir() else []
+    done = sorted((g for g in ours if GENERATION.match(g.name)), key=lambda g: g.name)
     old = [g for g in done[:-keep or len(done)] if g != current]
-    staged = [g for g in gens.iterdir() if g.name.startswith(".tmp-")] if gens.is_dir() else []
+    staged = [g for g in ours if STAGING.match(g.name)]
     for g in old + staged:
         shutil.rmtree(g, ignore_errors=True)
     for tmp in Path(vout).glob(".*.lnk"):
@@ -293,7 +331,8 @@ def prune(vout: Path, keep: int, cache=None, auto: bool = False) -> dict:
                 except (OSError, ValueError, KeyError):
                     pass
         if auto:
-            used.update(str(p.relative_to(cache.root)) for p in cache.root.glob("lines/*"))
+            used.update(f"{stage}/{p.name}" for stage in cachemod.COSTLY if (cache.root / stage).is_dir()
+                        for p in (cache.root / stage).iterdir())
         out["cache"] = cachemod.prune(cache.root, used)
     return out
 

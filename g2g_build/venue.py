@@ -9,6 +9,7 @@ from __future__ import annotations
 import difflib
 import logging
 import math
+import os
 import re
 import tomllib
 import unicodedata
@@ -51,6 +52,8 @@ KEY_ALIASES = {"blocked_rule": "rule", "block_rule": "rule", "cell_size": "cell_
                "threshold_fraction": "threshold", "heading": "facing", "bearing": "facing", "orientation": "facing",
                "plan": "image", "file": "image", "exclude": "mask", "masks": "mask"}
 MAX_ERRORS = 50
+# characters that reorder the text around them (Unicode bidi embeddings, overrides, isolates, marks)
+BIDI_CONTROLS = frozenset("\u061c\u200e\u200f\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069")
 
 
 class _Unreadable(VenueError):
@@ -128,6 +131,10 @@ class _Checker:
         bad = next((ch for ch in value if unicodedata.category(ch) == "Cc"), None)
         if bad is not None:
             self.fail(field, value, f"control character U+{ord(bad):04X}: names are one line of text")
+        bad = next((ch for ch in value if ch in BIDI_CONTROLS), None)
+        if bad is not None:
+            self.fail(field, value, f"bidirectional control U+{ord(bad):04X} ({unicodedata.name(bad)}): it would "
+                      "reorder the instruction around the name; remove it (the kiosk isolates every name itself)")
         return value
 
     def names(self, table: dict, where: str) -> tuple[tuple[str, str], ...]:
@@ -204,8 +211,10 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
     pois = [field(lambda: _poi(ck, t, i, place)) for i, t in enumerate(field(lambda: _tables(ck, doc, "pois"), []))]
     portals = [field(lambda: _portal(ck, t, i, place))
                for i, t in enumerate(field(lambda: _tables(ck, doc, "portals"), []))]
-    ck.done()
-    return check_venue(VenueSpec(floors=floors, pois=tuple(pois), portals=tuple(portals), **common), ck)
+    # the cross-field checks run on what could be read, so one run reports every problem
+    partial = any(x is None for x in pois + portals)
+    return check_venue(VenueSpec(floors=floors, pois=tuple(p for p in pois if p is not None),
+                                 portals=tuple(p for p in portals if p is not None), **common), ck, partial)
 
 
 def _theme(ck: _Checker, doc: dict, root: Path) -> tuple[Path | None, str]:
@@ -224,19 +233,39 @@ def _theme(ck: _Checker, doc: dict, root: Path) -> tuple[Path | None, str]:
 
 
 def _overrides(ck: _Checker, root: Path) -> None:
-    """``templates/`` in the venue folder: each file must be one of the kiosk's templates
-    (a misspelt name would be ignored without a word) and stay inside the folder."""
-    from g2g_build.site import TEMPLATE_FILES
+    """``templates/`` in the venue folder: every entry, symlinks followed at every depth,
+    must resolve inside the venue folder and be one of the kiosk's templates (a misspelt
+    name would be ignored without a word); the page templates must then compile, name only
+    the values they are given and render in the sandbox (``site.check_templates``)."""
+    from g2g_build import site
     own = Path(root) / "templates"
-    if not own.is_dir():
+    if not (own.exists() or own.is_symlink()):
         return
-    for path in sorted(p for p in own.rglob("*") if p.is_file()):
-        rel = path.relative_to(own).as_posix()
-        if rel not in TEMPLATE_FILES:
-            ck.read(lambda: ck.fail(f"templates/{rel}", rel, f"not a template of the kiosk (have "
-                                    f"{', '.join(TEMPLATE_FILES)})"))
-        else:
-            ck.read(lambda: inside(ck, f"templates/{rel}", f"templates/{rel}", root))
+    top, seen, before = Path(root).resolve(), set(), len(ck.errors)
+
+    def problem(entry, why):
+        ck.errors.append(f"{entry}: {why}")
+
+    def walk(folder: Path):
+        if folder.resolve() in seen:
+            return
+        seen.add(folder.resolve())
+        for entry in sorted(folder.iterdir()):
+            rel = entry.relative_to(own).as_posix()
+            if not entry.exists():
+                problem(entry, f"a link to {os.readlink(entry)!r}, which does not exist")
+            elif not entry.resolve().is_relative_to(top):
+                problem(entry, f"resolves to {entry.resolve()}, outside the venue folder")
+            elif entry.is_dir():
+                walk(entry)
+            elif rel not in site.TEMPLATE_FILES:
+                problem(entry, f"not a template of the kiosk (have {', '.join(site.TEMPLATE_FILES)})")
+    if not own.resolve().is_relative_to(top):
+        problem(own, f"resolves to {own.resolve()}, outside the venue folder")
+    elif own.is_dir():
+        walk(own)
+    if len(ck.errors) == before:
+        ck.errors.extend(site.check_templates(root))
 
 
 def _cell_size(ck: _Checker, doc: dict):
@@ -267,20 +296,39 @@ def _positive(ck: _Checker, doc: dict, key: str, default: float) -> float:
     return value
 
 
+def _image_size(image: Path | None) -> tuple[int, int] | None:
+    """(width, height) of a floor image from its header, or None when it cannot be read
+    (the raster stage says why)."""
+    if image is None:
+        return None
+    w, h = imagesize.get(str(image))
+    return (w, h) if w > 0 and h > 0 else None
+
+
+def _box(ck: _Checker, value, field: str, size) -> tuple[int, int, int, int]:
+    """A pixel box [x0, y0, x1, y1] with x0 < x1 and y0 < y1, inside the image of ``size``."""
+    box = ck.ints(value, 4, field)
+    x0, y0, x1, y1 = box
+    if x0 < 0 or y0 < 0 or x1 <= x0 or y1 <= y0:
+        ck.fail(field, list(box), "expected [x0, y0, x1, y1] in pixels with 0 <= x0 < x1 and 0 <= y0 < y1")
+    if size is not None and (x1 > size[0] or y1 > size[1]):
+        ck.fail(field, list(box), f"outside the {size[0]} x {size[1]} px image (x 0..{size[0]}, y 0..{size[1]})")
+    return box
+
+
 def _image_area(floor: FloorSpec) -> tuple[int, int, int, int] | None:
     """(x0, y0, x1, y1): the crop, or the whole image (read from its header); None when the
     floor has no image or it cannot be read (the raster stage says why)."""
     if floor.crop:
         return floor.crop
-    if floor.image is None:
-        return None
-    w, h = imagesize.get(str(floor.image))
-    return (0, 0, w, h) if w > 0 and h > 0 else None
+    size = _image_size(floor.image)
+    return (0, 0, *size) if size else None
 
 
 class _Placer:
-    """Positions in image pixels of a floor's plan (``px``) or in metres from the grid's
-    top-left corner (``m``) as cells, so that a change of ``grid`` keeps every POI and portal
+    """Positions in image pixels of a floor's plan (``px``) or in metres from the plan's
+    top-left corner (``m``, at the grid's scale; from the grid's corner on a floor with no
+    plan image) as cells, so that a change of ``grid`` keeps every POI and portal
     where it is. ``declared`` are the floor ids the file has, also those whose own table had
     a problem: what stands on those is skipped, not reported again."""
 
@@ -304,15 +352,21 @@ class _Placer:
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in xy)):
             ck.fail(field, xy, "expected [x, y], two numbers")
         f, (x, y) = self.floor(field, fid, [fid, *xy]), xy
-        if unit == "m":
-            return int(math.floor(y / self.cell_m[0])), int(math.floor(x / self.cell_m[1]))
         if fid not in self._areas:
             self._areas[fid] = _image_area(f)
-        if self._areas[fid] is None:
+        area, (rows, cols) = self._areas[fid], f.grid
+        if unit == "m" and area is None:                 # no plan: metres from the grid's corner
+            return int(math.floor(y / self.cell_m[0])), int(math.floor(x / self.cell_m[1]))
+        if area is None:
             ck.fail(field, xy, f"floor '{fid}' has no readable plan image to measure pixels on: give m or cell")
-        (x0, y0, x1, y1), (rows, cols) = self._areas[fid], f.grid
+        x0, y0, x1, y1 = area
+        if unit == "m":                                  # metres from the plan's corner, at the grid's scale
+            x, y = x / self.cell_m[1] * (x1 - x0) / cols, y / self.cell_m[0] * (y1 - y0) / rows
         if not (x0 <= x < x1 and y0 <= y < y1):
-            ck.fail(field, xy, f"outside floor '{fid}' plan area x {x0}..{x1}, y {y0}..{y1} (px)")
+            shown = (f"x {x0 * self.cell_m[1] * cols / (x1 - x0):g}..{x1 * self.cell_m[1] * cols / (x1 - x0):g}, "
+                     f"y {y0 * self.cell_m[0] * rows / (y1 - y0):g}..{y1 * self.cell_m[0] * rows / (y1 - y0):g} (m "
+                     "from the plan's top-left corner)") if unit == "m" else f"x {x0}..{x1}, y {y0}..{y1} (px)"
+            ck.fail(field, xy, f"outside floor '{fid}' plan area {shown}")
         return int((y - y0) * rows / (y1 - y0)), int((x - x0) * cols / (x1 - x0))
 
 
@@ -382,13 +436,14 @@ def _floor(ck: _Checker, t: dict, i: int, root: Path, oblong) -> FloorSpec:
     threshold = float(ck.get(t, "threshold", where, (int, float), 0.5 if rule != "any" else 0.0))
     if not 0 <= threshold < 1:
         ck.fail(f"{where}.threshold", threshold, "expected a fraction in [0, 1)")
+    ink_below = ck.get(t, "ink_below", where, int, 128)
+    if not 1 <= ink_below <= 255:
+        ck.fail(f"{where}.ink_below", ink_below, "expected a grey level 1 to 255 (pixels darker than it are walls)")
+    size = _image_size(image)
     crop = t.get("crop")
     if crop is not None:
-        crop = ck.ints(crop, 4, f"{where}.crop")
-        if crop[0] < 0 or crop[1] < 0 or crop[2] <= crop[0] or crop[3] <= crop[1]:
-            ck.fail(f"{where}.crop", list(crop), "expected [x0, y0, x1, y1] with x0 < x1, y0 < y1")
-    masks = tuple(ck.ints(m, 4, f"{where}.mask[{j}]")
-                  for j, m in enumerate(ck.get(t, "mask", where, list, [])))
+        crop = _box(ck, crop, f"{where}.crop", size)
+    masks = tuple(_box(ck, m, f"{where}.mask[{j}]", size) for j, m in enumerate(ck.get(t, "mask", where, list, [])))
     area = _image_area(FloorSpec(fid, fid, image, (rows, cols), crop=crop))
     if area is not None:
         w, h = area[2] - area[0], area[3] - area[1]
@@ -406,7 +461,7 @@ def _floor(ck: _Checker, t: dict, i: int, root: Path, oblong) -> FloorSpec:
     return FloorSpec(id=fid, name=ck.get(t, "name", where, str, fid), names=ck.names(t, where),
                      short_name=ck.get(t, "short_name", where, str, ""), image=image,
                      grid=(rows, cols), rule=rule, threshold=threshold,
-                     ink_below=ck.get(t, "ink_below", where, int, 128), crop=crop, masks=masks,
+                     ink_below=ink_below, crop=crop, masks=masks,
                      ordinal=ck.get(t, "ordinal", where, int, i))
 
 
@@ -467,6 +522,7 @@ def _portal(ck: _Checker, t: dict, i: int, place) -> PortalSpec:
         if unit == "cells":
             if not all(isinstance(v, int) and not isinstance(v, bool) for v in c[1:]):
                 ck.fail(field, c, "expected [floor, row, col]")
+            place.floor(field, c[0])
             at = (c[0], c[1], c[2])
         else:
             at = (c[0], *place.cell(field, c[0], unit, c[1:]))
@@ -522,16 +578,17 @@ def _public_url(ck: _Checker, url: str) -> str:
     return url
 
 
-def check_venue(spec: VenueSpec, ck: _Checker) -> VenueSpec:
+def check_venue(spec: VenueSpec, ck: _Checker, partial: bool = False) -> VenueSpec:
     """Cross-field checks: counts, unique ids (ignoring case: the ids name files), known
     floors, distinct ordinals, cells inside their grids, portals within one floor only when
-    declared; every problem is reported. Floors come back in ordinal order. A portal cheaper
+    declared; every problem is reported (``partial``: some POI or portal could not be read,
+    so their count is not checked). Floors come back in ordinal order. A portal cheaper
     than one cell is a warning: a hop costs at least one cell."""
     for group, items, most in (("floors", spec.floors, limits.MAX_FLOORS), ("pois", spec.pois, limits.MAX_POIS),
                                ("portals", spec.portals, limits.MAX_PORTALS)):
         if len(items) > most:
             ck.read(lambda: ck.fail(group, f"{len(items)} entries", f"at most {most}"))
-    if len(spec.pois) < 2:
+    if len(spec.pois) < 2 and not partial:
         ck.read(lambda: ck.fail("pois", f"{len(spec.pois)} entries", "a venue needs at least two [[pois]] to route "
                                 "between"))
     cells = sum(f.grid[0] * f.grid[1] for f in spec.floors)
@@ -549,6 +606,8 @@ def check_venue(spec: VenueSpec, ck: _Checker) -> VenueSpec:
     for group, items in (("floors", spec.floors), ("pois", spec.pois)):      # IMDF names too
         for i, item in enumerate(items):
             ck.read(lambda: ck.text(f"{group}[{i}].name", item.name))
+            for lang, text in item.names:
+                ck.read(lambda: ck.text(f"{group}[{i}].names.{lang}", text))
     for group, items in (("floors", spec.floors), ("pois", spec.pois), ("portals", spec.portals)):
         seen = {}
         for i, item in enumerate(items):

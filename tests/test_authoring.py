@@ -169,7 +169,7 @@ def test_a_venue_overrides_and_themes_the_kiosk(mini, tmp_path):
     html = (plain / "out" / "mini" / "site" / "index.html").read_text()
     assert "welcome" not in html and "theme.css" not in html and not (plain / "out" / "mini" / "site" / "theme").exists()
     (mini / "templates" / "style.ccs").write_text("")
-    with pytest.raises(VenueError, match=r"templates/style.ccs = 'style.ccs': not a template of the kiosk"):
+    with pytest.raises(VenueError, match=r"templates/style.ccs: not a template of the kiosk"):
         pipeline.build_venue(mini, tmp_path / "out", render="template")
     (mini / "templates" / "style.ccs").unlink()
     toml.write_text(toml.read_text().replace('accent = "#ff6600"', 'accent = "orange"'))

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from g2g_build import pipeline
+from g2g_build.model import LINE_SOURCES
 from tests.conftest import ROOT, routes_of, site_routes
 from tests.instructions import check_route
 from tests.test_commands import exact_segment_clear
@@ -65,7 +66,9 @@ def check_bundle(vout: Path, name: str):
         if profile == "default":
             i, j = ids.index(origin), ids.index(target)
             assert r["distance_m"] == pytest.approx(dist[i, j], abs=0.06)
-        assert r["text"]["en"] == r["template"]["en"] or "slm" in r["source"]
+        for line, template, source in zip(r["text"]["en"], r["template"]["en"], r["source"]):
+            assert source in LINE_SOURCES and (line == template) == (source in ("template", "slm_copied",
+                                                                                  "fallback")), (line, source)
         for s in r["steps"]:
             if s["kind"] == "turn":
                 turns += 1
