@@ -1,17 +1,18 @@
-"""Numba kernels for one origin's site file and change hashes (``pipeline._write_origin``).
+"""Numba kernels for the kiosk's piece files and the routes' change hashes.
 
-The route encoding: signed integers as base64url characters (zigzag, then 5 bits a
-character, the sixth bit saying another follows: |v| < 16 takes one character, < 512 two).
-A route is: distance in decimetres, step count n, n line ids, n step floor indices, leg
-count, then per leg its floor index, its point count and its points as row/col deltas from
-the previous point (starting at the origin's cell), then the route's summary id. ``app.js``' ``decodeRoute`` reads it.
+The encoding: signed integers as base64url characters (zigzag, then 5 bits a character, the
+sixth bit saying another follows: |v| < 16 takes one character, < 512 two). ``app.js``'
+``Reader`` reads it.
 """
 
 import numba
 import numpy as np
 
+from g2g_build.model import STEP_COLUMNS, STEP_ENUMS
+
 ALPHABET = np.frombuffer(b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_", np.uint8)
-FLOOR_COLUMN = 12          # model.STEP_COLUMNS.index("floor")
+KIND_COLUMN, SIDE_COLUMN = STEP_COLUMNS.index("kind"), STEP_COLUMNS.index("side")
+ARRIVE = STEP_ENUMS["kind"].index("arrive")
 
 
 @numba.njit(cache=True)
@@ -26,48 +27,56 @@ def _put(buf, n, v):
 
 
 @numba.njit(cache=True, nogil=True)
-def routes_array(decimetres, reach, lines, points, point_ptr, steps, step_ptr, summaries, r0, c0):
-    """The body of a JS array of one string per target ("" where ``reach`` is False), as
-    ASCII bytes: ``"…","",…``."""
-    n = reach.size
-    buf = np.empty(64 + 8 * (n + 8 * steps.shape[0] + 2 * points.shape[0]) + 16 * n, np.uint8)
+def pieces_array(moves, turns, lines, steps, step_ptr, points, point_ptr, first, count, r0, c0):
+    """The body of a JS array of one string per piece ``first`` .. ``first + count - 1`` of a
+    floor ("" where its nodes do not reach each other), as ASCII bytes: ``"…","",…``. A piece
+    is: its horizontal, vertical and diagonal moves and its turns, its step count and the
+    line id of each step, the side of its arrival (-1 at a portal end), its point count and
+    its points as row/col deltas from the previous one, starting from the source's cell
+    (``r0``, ``c0``)."""
+    a, b = point_ptr[first], point_ptr[first + count]
+    buf = np.empty(64 + 8 * (8 * count + 4 * (step_ptr[first + count] - step_ptr[first]) + 2 * (b - a)), np.uint8)
     k = 0
-    for j in range(n):
-        if j:
+    for j in range(first, first + count):
+        if j > first:
             buf[k] = 44                                    # ,
             k += 1
         buf[k] = 34                                        # "
         k += 1
-        if reach[j]:
-            a, b = step_ptr[j], step_ptr[j + 1]
-            k = _put(buf, k, decimetres[j])
-            k = _put(buf, k, b - a)
-            for s in range(a, b):
+        if moves[j, 0] >= 0:
+            for m in range(3):
+                k = _put(buf, k, moves[j, m])
+            k = _put(buf, k, turns[j])
+            sa, sb = step_ptr[j], step_ptr[j + 1]
+            k = _put(buf, k, sb - sa)
+            for s in range(sa, sb):
                 k = _put(buf, k, lines[s])
-            for s in range(a, b):
-                k = _put(buf, k, steps[s, FLOOR_COLUMN])
+            k = _put(buf, k, steps[sb - 1, SIDE_COLUMN] if sb > sa and steps[sb - 1, KIND_COLUMN] == ARRIVE else -1)
             pa, pb = point_ptr[j], point_ptr[j + 1]
-            legs = 0
-            for p in range(pa, pb):
-                if p == pa or points[p, 0] != points[p - 1, 0]:
-                    legs += 1
-            k = _put(buf, k, legs)
+            k = _put(buf, k, pb - pa)
             r, c = r0, c0
-            p = pa
-            while p < pb:
-                q = p
-                while q < pb and points[q, 0] == points[p, 0]:
-                    q += 1
-                k = _put(buf, k, points[p, 1])
-                k = _put(buf, k, q - p)
-                for x in range(p, q):
-                    k = _put(buf, k, points[x, 2] - r)
-                    k = _put(buf, k, points[x, 3] - c)
-                    r, c = points[x, 2], points[x, 3]
-                p = q
-            k = _put(buf, k, summaries[j])
+            for x in range(pa, pb):
+                k = _put(buf, k, points[x, 0] - r)
+                k = _put(buf, k, points[x, 1] - c)
+                r, c = points[x, 0], points[x, 1]
         buf[k] = 34
         k += 1
+    return buf[:k].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def lengths_string(moves, turns, first, count):
+    """One string of the moves and turns of pieces ``first`` .. ``first + count - 1``: per
+    piece its horizontal moves + 1 (0: no piece, and nothing more), vertical and diagonal
+    moves and turns."""
+    buf = np.empty(16 + 8 * 4 * count, np.uint8)
+    k = 0
+    for j in range(first, first + count):
+        k = _put(buf, k, moves[j, 0] + 1)
+        if moves[j, 0] >= 0:
+            k = _put(buf, k, moves[j, 1])
+            k = _put(buf, k, moves[j, 2])
+            k = _put(buf, k, turns[j])
     return buf[:k].copy()
 
 

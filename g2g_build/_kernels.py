@@ -1,12 +1,14 @@
-"""Numba kernels over a padded flat grid (one blocked border cell, floors stacked).
+"""Numba kernels over one floor as a padded flat grid (a blocked border cell all round).
 
-Strategy: directions are numbered 0..7 counter-clockwise from east; ``offs[d]`` is the flat
-offset of direction ``d``. Bit 8 of a turn mask means "fresh" (at the source, or just off a
-portal): the next move may go any way without counting a turn.
-``dcost[d]`` is the length of a move in direction ``d`` in units of the shorter cell side:
-1 and sqrt(2) for square cells (``routing.step_costs``), so lengths are exact sums of those
-in float64; two lengths are equal within EPS. The A* kernels are for square cells.
+Strategy: directions are numbered 0..7 counter-clockwise from east; ``grid.offs[d]`` is the
+flat offset of direction ``d`` and ``grid.dcost[d]`` the length of that move in units of the
+shorter cell side (1 and sqrt(2) for square cells, ``routing.step_costs``), so lengths are
+exact sums of those in float64; two lengths are equal within EPS. Bit 8 of a turn mask means
+"fresh" (at the source): the first move may go any way without counting a turn. The A*
+kernels are for square cells.
 """
+
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -14,7 +16,24 @@ import numpy as np
 SQRT2 = np.sqrt(2.0)
 EPS = 1e-9
 FRESH = 256
-SQUARE = np.array([1.0, SQRT2] * 4)      # dcost of square cells
+
+
+class SearchGrid(NamedTuple):
+    """One floor as the search kernels take it."""
+
+    free: np.ndarray       # (n,) uint8: the padded grid, flat; bit 0 walkable
+    offs: np.ndarray       # (8,) int64: the flat offset of each direction
+    dcost: np.ndarray      # (8,) float64: the length of each move
+
+
+class Workspace(NamedTuple):
+    """A* work arrays reused across queries: an entry counts only where ``stamp`` is the
+    query's, so a query costs what it explores, not the grid's size."""
+
+    g: np.ndarray          # (n,) float64 lengths
+    m: np.ndarray          # (n,) int32 fewest turns
+    mask: np.ndarray       # (n,) uint16 optimal arrival directions
+    stamp: np.ndarray      # (n,) int32
 
 
 @numba.njit(cache=True, inline="always")
@@ -28,16 +47,16 @@ def _move_ok(free, offs, u, d, corner_cut):
 
 
 @numba.njit(cache=True)
-def _settle_turns(st, offs, dcost, u, dist, m, mask, rptr, rsrc, rcost, corner_cut):
+def _settle_turns(st, grid, u, dist, m, mask, corner_cut):
     """Fewest turns to reach u along tight (optimal) edges; store m[u] and its arrival mask.
     ``st``: bit 0 walkable, bit 1 settled."""
     best = 1 << 30
     bits = 0
     for d in range(8):
-        p = u - offs[d]
-        if st[p] & 2 == 0 or not _move_ok(st, offs, p, d, corner_cut):
+        p = u - grid.offs[d]
+        if st[p] & 2 == 0 or not _move_ok(st, grid.offs, p, d, corner_cut):
             continue
-        if abs(dist[p] + dcost[d] - dist[u]) > EPS:
+        if abs(dist[p] + grid.dcost[d] - dist[u]) > EPS:
             continue
         t = m[p] if (mask[p] & ((1 << d) | FRESH)) else m[p] + 1
         if t < best:
@@ -45,47 +64,26 @@ def _settle_turns(st, offs, dcost, u, dist, m, mask, rptr, rsrc, rcost, corner_c
             bits = 1 << d
         elif t == best:
             bits |= 1 << d
-    lo, hi = (rptr[u], rptr[u + 1]) if rptr.size else (0, 0)   # no portals: an empty rptr
-    for e in range(lo, hi):
-        p = rsrc[e]
-        if st[p] & 2 == 0 or abs(dist[p] + rcost[e] - dist[u]) > EPS:
-            continue
-        if m[p] < best:
-            best = m[p]
-            bits = FRESH
-        elif m[p] == best:
-            bits |= FRESH
     m[u] = best
     mask[u] = bits
 
 
 @numba.njit(cache=True)
-def _backtrack(offs, source, target, dist, m, mask, rptr, rsrc, rcost):
-    """Corner nodes of a fewest-turn optimal path, source first."""
+def _backtrack(offs, source, target, mask):
+    """Corner nodes of a fewest-turn optimal path, source first (the masks of a search)."""
     out = np.empty(16, np.int64)
-    n_out = 0
     out[0] = target
     n_out = 1
     u = target
-    a = -1
+    a = 8
     for d in range(9):                       # arrival direction at the target
         if mask[u] & (1 << d):
             a = d
             break
     while u != source:
-        if a == 8:                           # arrived through a portal: find its other end
-            p = -1
-            for e in range(rptr[u], rptr[u + 1]):
-                q = rsrc[e]
-                if m[q] == m[u] and abs(dist[q] + rcost[e] - dist[u]) <= EPS:
-                    p = q
-                    break
-            turned = True
-        else:
-            p = u - offs[a]
-            turned = False
+        p = u - offs[a]
         nxt = a
-        if not (a < 8 and mask[p] & (1 << a)):
+        if not mask[p] & (1 << a):
             if mask[p] & FRESH:
                 nxt = 8
             else:
@@ -93,16 +91,11 @@ def _backtrack(offs, source, target, dist, m, mask, rptr, rsrc, rcost):
                     if mask[p] & (1 << d):
                         nxt = d
                         break
-        if nxt != a:
-            turned = True
-        if (turned or a == 8) and out[n_out - 1] != p:
-            if n_out + 2 > out.size:
+        if nxt != a and out[n_out - 1] != p:
+            if n_out + 1 > out.size:
                 grown = np.empty(out.size * 2, np.int64)
                 grown[:n_out] = out[:n_out]
                 out = grown
-            if a == 8 and out[n_out - 1] != u:
-                out[n_out] = u
-                n_out += 1
             out[n_out] = p
             n_out += 1
         u = p
@@ -125,8 +118,8 @@ def _canonical(st, offs, u, arrived):
     an orthogonal move, straight on, plus the side and the forward diagonal on each side
     where the cell beside the previous cell is blocked (the diagonal could not have been
     taken earlier). Every cell keeps an optimal path made of such moves, so distances stay
-    exact while most cells relax 1 to 3 neighbours instead of 8. A source or a portal's far
-    end has ``arrived`` = 255: all eight."""
+    exact while most cells relax 1 to 3 neighbours instead of 8. The source has ``arrived``
+    = 255: all eight."""
     if arrived == 255:
         return 255
     cand = 0
@@ -146,51 +139,21 @@ def _canonical(st, offs, u, arrived):
     return cand
 
 
-@numba.njit(cache=True, nogil=True)
-def _relax_portals(u, du, st, dist, am, pptr, pdst, pcost, bucket, count, nb, b, k):
-    """Relax u's portal edges (rare, so kept out of the hot loop); returns (bucket, pushes).
-    A portal's far end is expanded in all eight directions, like a source."""
-    pushed = 0
-    for e in range(pptr[u], pptr[u + 1]):
-        v = pdst[e]
-        nd = du + pcost[e]
-        dv = dist[v]
-        if st[v] & 3 == 1 and abs(nd - dv) <= EPS:
-            am[v] = 255
-        if st[v] & 3 == 1 and nd < dv - EPS:
-            dist[v] = nd
-            am[v] = 255
-            if dv < np.inf and int(dv) == int(nd):
-                continue
-            vb = int(nd) - k + b
-            if vb >= nb:
-                vb -= nb
-            c = count[vb]
-            if c == bucket.shape[1]:
-                grown = np.empty((nb, c * 2), bucket.dtype)
-                grown[:, :c] = bucket
-                bucket = grown
-            bucket[vb, c] = v
-            count[vb] = c + 1
-            pushed += 1
-    return bucket, pushed
-
-
 def _make_sssp(WITH_PATHS):
     """Compile one kernel with the turn bookkeeping and path output, one without (lengths
     only, as fast as a plain Dial's Dijkstra): the flag is a constant in each closure."""
 
     @numba.njit(cache=True, nogil=True)
-    def sssp(free, offs, dcost, pptr, pdst, pcost, rptr, rsrc, rcost, source, targets, corner_cut):
+    def sssp(grid, source, targets, corner_cut):
         """Single-source routes to ``targets`` by a bucket-queue Dijkstra with turn tie-break.
 
-        Every edge costs at least 1 (``dcost`` and portals), so all nodes in the bucket [k, k+1) are final when it is
-        reached (Dial's algorithm with unit-wide buckets); a ring of ceil(max cost) + 2 buckets
-        suffices. Stops once every target is settled. ``free`` packs per node: bit 0 walkable,
-        bit 2 has outgoing portals; the kernel adds bit 1, settled, in its own copy.
-        Returns (dist to each target, turns to each target, path corner nodes, their offsets,
-        cells settled).
+        Every move costs at least 1, so all nodes in the bucket [k, k+1) are final when it is
+        reached (Dial's algorithm with unit-wide buckets); a ring of ceil(max cost) + 2
+        buckets suffices. Stops once every target is settled. Returns (length to each
+        target, fewest turns to each, the corner nodes of each fewest-turn optimal path and
+        their offsets, cells settled).
         """
+        free, offs, dcost = grid.free, grid.offs, grid.dcost
         n = free.size
         st = free.copy()
         dist = np.full(n, np.inf)
@@ -204,13 +167,10 @@ def _make_sssp(WITH_PATHS):
         want = np.zeros(n, np.uint8)
         remaining = 0
         for t in targets:
-            if want[t] == 0 and free[t]:
+            if want[t] == 0 and free[t] & 1:
                 want[t] = 1
                 remaining += 1
-        maxc = dcost.max()
-        for c in pcost:
-            maxc = max(maxc, c)
-        nb = int(maxc) + 2
+        nb = int(dcost.max()) + 2
         cap = 4096
         bucket = np.empty((nb, cap), np.int32)    # node ids: grids under 2**31 cells
         count = np.zeros(nb, np.int64)
@@ -233,7 +193,7 @@ def _make_sssp(WITH_PATHS):
                 if su & 2:
                     continue
                 if WITH_PATHS and u != source:
-                    _settle_turns(st, offs, dcost, u, dist, m, mask, rptr, rsrc, rcost, corner_cut)
+                    _settle_turns(st, grid, u, dist, m, mask, corner_cut)
                 st[u] = su | 2
                 settled += 1
                 if want[u]:
@@ -274,11 +234,6 @@ def _make_sssp(WITH_PATHS):
                     bucket[vb, c] = v
                     count[vb] = c + 1
                     pending += 1
-                if su & 4:
-                    bucket, pushed = _relax_portals(u, du, st, dist, am, pptr, pdst, pcost, bucket,
-                                                    count, nb, b, k)
-                    pending += pushed
-                    cap = bucket.shape[1]
             k += 1
             b = b + 1 if b + 1 < nb else 0
         nt = targets.size
@@ -296,7 +251,7 @@ def _make_sssp(WITH_PATHS):
         total = 0
         for i in range(nt):
             if st[targets[i]] & 2:
-                p = _backtrack(offs, source, targets[i], dist, m, mask, rptr, rsrc, rcost)
+                p = _backtrack(offs, source, targets[i], mask)
             else:
                 p = np.empty(0, np.int64)
             paths.append(p)
@@ -314,6 +269,29 @@ sssp_routes = _make_sssp(True)
 sssp_lengths = _make_sssp(False)
 
 
+@numba.njit(cache=True)
+def path_moves(corners, ptr):
+    """(T, 3) int64: the horizontal, vertical and diagonal moves of each corner path
+    (corners (K, 2) cells, path t at ptr[t]:ptr[t + 1]); -1 where a path is empty. A path's
+    length is h * dcost[0] + v * dcost[2] + d * dcost[1], the same sum wherever it is made."""
+    n = ptr.size - 1
+    out = np.full((n, 3), -1, np.int64)
+    for t in range(n):
+        if ptr[t + 1] <= ptr[t]:
+            continue
+        out[t, :] = 0
+        for i in range(ptr[t] + 1, ptr[t + 1]):
+            dr = abs(corners[i, 0] - corners[i - 1, 0])
+            dc = abs(corners[i, 1] - corners[i - 1, 1])
+            if dr == 0:
+                out[t, 0] += dc
+            elif dc == 0:
+                out[t, 1] += dr
+            else:
+                out[t, 2] += dr
+    return out
+
+
 def _make_astar(WITH_PATHS):
     """A* with the turn bookkeeping and the path (shortest_path), or lengths only.
 
@@ -323,20 +301,18 @@ def _make_astar(WITH_PATHS):
     TIE = 1.0 if WITH_PATHS else -1.0
 
     @numba.njit(cache=True, nogil=True)
-    def astar(free, offs, width, source, goal, corner_cut, g, m, mask, stamp, sid):
-        """A* with the octile heuristic on one padded grid.
-        ``g``, ``m``, ``mask`` are reused work arrays: g[u] counts only where stamp[u] == sid,
-        so a query costs what it explores, not the grid's size.
-        Returns (length, corner nodes, nodes settled)."""
-        st = free.copy()                   # bit 0 walkable, bit 1 settled
-        no_i = np.empty(0, np.int64)
-        no_f = np.empty(0)
+    def astar(grid, width, source, goal, corner_cut, work, sid):
+        """A* with the octile heuristic on one padded grid (square cells), ``width`` wide,
+        in the reused ``work`` arrays under stamp ``sid``. Returns (length, corner nodes,
+        nodes settled)."""
+        offs = grid.offs
+        g, m, mask, stamp = work.g, work.m, work.mask, work.stamp
+        st = grid.free.copy()                   # bit 0 walkable, bit 1 settled
         gr, gc = goal // width, goal % width
         cap = 1024
         hk = np.empty(cap)       # f
         hh = np.empty(cap)       # h (the tie-break)
         hn = np.empty(cap, np.int64)
-        size = 0
         g[source] = 0.0
         stamp[source] = sid
         if WITH_PATHS:
@@ -368,13 +344,13 @@ def _make_astar(WITH_PATHS):
             if st[u] & 2:
                 continue
             if WITH_PATHS and u != source:
-                _settle_turns(st, offs, SQUARE, u, g, m, mask, no_i, no_i, no_f, corner_cut)
+                _settle_turns(st, grid, u, g, m, mask, corner_cut)
             st[u] |= 2
             settled += 1
             if u == goal:
                 if WITH_PATHS:
-                    return g[goal], _backtrack(offs, source, goal, g, m, mask, no_i, no_i, no_f), settled
-                return g[goal], no_i, settled
+                    return g[goal], _backtrack(offs, source, goal, mask), settled
+                return g[goal], np.empty(0, np.int64), settled
             for d in range(8):
                 v = u + offs[d]
                 if st[v] & 2 or not _move_ok(st, offs, u, d, corner_cut):

@@ -72,7 +72,7 @@ class FileHashes:
 
 
 MAGIC = b"G2G-CACHE-1\n"
-STAGES = ("grid", "origin", "patterns", "summaries", "files")     # cache/<stage>/ folders, the tool's own
+STAGES = ("grid", "pieces", "patterns", "summaries", "files")     # cache/<stage>/ folders, the tool's own
 COSTLY = ("patterns", "summaries")      # the model's work: kept by the prune after a build, used or not
 _ENTRY = re.compile(r"^[0-9a-f]{32}\.(json|npz)$|^hashes\.json$")
 

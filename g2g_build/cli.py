@@ -11,7 +11,6 @@ from pathlib import Path
 
 import click
 
-from g2g_build import cluster, export, pipeline
 from g2g_build.errors import BuildError, G2GError, VenueError
 
 
@@ -35,6 +34,7 @@ def cli(verbose):
               help="Start a LocalCluster of N worker processes on this machine (at most one a core).")
 def build(venue_dirs, out, render, model, scheduler, workers):
     """Build venues' kiosk sites (several share one cluster; a report each, then a summary)."""
+    from g2g_build import cluster, pipeline
     if scheduler and workers:
         raise click.UsageError("--scheduler and --workers: give one (a running cluster, or one to start)")
     reports, failed, code = [], [], 0
@@ -67,10 +67,12 @@ def build(venue_dirs, out, render, model, scheduler, workers):
 @click.option("--profile", default="default", show_default=True)
 @click.option("--lang", default=None, help="Language of the text (default: the venue's first).")
 @click.option("--json", "as_json", is_flag=True, help="Print the full route object.")
-def route(build_dir, origin, target, profile, lang, as_json):
+@click.option("--closed", default="", metavar="ID[,ID…]", help="Portals out of service: the route avoids them.")
+def route(build_dir, origin, target, profile, lang, as_json, closed):
     """Print one route of a built venue (build/<venue>)."""
+    from g2g_build import export
     with export.Routes(build_dir) as routes:
-        r = routes.route(profile, origin, target)
+        r = routes.route(profile, origin, target, _ids(closed))
         lang = lang or routes.languages[0]
         if lang not in routes.languages:
             raise VenueError(f"--lang {lang!r}: not built (have {', '.join(routes.languages)})")
@@ -87,13 +89,15 @@ def route(build_dir, origin, target, profile, lang, as_json):
 @cli.command("export")
 @click.argument("build_dir", type=click.Path(path_type=Path))
 @click.option("--profile", default=None, help="Only this profile (default: every profile).")
-def export_cmd(build_dir, profile):
+@click.option("--closed", default="", metavar="ID[,ID…]", help="Portals out of service: routes avoid them.")
+def export_cmd(build_dir, profile, closed):
     """Write every route of a built venue as JSON lines to stdout."""
+    from g2g_build import export
     out = click.get_text_stream("stdout")
     with export.Routes(build_dir) as routes:
         for p in [profile] if profile else routes.profiles:
             for i, origin in enumerate(routes.ids):
-                for target, r in routes.origin_routes(p, i):
+                for target, r in routes.origin_routes(p, i, _ids(closed)):
                     out.write(json.dumps({"origin": origin, "target": target, "profile": p, **r},
                                          ensure_ascii=False, sort_keys=True) + "\n")
 
@@ -130,9 +134,33 @@ def init_cmd(venue_dir, images, imdf, cell_size, px_per_m):
 @click.option("--keep", default=2, show_default=True, help="Generations to keep (at least 1: the published one).")
 def clean_cmd(build_dir, keep):
     """Remove old generations, unused cache entries and crash leftovers of a built venue."""
+    from g2g_build import pipeline
     out = pipeline.clean(build_dir, keep)
     click.echo(f"{build_dir}: removed {out['generations']} old generations, {out['staging']} unfinished ones, "
                f"{out['cache']} unused cache entries")
+
+
+@cli.command("status")
+@click.argument("build_dir", type=click.Path(path_type=Path))
+@click.option("--close", default=None, metavar="PORTAL", help="Put a portal out of service (routes avoid it).")
+@click.option("--open", "reopen", default=None, metavar="PORTAL", help="Put it back in service.")
+@click.option("--reason", default=None, help="Why it is closed (shown on the kiosk).")
+@click.option("--until", default=None, metavar="ISO-8601", help="When it opens again (local time unless an offset is given).")
+@click.option("--list", "listing", is_flag=True, help="List what is closed now.")
+def status_cmd(build_dir, close, reopen, reason, until, listing):
+    """Closures without a rebuild: write build/<venue>/site/data/status.js, which the kiosks read."""
+    from g2g_build import status
+    closed = status.update(build_dir, close, reopen, reason, until)
+    if listing or (close is None and reopen is None):
+        click.echo("\n".join(f"{c['portal']}: closed" + (f" until {c['until']}" if "until" in c else "")
+                             + (f" ({c['reason']})" if c.get("reason") else "") for c in closed) or "nothing is closed")
+    else:
+        click.echo(f"{build_dir}/site/{status.PATH}: {len(closed)} closed ({', '.join(c['portal'] for c in closed) or 'none'}); "
+                   "copy it to the kiosks as the site is copied")
+
+
+def _ids(text: str) -> tuple[str, ...]:
+    return tuple(x.strip() for x in text.split(",") if x.strip())
 
 
 def summary(r: dict) -> str:
@@ -142,8 +170,10 @@ def summary(r: dict) -> str:
     unreach = ", ".join(f"{p}: {n}" for p, n in r["unreachable"].items())
     return (f"{r['venue']}: built in {r['seconds']['total']:.1f} s; ran {', '.join(ran) or 'nothing'}"
             f"{'; reused ' + ', '.join(reused) if reused else ''}\n"
-            f"  {r['routes_changed']} routes changed ({r['origin_files']['written']} origin files written, "
-            f"{r['origin_files']['kept']} kept); unreachable pairs {unreach}\n"
+            f"  pieces: {r['pieces']['recomputed']} of {r['pieces']['total']} recomputed"
+            f"{' (floors ' + ', '.join(r['pieces']['floors_recomputed']) + ')' if r['pieces']['floors_recomputed'] else ''}; "
+            f"{r['routes_changed']} routes changed ({r['piece_files']['written']} piece files written, "
+            f"{r['piece_files']['kept']} kept); unreachable pairs {unreach}\n"
             f"  lines: {ln['requested']} unique ({ln['patterns']} patterns: {ln['cached']} cached, "
             f"{ln['rendered']} rendered; model: {r['model']})"
             + "".join(f"\n    {lang}: " + ", ".join(f"{n} {src.replace('_', ' ')}" for src, n in c.items())

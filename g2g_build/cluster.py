@@ -30,7 +30,7 @@ class Runner:
 
     def __init__(self, client=None):
         self.client = client
-        self.threads = routing._threads()
+        self.threads = routing.threads()
 
     @property
     def slots(self) -> int:
@@ -54,13 +54,13 @@ class Runner:
         else:
             yield lambda fn, args: self.client.submit(fn, *args, pure=False)
 
-    def in_order(self, n, cached, task, timer):
+    def in_order(self, n, cached, task, timer, stage="routes"):
         """``(i, result, ran)`` for i in 0..n-1, in order.
 
         ``cached(i)`` is tried first (here, where the cache is); otherwise ``task(i)`` gives
         (function, arguments) to run, and ``ran`` is True. At most ``IN_FLIGHT_PER_WORKER``
         tasks per slot are ahead of the one being written. The time spent waiting for a
-        result is the "routes" stage's.
+        result is ``stage``'s.
         """
         window = IN_FLIGHT_PER_WORKER * self.slots
         ahead: dict[int, tuple] = {}
@@ -73,7 +73,7 @@ class Runner:
                     nxt += 1
                 value, ran = ahead.pop(i)
                 if ran:
-                    with timer("routes"):
+                    with timer(stage):
                         value = value.result()
                 yield i, value, ran
 

@@ -1,6 +1,6 @@
 """A route's corner cells -> the paper's terse commands, and the drawn (smoothed) legs.
 
-The structured human steps are made per origin by the ``_steps`` kernel (its module
+The structured human steps are made per piece by the ``_pieces`` kernel (its module
 docstring says how).
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import numpy as np
 
-from g2g_build import _steps
+from g2g_build import _pieces
 
 COMPASS = ("east", "north-east", "north", "north-west", "west", "south-west", "south", "south-east")
 TERSE_DIR = ("East", "North-East", "North", "North-West", "West", "South-West", "South", "South-East")
@@ -19,26 +19,25 @@ def _dir_index(dr: int, dc: int) -> int:
     return int(round(math.degrees(math.atan2(-dr, dc)) / 45.0)) % 8
 
 
-def terse_commands(corners: np.ndarray, floor_names: list[str], portal_kind) -> list[str]:
+def terse_commands(corners: np.ndarray, floor_names: list[str], hops: dict[int, str]) -> list[str]:
     """The paper's compressed commands: run-length moves, diagonal collapse, floor changes.
 
     Parameters
     ----------
     corners : (K, 3) int array of (floor index, row, col)
     floor_names : names by floor index
-    portal_kind : callable (a, b) -> the kind of the portal hop between corners a and b, or
-        None where the route walks from a to b
+    hops : {i: portal kind} where the route takes a portal from corner i to corner i + 1
 
     Examples
     --------
     >>> terse_commands(np.array([[0, 0, 0], [0, 0, 3], [0, 2, 5], [1, 2, 5]]),
-    ...                ["Floor 0", "Floor 1"], lambda a, b: "escalator" if a[0] != b[0] else None)
+    ...                ["Floor 0", "Floor 1"], {2: "escalator"})
     ['Go East 3 steps', 'Go South-East 2 steps', 'Take the escalator from Floor 0 to Floor 1']
     """
-    runs: list[list] = []                   # [direction index or ("portal", a, b), count]
-    for a, b in zip(corners[:-1], corners[1:]):
-        if portal_kind(a, b):
-            runs.append([("portal", tuple(a), tuple(b)), 1])
+    runs: list[list] = []                   # [direction index or ("portal", kind, a, b), count]
+    for i, (a, b) in enumerate(zip(corners[:-1], corners[1:])):
+        if i in hops:
+            runs.append([("portal", hops[i], int(a[0]), int(b[0])), 1])
             continue
         dr, dc = int(b[1] - a[1]), int(b[2] - a[2])
         d = _dir_index(dr, dc)
@@ -51,8 +50,7 @@ def terse_commands(corners: np.ndarray, floor_names: list[str], portal_kind) -> 
     out = []
     for d, n in runs:
         if isinstance(d, tuple):
-            a, b = d[1], d[2]
-            out.append(f"Take the {portal_kind(a, b)} from {floor_names[a[0]]} to {floor_names[b[0]]}")
+            out.append(f"Take the {d[1]} from {floor_names[d[2]]} to {floor_names[d[3]]}")
         else:
             out.append(f"Go {TERSE_DIR[d]} {n} step{'s' if n != 1 else ''}")
     return out
@@ -94,12 +92,8 @@ def smooth_leg(free: np.ndarray, corners: np.ndarray) -> np.ndarray:
     Returns
     -------
     (M, 2) int ndarray of corner cells, first and last kept: what the build draws, by the
-    same kernel (``_steps._leg_points``, on one floor padded as in the stacked grid).
+    same kernel (``_pieces.leg_points``).
     """
-    corners = np.asarray(corners, np.int64).reshape(-1, 2)
     padded = np.zeros((free.shape[0] + 2, free.shape[1] + 2), np.uint8)
     padded[1:-1, 1:-1] = free
-    leg = np.concatenate([np.zeros((len(corners), 1), np.int64), corners], axis=1)
-    return _steps._leg_points(padded, np.array([1], np.int64), leg, 0, len(leg)) - 1
-
-
+    return _pieces.leg_points(padded, np.asarray(corners, np.int64).reshape(-1, 2)) - 1

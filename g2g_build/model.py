@@ -87,6 +87,7 @@ class VenueSpec:
     theme_logo: Path | None = None   # [theme] logo: an image in the venue folder, shown in the header
     theme_accent: str = ""           # [theme] accent: the page's accent colour ("#0b5cad")
     cell_shape: tuple[float, float] = (1.0, 1.0)   # cell_size_m = [y, x]: (y, x) / the shorter
+    help: str = ""                   # where to get help (a desk, a phone number): shown when no route is left
 
     @property
     def cell_m(self) -> tuple[float, float]:
@@ -109,64 +110,6 @@ class Grid:
 
     def __post_init__(self):
         _frozen_array(self, "free", bool)
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class Graph:
-    """Floors stacked into one padded grid plus a portal edge list.
-
-    The stacked grid is ``width`` = max W + 2 columns wide; row 0 is blocked, floor ``k``
-    fills rows ``row0[k] .. row0[k] + H_k - 1`` (its cell (r, c) is node
-    ``(row0[k] + r) * width + c + 1``) and one blocked row separates floors, so every cell
-    has the same eight neighbour offsets and kernels need no bounds checks.
-    """
-
-    floors: tuple[str, ...]
-    shapes: tuple[tuple[int, int], ...]
-    free: np.ndarray           # (n,) uint8 over the stacked padded grid
-    width: int
-    row0: tuple[int, ...]
-    portal_src: np.ndarray     # (P,) int64 node
-    portal_dst: np.ndarray     # (P,) int64 node
-    portal_cost: np.ndarray    # (P,) float64, in cells
-    portal_id: tuple[str, ...]
-    cell_shape: tuple[float, float] = (1.0, 1.0)   # a cell's (height, width) in units of its shorter side
-
-    def __post_init__(self):
-        _frozen_array(self, "free", np.uint8)
-        _frozen_array(self, "portal_src", np.int64)
-        _frozen_array(self, "portal_dst", np.int64)
-        _frozen_array(self, "portal_cost", np.float64)
-
-    def node(self, floor: str, row: int, col: int) -> int:
-        return (self.row0[self.floors.index(floor)] + row) * self.width + col + 1
-
-    def cell(self, node: int) -> tuple[int, int, int]:
-        """(floor index, row, col) of a node."""
-        r, c = divmod(int(node), self.width)
-        k = max(i for i, r0 in enumerate(self.row0) if r0 <= r)
-        return k, r - self.row0[k], c - 1
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class RouteTable:
-    """All-pairs routes for one profile, paths as corner cells (run-length form)."""
-
-    profile: str
-    dist: np.ndarray            # (N, N) float64, in cells, inf where unreachable
-    offsets: np.ndarray         # (N*N+1,) int64 into corners, pair (i, j) at i*N + j
-    corners: np.ndarray         # (K, 3) int16 floor index, row, col
-    turns: np.ndarray           # (N, N) int32 direction changes of each path
-
-    def __post_init__(self):
-        _frozen_array(self, "dist", np.float64)
-        _frozen_array(self, "offsets", np.int64)
-        _frozen_array(self, "corners", np.int16)
-        _frozen_array(self, "turns", np.int32)
-
-    def path(self, i: int, j: int) -> np.ndarray:
-        n = self.dist.shape[0]
-        return self.corners[self.offsets[i * n + j]: self.offsets[i * n + j + 1]]
 
 
 @dataclass(frozen=True, slots=True)

@@ -25,19 +25,19 @@ import numpy as np
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
-from g2g_build import _encode, changes, cluster, graph, origin, phrasebook, raster, site, store, summary, venue
+from g2g_build import (_encode, changes, cluster, overlay, phrasebook, pieces, raster, site, status, store, summary,
+                       venue)
 from g2g_build.errors import BuildError, G2GError, VenueError
-from g2g_build.model import LINE_SOURCES, PROFILES, Grid
+from g2g_build.model import LINE_SOURCES, PORTAL_KINDS, PROFILES, Grid
 
 log = logging.getLogger(__name__)
-VERSIONS = {"grid": 1, "routes": 1, "steps": 1}
+VERSIONS = {"grid": 1, "pieces": 1}
 # Each stage's key also covers the source of the modules it runs, so an upgrade of the tool
 # never reuses an artefact made by older code.
-CODE = {"grid": ("raster", "imdf", "store", "model"), "routes": ("graph", "routing", "_kernels", "model"),
-        "steps": ("origin", "_steps", "_sight", "model")}
+CODE = {"grid": ("raster", "imdf", "store", "model"),
+        "pieces": ("pieces", "_pieces", "_kernels", "_sight", "routing", "model")}
 # ... and the versions of the libraries whose results shape its output
-LIBRARIES = {"grid": ("numpy", "opencv-python-headless"), "routes": ("numpy", "numba"),
-             "steps": ("numpy", "numba")}
+LIBRARIES = {"grid": ("numpy", "opencv-python-headless"), "pieces": ("numpy", "numba")}
 BUNDLE_LIBRARIES = ("numpy", "numba", "opencv-python-headless", "h5py", "jinja2", "torch", "transformers",
                     "tokenizers", "gguf")
 
@@ -177,14 +177,15 @@ def _build(venue_dir, name, vout, toml_path, render, model, runner):
         previous = store.read_json(current / "report.json") if current else None
         if previous and previous.get("bundle_key") == bundle and store.verify(current, name):
             # nothing the bundle depends on changed and it is whole: keep it, render nothing
-            for stage in ("grid", "routes", "steps", "phrases", "site"):
+            for stage in ("grid", "pieces", "routes", "phrases", "site"):
                 timer.mark(stage, False)
             if render == "slm":
                 timer.mark("slm", False)
             store.link_current(vout, name)
             report = {**previous, "stages": timer.stages, "routes_changed": 0, "newly_unreachable": {},
-                      "origin_files": {"written": 0, "kept": previous["origin_files"]["written"]
-                                       + previous["origin_files"]["kept"]},
+                      "piece_files": {"written": 0, "kept": previous["piece_files"]["written"]
+                                      + previous["piece_files"]["kept"]},
+                      "pieces": {**previous["pieces"], "floors_recomputed": [], "recomputed": 0},
                       "lines": {**previous["lines"], "cached": previous["lines"]["patterns"], "rendered": 0},
                       "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)}}
             store.write_json(current / "report.json", report, pretty=True)
@@ -210,20 +211,36 @@ def _build(venue_dir, name, vout, toml_path, render, model, runner):
 
 
 def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, before, render, model, runner):
-    """Fill one staged generation: per (profile, origin) routes into the HDF5 file and the
-    site, then the phrasebook and the static files. Returns the report's build figures."""
+    """Fill one staged generation: every floor's pieces and the overlay into the HDF5 file,
+    each profile's route tables and summaries, then the phrasebook and the site. Returns the
+    report's build figures."""
     book = phrasebook.Phrasebook(before.keys if before else ())
     sbook = summary.SummaryBook(before.summary_keys if before else ())
+    layout = overlay.make_layout(spec)
+    floors = _floor_pieces(spec, grids, grid_keys, layout, cache, timer, runner)
+    ov = overlay.make_overlay(layout, floors, [PORTAL_KINDS.index(p.kind) for p in spec.portals],
+                              [f.ordinal for f in spec.floors], spec.cell_shape)
+    with timer("routes"):
+        piece_lines = [book.ids(fp.steps) for fp in floors]
+        ride_rows = overlay.rides(ov, spec.portals)
+        rides = np.column_stack([ride_rows[:, :3], book.ids(ride_rows[:, 3:])]) if len(ride_rows) else \
+            np.zeros((0, 4), np.int64)
     h5 = store.RouteFile(gen.h5)
     try:
         store.fill_venue_h5(h5.f, spec, grids)
+        h5.layout(layout, rides)
+        for f, fp, lines in zip(spec.floors, floors, piece_lines):
+            h5.pieces(f.id, fp, lines)
         changed, lost, unreachable = 0, {}, {}
         for profile in PROFILES:
-            c, l, u = _origins(spec, profile, grids, grid_keys, cache, timer, (book, sbook), gen, h5, before, runner)
+            c, l, u = _routes(spec, ov, profile, sbook, h5, before, timer)
             changed += c
             unreachable[profile] = u
             if l:
                 lost[profile] = l
+        with timer("routes"):
+            _closure_summaries(spec, ov, sbook)
+        timer.mark("routes", True)
         with timer("phrases"):
             lines, line_job = _phrase(spec, book, render, model, cache)
             summaries, summary_sources, summary_counts, summary_job = _summaries(spec, sbook, render, model, cache)
@@ -233,11 +250,20 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
     finally:
         h5.close()
     with timer("site"):
-        for rel, data in site.static_files(spec, grids, images, list(PROFILES), lines["text"], summaries).items():
+        for rel, data in site.static_files(spec, grids, images, list(PROFILES), lines["text"], summaries, sbook,
+                                           ov, rides, floors).items():
             gen.write(rel, data)
+        for rel, data in site.piece_files(spec, ov, floors, piece_lines):
+            gen.write(rel, data, reuse=True)
+        portal_ids = [p.id for p in spec.portals]
+        gen.status = lambda published: status.carried(published, portal_ids)
     timer.mark("site", True)
     return {"routes_changed": changed, "newly_unreachable": lost, "unreachable": unreachable,
-            "origin_files": {"written": gen.rewritten, "kept": gen.kept},
+            "pieces": {"floors_recomputed": [f.id for f in spec.floors if timer.stages[f"pieces:{f.id}"] == "run"],
+                       "recomputed": sum(len(fp.turns) for f, fp in zip(spec.floors, floors)
+                                         if timer.stages[f"pieces:{f.id}"] == "run"),
+                       "total": sum(len(fp.turns) for fp in floors)},
+            "piece_files": {"written": gen.rewritten, "kept": gen.kept},
             "lines": lines["counts"], "model": lines["model"], "summaries": summary_counts}
 
 
@@ -311,86 +337,86 @@ def make_grid(spec, f, image):
     return imdf.build_grid(spec, f)
 
 
-def _origin_keys(spec, profile, grid_keys):
-    """The per-origin cache key's parts: the table key (grids, the portals the profile may
-    use, POIs) and the parameters of the steps. Keyed by the usable portals, not the
-    profile's name, so a venue without stairs or escalators computes its step-free routes once."""
-    usable = [asdict(p) for p in spec.portals if p.kind in PROFILES[profile]]
-    table = cachemod.key("routes", VERSIONS["routes"],
-                         {"pois": [[p.id, p.floor, list(p.cell)] for p in spec.pois], "portals": usable,
-                          "cell_size_m": spec.cell_size_m, "cell_shape": list(spec.cell_shape),
-                          "floors": [f.id for f in spec.floors]},
-                         [grid_keys[f.id] for f in spec.floors] + [_code_key("routes")])
-    steps = {"spec": [spec.cell_size_m, list(spec.cell_shape), spec.min_segment_m, spec.landmark_radius_m,
-                      [(f.id, f.ordinal) for f in spec.floors]]}
-    return table, steps
-
-
-def _origins(spec, profile, grids, grid_keys, cache, timer, book, gen, h5, before, runner):
-    """Every origin of one profile: reuse or compute its routes, write its HDF5 rows and its
-    site file, hand its lines to the phrasebook. Returns (routes changed, pairs newly
-    unreachable, unreachable pairs)."""
-    n = len(spec.pois)
-    table_key, step_params = _origin_keys(spec, profile, grid_keys)
-    h5.profile(profile, n, {"speed_mps": site.speed(spec, profile)})
-    keys = [cachemod.key("origin", VERSIONS["steps"], {**step_params, "origin": p.id},
-                         [table_key, _code_key("steps")]) for p in spec.pois]
-    search = []
-
-    def cached(i):
-        hit = cache.get_npz("origin", keys[i], origin.OriginRoutes.FIELDS)
-        return None if hit is None else origin.OriginRoutes(**hit)
+def _floor_pieces(spec, grids, grid_keys, layout, cache, timer, runner) -> list:
+    """Every floor's pieces (``pieces.FloorPieces``, the venue's numbers), each reused from
+    the cache when its grid and its POIs and portal ends are as before; the floors to
+    compute go out as one stream of batches of their sources."""
+    keys = [cachemod.key("pieces", VERSIONS["pieces"], pieces.task_params(spec, layout, k),
+                         [grid_keys[f.id], _code_key("pieces")]) for k, f in enumerate(spec.floors)]
+    out = [None] * len(spec.floors)
+    for k, f in enumerate(spec.floors):
+        hit = cache.get_npz("pieces", keys[k], pieces.FloorPieces.FIELDS)
+        out[k] = None if hit is None else pieces.FloorPieces(**hit)
+        timer.mark(f"pieces:{f.id}", hit is None)
+    todo = [k for k in range(len(spec.floors)) if out[k] is None]
+    timer.mark("pieces", bool(todo))
+    tasks = {k: pieces.floor_task(grids[spec.floors[k].id], spec, layout, k) for k in todo}
+    work = [(k, a, b) for k in todo for a, b in pieces.batches(len(tasks[k].source_cells), runner.slots)]
+    left = {k: sum(w[0] == k for w in work) for k in todo}
+    shared, done = {}, {k: [] for k in todo}
 
     def task(i):
-        """(function, arguments) that compute origin i; the graph is made at the first miss."""
-        if not search:
-            gr = graph.build_graph([grids[f.id] for f in spec.floors], spec.portals, profile, spec.cell_size_m,
-                                   spec.cell_shape)
-            search.append(runner.share(origin.prepare(gr, spec)))
-        return origin.build_origin, (search[0], i)
-
-    changed, lost, unreachable = 0, [], 0
-    ids = [p.id for p in spec.pois]
-    with tqdm(total=n, desc=f"routes {profile}", unit="origin", leave=False, disable=None) as bar:
-        for i, res, ran in runner.in_order(n, cached, task, timer):
-            if ran:
-                res, search_s, steps_s = res
-                timer.cpu["search"] += search_s
-                timer.cpu["steps"] += steps_s
-                cache.put_npz("origin", keys[i], res.arrays())
-            timer.mark("routes", ran)
-            timer.mark("steps", ran)
-            with timer("write"):
-                c, l, u = _write_origin(spec, profile, i, res, book, gen, h5, before, ids)
-            changed, unreachable = changed + c, unreachable + u
-            lost += l
+        k, a, b = work[i]
+        if k not in shared:
+            shared[k] = runner.share(tasks[k])
+        return pieces.source_batch, (shared[k], a, b)
+    with tqdm(total=len(work), desc="pieces", unit="batch", leave=False, disable=None) as bar:
+        for i, (res, search_s, steps_s), _ in runner.in_order(len(work), lambda i: None, task, timer, stage="pieces"):
+            timer.cpu["search"] += search_s
+            timer.cpu["steps"] += steps_s
+            k = work[i][0]
+            done[k].append(res)
+            left[k] -= 1
+            if not left[k]:
+                out[k] = pieces.join(done.pop(k))
+                cache.put_npz("pieces", keys[k], out[k].arrays())
             bar.update(1)
+    for k in todo:                             # a floor with no sources
+        if out[k] is None:
+            out[k] = pieces.join([pieces.source_batch(tasks[k], 0, 0)[0]])
+            cache.put_npz("pieces", keys[k], out[k].arrays())
+    return [pieces.globalize(fp, layout.floor_pois[k], k) for k, fp in enumerate(out)]
+
+
+def _routes(spec, ov, profile, sbook, h5, before, timer) -> tuple[int, list, int]:
+    """Every origin's routes of one profile over the overlay: their N x N rows in the HDF5
+    file, their summaries in the book and their change counts against the last build.
+    Returns (routes changed, pairs newly unreachable, unreachable pairs)."""
+    n = len(spec.pois)
+    ids = [p.id for p in spec.pois]
+    h5.profile(profile, n, {"speed_mps": site.speed(spec, profile)})
+    open_hops = overlay.hop_open(ov, [p.id for p in spec.portals], profile)
+    changed, lost, unreachable = 0, [], 0
+    for i in range(n):
+        with timer("routes"):
+            r = overlay.origin_routes(ov, open_hops, i)
+        with timer("write"):
+            reach = np.isfinite(r.dist) & (np.arange(n) != i)
+            distance = np.where(reach, np.round(r.dist * spec.cell_size_m, 1), np.where(np.arange(n) == i, 0.0, np.inf))
+            decimetres = np.where(reach, np.round(distance * 10), 0).astype(np.int64)
+            summaries = sbook.ids_of(overlay.summary_codes(ov, r.items, r.item_ptr),
+                                     lambda j: summary.key_of(r.steps[r.step_ptr[j]:r.step_ptr[j + 1]]))
+            hashes = _encode.route_hashes(decimetres, reach, r.points, r.point_ptr, r.steps, r.step_ptr)
+            h5.origin(profile, i, dist_m=(r.dist * spec.cell_size_m).astype(np.float32), distance_m=distance,
+                      turns=r.turns.astype(np.int32), hashes=hashes, summary=summaries)
+            c, l = before.origin(profile, ids, i, hashes, reach) if before else (int(reach.sum()), [])
+            changed, unreachable = changed + c, unreachable + int((~np.isfinite(r.dist)).sum())   # the origin is 0
+            lost += l
     if before is not None:
         changed += before.gone(profile, ids)
     return changed, lost, unreachable
 
 
-def _write_origin(spec, profile, i, res, books, gen, h5, before, ids):
-    """One origin's HDF5 rows and site file; its change count against the last build."""
-    n = len(spec.pois)
-    reach = np.isfinite(res.dist) & (np.arange(n) != i)
-    distance = np.where(reach, np.round(res.dist * spec.cell_size_m, 1), np.where(np.arange(n) == i, 0.0, np.inf))
-    decimetres = np.where(reach, np.round(distance * 10), 0).astype(np.int64)
-    book, sbook = books
-    lines = book.ids(res.steps)
-    summaries = sbook.ids(res.steps, res.step_ptr, reach)
-    hashes = _encode.route_hashes(decimetres, reach, res.points, res.point_ptr, res.steps, res.step_ptr)
-    h5.origin(profile, i, dist_m=(res.dist * spec.cell_size_m).astype(np.float32), distance_m=distance,
-              turns=res.turns, hashes=hashes, lines=lines, summary=summaries,
-              tables={"paths": (res.corner_ptr, res.corners), "legs": (res.point_ptr, res.points),
-                      "steps": (res.step_ptr, res.steps)})
-    r0, c0 = spec.pois[i].cell
-    body = _encode.routes_array(decimetres, reach, lines, res.points, res.point_ptr, res.steps, res.step_ptr,
-                                summaries, r0, c0)
-    poi = spec.pois[i].id
-    gen.write(f"data/routes/{profile}/{poi}.js", site.origin_file(profile, poi, body.tobytes()), reuse=True)
-    changed, lost = before.origin(profile, ids, i, hashes, reach) if before else (int(reach.sum()), [])
-    return changed, lost, int((~np.isfinite(res.dist)).sum())
+def _closure_summaries(spec, ov, sbook) -> None:
+    """Put in the summary book every shape a route takes with any one portal closed, so the
+    kiosk finds the alternative's summary written."""
+    portal_ids = [p.id for p in spec.portals]
+    for profile in PROFILES:
+        for closed in portal_ids:
+            open_hops = overlay.hop_open(ov, portal_ids, profile, (closed,))
+            for i in range(len(spec.pois)):
+                codes, key_of = overlay.closure_codes(ov, open_hops, i)
+                sbook.ids_of(codes, key_of)
 
 
 def _summaries(spec, sbook, render, model, cache):

@@ -19,8 +19,9 @@ import jinja2.nodes
 import numpy as np
 from jinja2.sandbox import SandboxedEnvironment
 
+from g2g_build import _encode
 from g2g_build.errors import VenueError
-from g2g_build.model import VenueSpec
+from g2g_build.model import PROFILES, VenueSpec
 
 MAX_IMAGE_PX = 2000
 
@@ -48,11 +49,15 @@ def floor_png(image: np.ndarray | None, free: np.ndarray, crop) -> bytes:
     return buf.tobytes()
 
 
-def venue_json(spec: VenueSpec, grids: dict, profiles: list[str]) -> dict:
+def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> dict:
+    """``data/venue.js``: the venue, its floors, POIs and portals, and the overlay the page
+    searches (``overlay_json``)."""
     return {
-        "name": spec.name, "title": spec.title, "public_url": spec.public_url,
+        "name": spec.name, "title": spec.title, "public_url": spec.public_url, "help": spec.help,
         "languages": list(spec.languages), "profiles": profiles, "idle_reset_s": 90,
         "speed_mps": {p: speed(spec, p) for p in profiles},
+        "profile_kinds": {p: list(PROFILES[p]) for p in profiles},
+        "cell_size_m": spec.cell_size_m,
         "cell_shape": list(spec.cell_shape),          # a cell's height and width (the map's units)
         "floors": [{"id": f.id, "name": f.name, "names": _names(spec, f), "short_name": f.short_name,
                     "image": f"floors/{f.id}.png", "ordinal": f.ordinal,
@@ -63,15 +68,27 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str]) -> dict:
                  for p in spec.pois],
         "portals": [{"id": p.id, "kind": p.kind, "name": p.name, "one_way": p.one_way,
                      "cells": [list(c) for c in p.cells]} for p in spec.portals],
+        "overlay": overlay_json(ov, rides),
     }
+
+
+def overlay_json(ov, rides) -> dict:
+    """What the page's search needs of the overlay (``overlay``): the ends, the portal ends
+    with their exits, the hops and their costs (exact floats), each floor's nodes (its POIs,
+    then its ends), the move costs a piece's length is made of, and the line of each ride."""
+    lay = ov.layout
+    return {"ends": lay.ends.tolist(), "pe_end": ov.ends.pe_end.tolist(), "pe_exit": ov.ends.pe_exit.tolist(),
+            "hops": lay.hops.tolist(), "hop_cost": [float(c) for c in lay.hop_cost], "exits": lay.exits.tolist(),
+            "hop_portal": ov.hops.portal.tolist(),
+            "floor_pois": [p.tolist() for p in lay.floor_pois], "floor_ends": [e.tolist() for e in lay.floor_ends],
+            "floor_exits": [x.tolist() for x in lay.floor_exits],
+            "moves": [float(ov.dcost[0]), float(ov.dcost[2]), float(ov.dcost[1])],
+            "rides": [[int(p), int(a), int(b), int(line)] for p, a, b, line in rides]}
 
 
 def _names(spec: VenueSpec, item) -> dict:
     """The item's name in each of the venue's languages."""
     return {lang: item.name_in(lang) for lang in spec.languages}
-
-
-_ALPHABET = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_"
 
 
 def speed(spec: VenueSpec, profile: str) -> float:
@@ -88,15 +105,54 @@ def time_s(distance_m: float, speed_mps: float) -> float:
     return float(Decimal(distance_m / speed_mps).quantize(Decimal("0.1"), ROUND_HALF_UP))
 
 
-def origin_file(profile: str, origin: str, body: bytes) -> bytes:
-    """``data/routes/<profile>/<origin>.js``: an array of the routes to every POI in POI
-    order ("" for the origin itself and for unreachable targets), ``body`` being its
-    strings (``_encode.routes_array``)."""
-    key = _js_literal(f"{profile}/{origin}")
-    return f"(window.G2G_DATA=window.G2G_DATA||{{}})[{key}]=[".encode() + body + b"];\n"
+def piece_file(key: str, body: bytes) -> bytes:
+    """A piece file: an array of the pieces from one source to each node of its floor, in
+    node order, under ``key`` (``_encode.pieces_array`` makes ``body``)."""
+    return f"(window.G2G_DATA=window.G2G_DATA||{{}})[{_js_literal(key)}]=[".encode() + body + b"];\n"
 
 
-TEMPLATE_FILES = ("index.html.j2", "app.js", "style.css", "vendor/qrcode.js", "vendor/qrcode.LICENSE", "check.html.j2")
+def piece_files(spec: VenueSpec, ov, floors: list, lines: list):
+    """(path, bytes) of every piece file: ``data/pieces/pois/<poi-id>.js`` for the pieces
+    leaving a POI, ``data/pieces/exits/<n>.js`` for those leaving portal exit n."""
+    lay = ov.layout
+    for k, (fp, line) in enumerate(zip(floors, lines)):
+        pois, exits = lay.floor_pois[k], lay.floor_exits[k]
+        n_nodes = lay.floor_shape(k)[1]
+        sources = [(f"p/{spec.pois[i].id}", f"data/pieces/pois/{spec.pois[i].id}.js", spec.pois[i].cell) for i in pois]
+        sources += [(f"x/{x}", f"data/pieces/exits/{x}.js", tuple(lay.ends[lay.exits[x][0]][1:])) for x in exits]
+        for s, (key, rel, (r0, c0)) in enumerate(sources):
+            body = _encode.pieces_array(fp.moves, fp.turns, line, fp.steps, fp.step_ptr, fp.points, fp.point_ptr,
+                                        s * n_nodes, n_nodes, int(r0), int(c0))
+            yield rel, piece_file(key, body.tobytes())
+
+
+def overlay_file(ov, floors: list) -> bytes:
+    """``data/overlay.js``: per exit, the moves and turns of its pieces to each node of its
+    floor (``_encode.lengths_string``): what the page's search walks on from a portal."""
+    lay = ov.layout
+    rows = []
+    for k, fp in enumerate(floors):
+        n_nodes = lay.floor_shape(k)[1]
+        n_pois = len(lay.floor_pois[k])
+        for s, x in enumerate(lay.floor_exits[k]):
+            rows.append((int(x), _encode.lengths_string(fp.moves, fp.turns, (n_pois + s) * n_nodes,
+                                                        n_nodes).tobytes().decode()))
+    return f"window.G2G_OVERLAY={_js_literal([text for _, text in sorted(rows)])};\n".encode()
+
+
+def summaries_file(spec: VenueSpec, texts: dict[str, list[str]], book) -> bytes:
+    """``data/summaries.js``: the book's entries per language (placeholders kept), the id of
+    each key as the page spells it, and the words to write a summary the book lacks."""
+    from g2g_build import summary
+    floors = [f.id for f in spec.floors]
+    doc = {"text": texts, "ids": {summary.key_text(k): i for i, k in enumerate(book.keys) if book.used[i]},
+           "parts": {lang: summary.parts(lang, {f.id: f.name_in(lang) for f in spec.floors}, floors)
+                     for lang in spec.languages}}
+    return f"window.G2G_SUMMARIES={_js_literal(doc)};\n".encode()
+
+
+TEMPLATE_FILES = ("index.html.j2", "app.js", "routes.js", "style.css", "vendor/qrcode.js", "vendor/qrcode.LICENSE",
+                  "check.html.j2")
 # the values each page template is rendered with, and a sample of each (``check_templates``
 # renders a venue's overrides with them before any routing)
 TEMPLATE_VALUES = {
@@ -207,27 +263,29 @@ def _assigned(tree) -> set[str]:
     return names | {m.name for m in tree.find_all(jinja2.nodes.Macro)} | {"loop", "caller", "varargs", "kwargs"}
 
 
-def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str],
-                 phrases: dict[str, list[str]], summaries: dict[str, list[str]]) -> dict[str, bytes]:
-    """Everything but the origin files: index.html, app.js, style.css (the venue's own where
+def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str], phrases: dict[str, list[str]],
+                 summaries: dict[str, list[str]], sbook, ov, rides, floors: list) -> dict[str, bytes]:
+    """Everything but the piece files: index.html, app.js, style.css (the venue's own where
     it overrides them), the vendored QR encoder and its license, the theme (theme.css, the
-    logo), data/venue.js, data/phrases.js, data/summaries.js and floors/<id>.png."""
+    logo), data/venue.js, data/overlay.js, data/phrases.js, data/summaries.js and
+    floors/<id>.png."""
     tpl = template_files(spec.root)
     theme = {"css": bool(spec.theme_accent),
              "logo": f"theme/logo{spec.theme_logo.suffix.lower()}" if spec.theme_logo else None}
     html = render(tpl, "index.html.j2", title=spec.title, lang=spec.languages[0], languages=spec.languages,
                   theme=theme)
     files = {"index.html": html.encode()}
-    for name in ("app.js", "style.css", "vendor/qrcode.js", "vendor/qrcode.LICENSE"):
+    for name in ("app.js", "routes.js", "style.css", "vendor/qrcode.js", "vendor/qrcode.LICENSE"):
         files[name] = tpl[name]
     if spec.theme_accent:
         files["theme.css"] = f":root {{ --accent: {spec.theme_accent}; }}\n".encode()
     if spec.theme_logo:
         files[theme["logo"]] = spec.theme_logo.read_bytes()
-    venue = venue_json(spec, grids, profiles)
+    venue = venue_json(spec, grids, profiles, ov, rides)
     files["data/venue.js"] = f"window.G2G_VENUE={_js_literal(venue)};\n".encode()
+    files["data/overlay.js"] = overlay_file(ov, floors)
     files["data/phrases.js"] = f"window.G2G_PHRASES={_js_literal(phrases)};\n".encode()
-    files["data/summaries.js"] = f"window.G2G_SUMMARIES={_js_literal(summaries)};\n".encode()
+    files["data/summaries.js"] = summaries_file(spec, summaries, sbook)
     for f in spec.floors:
         files[f"floors/{f.id}.png"] = floor_png(images.get(f.id), grids[f.id].free, grids[f.id].crop)
     return files

@@ -16,8 +16,8 @@ import h5py
 import numpy as np
 
 from g2g_build import limits
+from g2g_build.status import PATH as STATUS
 from g2g_build.errors import VenueError
-from g2g_build.model import STEP_COLUMNS
 from g2g_build.phrasebook import TEXT_COLUMNS
 
 
@@ -175,14 +175,17 @@ class Generation:
         self.h5 = self.dir / f"{name}.h5"
         self.manifest: dict[str, str] = {}
         self.kept = self.rewritten = 0
+        self.status = None             # previous site -> the status file this generation publishes
 
     def write(self, rel: str, data: bytes, reuse: bool = False) -> None:
         """Stage one site file; with ``reuse``, a file equal to the previous generation's is
-        linked to it rather than written again (``kept`` and ``rewritten`` count them)."""
+        linked to it rather than written again (``kept`` and ``rewritten`` count them). The
+        status file is the operator's (``status``): it is not in the manifest."""
         target = self.site / rel
         target.parent.mkdir(parents=True, exist_ok=True)
         digest = sha(data)
-        self.manifest[rel] = digest
+        if rel != STATUS:
+            self.manifest[rel] = digest
         if reuse:
             old = self.previous / "site" / rel if self.previous is not None else None
             if old is not None and old.is_file() and old.stat().st_size == len(data) and old.read_bytes() == data:
@@ -204,6 +207,8 @@ class Generation:
         write_json(self.dir / "report.json", report, pretty=True)
         os.sync()                                  # every staged byte is on disk first
         final = self.gens / f"g-{time.time_ns():020d}"
+        if self.status is not None:                # the closures as published now (one may have come meanwhile)
+            atomic_write(self.site / STATUS, self.status(self.previous / "site" if self.previous else None))
         os.rename(self.dir, final)
         _swap_link(self.vout / "current", os.path.relpath(final, self.vout))
         link_current(self.vout, self.name)
@@ -260,7 +265,7 @@ def verify(gen: Path, name: str) -> bool:
     try:
         manifest = read_json(gen / "manifest.json")
         site = manifest["site"]
-        on_disk = {str(p.relative_to(gen / "site")) for p in (gen / "site").rglob("*") if p.is_file()}
+        on_disk = {str(p.relative_to(gen / "site")) for p in (gen / "site").rglob("*") if p.is_file()} - {STATUS}
         if on_disk != set(site) or file_sha(gen / f"{name}.h5") != manifest["h5"]:
             return False
         return all(sha((gen / "site" / rel).read_bytes()) == h for rel, h in site.items())
@@ -338,68 +343,62 @@ def prune(vout: Path, keep: int, cache=None, auto: bool = False) -> dict:
 
 
 class RouteFile:
-    """``<venue>.h5``, filled as origins finish: each (profile, origin) writes its row of the
-    N x N tables and appends its paths, drawn legs, steps and line ids.
+    """``<venue>.h5``: the venue's pieces and overlay (every route is assembled from them on
+    read) and, per profile, the N x N tables of the routes they make.
 
-    Per profile, under ``/routes/<profile>/``: ``dist_m`` (N x N float32 metres, inf where
-    unreachable), ``distance_m`` (float64, as spoken in the route), ``turns``, ``hash``
-    (uint64 per route, for change counts), ``summary`` (int32 summary id, -1 where
-    unreachable), and ``paths``, ``legs``, ``steps`` each with
-    ``offsets`` (N*N + 1, route (i, j) at i*N + j) into ``corners`` (K x 3: floor, row, col),
-    ``points`` (M x 4: leg, floor, row, col), and ``rows`` (S x len(STEP_COLUMNS), ``model.STEP_COLUMNS``)
-    with ``line`` (S, the phrasebook id of each step).
+    ``/pieces/<floor>/``: ``moves`` (S*T x 3 int32: horizontal, vertical and diagonal moves
+    of piece (source, node) at s * T + n, -1 where none), ``turns``, and ``paths``, ``legs``,
+    ``steps``, each with ``offsets`` (S*T + 1) into ``corners`` (K x 2: row, col), ``points``
+    (M x 2) and ``rows`` (R x len(STEP_COLUMNS)) with ``line`` (R, the phrasebook id of each
+    step). ``/overlay/``: the layout (``overlay.Layout``) and ``rides`` (portal, from cell,
+    to cell, line id: the portal steps). ``/routes/<profile>/``: ``dist_m`` (N x N float32
+    metres, inf where unreachable), ``distance_m`` (float64, as spoken in the route),
+    ``turns``, ``hash`` (uint64 per route, for change counts) and ``summary`` (int32
+    summary id, -1 where unreachable).
     """
-
-    _APPEND = {"paths": ("corners", 3, np.int16), "legs": ("points", 4, np.int16), "steps": ("rows", len(STEP_COLUMNS), np.int32)}
 
     def __init__(self, path: Path):
         self.f = h5py.File(path, "w")
-        self.n = {}
-        self.used = {}
 
     def close(self):
         self.f.close()
 
+    def _put(self, name: str, data) -> None:
+        data = np.asarray(data)
+        big = data.size > 4096
+        self.f.create_dataset(name, data=data, compression="gzip" if big else None,
+                              compression_opts=1 if big else None, chunks=True if big else None)
+
+    def layout(self, layout, rides: np.ndarray) -> None:
+        for name, data in layout.arrays().items():
+            self._put(f"overlay/{name}", data)
+        self._put("overlay/rides", np.asarray(rides, np.int64).reshape(-1, 4))
+
+    def pieces(self, floor: str, fp, lines: np.ndarray) -> None:
+        g = f"pieces/{floor}"
+        self._put(f"{g}/moves", fp.moves)
+        self._put(f"{g}/turns", fp.turns)
+        for grp, name, ptr, rows in (("paths", "corners", fp.corner_ptr, fp.corners), ("legs", "points", fp.point_ptr,
+                                     fp.points), ("steps", "rows", fp.step_ptr, fp.steps)):
+            self._put(f"{g}/{grp}/offsets", ptr)
+            self._put(f"{g}/{grp}/{name}", rows)
+        self._put(f"{g}/steps/line", np.asarray(lines, np.int32))
+
     def profile(self, profile: str, n: int, attrs: dict) -> None:
         g = self.f.create_group(f"routes/{profile}")
         g.attrs.update(attrs)
-        g.create_dataset("dist_m", (n, n), np.float32)
-        g.create_dataset("distance_m", (n, n), np.float64)
-        g.create_dataset("turns", (n, n), np.int32)
-        g.create_dataset("hash", (n, n), np.uint64)
-        g.create_dataset("summary", (n, n), np.int32)
-        for grp, (name, width, dtype) in self._APPEND.items():
-            off = g.create_dataset(f"{grp}/offsets", (n * n + 1,), np.int64, chunks=True)
-            off[0] = 0
-            g.create_dataset(f"{grp}/{name}", (0, width), dtype, maxshape=(None, width),
-                             chunks=(4096, width), compression="gzip", compression_opts=1)
-        g.create_dataset("steps/line", (0,), np.int32, maxshape=(None,), chunks=(16384,),
-                         compression="gzip", compression_opts=1)
-        self.n[profile] = n
-        self.used[profile] = {grp: 0 for grp in self._APPEND}
+        for name, dtype in (("dist_m", np.float32), ("distance_m", np.float64), ("turns", np.int32),
+                            ("hash", np.uint64), ("summary", np.int32)):
+            g.create_dataset(name, (n, n), dtype)
 
-    def origin(self, profile: str, i: int, *, dist_m, distance_m, turns, hashes, tables: dict, lines,
-               summary) -> None:
-        """Row ``i``: ``tables`` maps paths/legs/steps to (local offsets (N+1,), rows)."""
-        g, n = self.f[f"routes/{profile}"], self.n[profile]
+    def origin(self, profile: str, i: int, *, dist_m, distance_m, turns, hashes, summary) -> None:
+        """Row ``i`` of the profile's N x N tables."""
+        g = self.f[f"routes/{profile}"]
         g["dist_m"][i] = dist_m
         g["distance_m"][i] = distance_m
         g["turns"][i] = turns
         g["hash"][i] = hashes
         g["summary"][i] = summary
-        for grp, (name, _, _) in self._APPEND.items():
-            ptr, rows = tables[grp]
-            base = self.used[profile][grp]
-            g[f"{grp}/offsets"][i * n + 1:(i + 1) * n + 1] = base + np.asarray(ptr[1:], np.int64)
-            if len(rows):
-                ds = g[f"{grp}/{name}"]
-                ds.resize(base + len(rows), axis=0)
-                ds[base:] = rows
-            self.used[profile][grp] = base + len(rows)
-        if len(lines):
-            ds = g["steps/line"]
-            ds.resize(len(ds) + len(lines), axis=0)
-            ds[len(ds) - len(lines):] = lines
 
 
 def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
@@ -423,7 +422,8 @@ def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
     cell = spec.cell_size_m if spec.cell_shape == (1.0, 1.0) else list(spec.cell_m)     # as venue.toml gives it
     f.attrs.update({"venue": spec.name, "cell_size_m": cell, "languages": list(spec.languages),
                     "floor_order": [fl.id for fl in spec.floors],
-                    "poi_names": json.dumps({lang: [p.name_in(lang) for p in spec.pois] for lang in spec.languages})})
+                    "poi_names": json.dumps({lang: [p.name_in(lang) for p in spec.pois] for lang in spec.languages}),
+                    "floor_names": json.dumps({lang: [f.name_in(lang) for f in spec.floors] for lang in spec.languages})})
 
 
 def fill_summaries_h5(f: h5py.File, book, text: dict, source: list) -> None:

@@ -15,7 +15,7 @@ import re
 
 import numpy as np
 
-from g2g_build import _steps, phrasing
+from g2g_build import _pieces, phrasing
 from g2g_build.phrasebook import KeyBook
 from g2g_build.model import STEP_COLUMNS, STEP_ENUMS
 
@@ -37,36 +37,71 @@ def key_of(rows: np.ndarray) -> tuple:
 
 
 class SummaryBook(KeyBook):
-    """Summary keys in id order; ``ids`` maps one origin's routes to summary ids."""
+    """Summary keys in id order; ``ids_of`` maps routes to summary ids by the codes of their
+    keys (``overlay.summary_codes``), working out a key only the first time its code comes."""
 
-    def ids(self, steps: np.ndarray, step_ptr: np.ndarray, reach: np.ndarray) -> np.ndarray:
-        out = np.full(reach.size, -1, np.int32)
-        for j in np.flatnonzero(reach):
-            out[j] = self.id(key_of(steps[step_ptr[j]:step_ptr[j + 1]]))
-        return out
+    def __init__(self, keys=()):
+        super().__init__(keys)
+        self._codes: dict[int, int] = {}
+
+    def ids_of(self, codes: np.ndarray, key_of) -> np.ndarray:
+        """(N,) int32 summary ids of routes with ``codes`` (0: no route, id -1);
+        ``key_of(j)`` gives route j's key."""
+        unique, first, inverse = np.unique(codes, return_index=True, return_inverse=True)
+        found = np.full(len(unique), -1, np.int32)
+        for u, (code, j) in enumerate(zip(unique.tolist(), first.tolist())):
+            if code:
+                if code not in self._codes:
+                    self._codes[code] = self.id(key_of(j))
+                found[u] = self._codes[code]
+                self._used.add(found[u])
+        return found[inverse.reshape(-1)]
 
     def templates(self, lang: str, floor_names: dict[str, str], floors: list[str]) -> list[str]:
         """Every used entry as the templates of ``lang`` write it, placeholders kept; "" for
         unused ones. ``floors`` are the floor ids by index, ``floor_names`` in ``lang``."""
-        phrases = phrasing.load_phrases(lang)
-        s, w = phrases["summary"], phrases["words"]
+        words = parts(lang, floor_names, floors)
         out = [""] * len(self.keys)
         for i in sorted(self._used):
-            *portals, side = self.keys[i]
-            parts = []
-            for kind, updown, to in portals:
-                name = floor_names[floors[to]]
-                parts.append(s["portal"].format(portal=w["portal"][STEP_ENUMS["portal_kind"][kind]],
-                                                updown=w["updown"][STEP_ENUMS["updown"][updown]], to_floor=name,
-                                                a_to_floor=phrasing.with_article(phrases, "a", name)))
-            where = s["side"][STEP_ENUMS["side"][side]]
-            text = (s["travel"].replace("{portals}", s["then"].join(parts)) if parts else s["walk"])
-            text = text.replace("{side}", where)
-            out[i] = text[0].upper() + text[1:]
+            out[i] = render_key(self.keys[i], words)
         return out
+
+
+def key_text(key: tuple) -> str:
+    """A key as the page spells it: "kind.updown.floor,…|side" (``app.js``)."""
+    *portals, side = key
+    return ",".join(".".join(map(str, p)) for p in portals) + f"|{side}"
+
+
+def parts(lang: str, floor_names: dict[str, str], floors: list[str]) -> dict:
+    """The words of a template summary in ``lang``: each portal ride (kind, up/down, floor)
+    as its part, the joiner, the sentences with and without portals and the sides. The page
+    writes a summary the book lacks from these (several closures at once), as
+    ``render_key`` does."""
+    phrases = phrasing.load_phrases(lang)
+    s, w = phrases["summary"], phrases["words"]
+    rides = {}
+    for kind, kind_name in enumerate(STEP_ENUMS["portal_kind"]):
+        for updown, updown_name in enumerate(STEP_ENUMS["updown"]):
+            for k, fid in enumerate(floors):
+                name = floor_names[fid]
+                rides[f"{kind}.{updown}.{k}"] = s["portal"].format(
+                    portal=w["portal"][kind_name], updown=w["updown"][updown_name], to_floor=name,
+                    a_to_floor=phrasing.with_article(phrases, "a", name))
+    return {"rides": rides, "then": s["then"], "travel": s["travel"], "walk": s["walk"],
+            "side": [s["side"][side] for side in STEP_ENUMS["side"]]}
+
+
+def render_key(key: tuple, words: dict) -> str:
+    """One entry (placeholders kept) from its key and ``parts``."""
+    *portals, side = key
+    rides = [words["rides"][".".join(map(str, p))] for p in portals]
+    text = words["travel"].replace("{portals}", words["then"].join(rides)) if rides else words["walk"]
+    text = text.replace("{side}", words["side"][side])
+    return text[0].upper() + text[1:]
 
 
 def fill(entry: str, destination: str, distance_m: float, time_s: float) -> str:
     """An entry for one route: its destination, spoken distance and minutes."""
-    values = {"destination": destination, "distance": str(_steps.spoken(distance_m)), "minutes": str(minutes(time_s))}
+    values = {"destination": destination, "distance": str(_pieces.spoken(distance_m)), "minutes": str(minutes(time_s))}
     return re.sub(r"\{(destination|distance|minutes)\}", lambda m: values[m.group(1)], entry)

@@ -33,7 +33,7 @@ _ID = re.compile(rf"^[A-Za-z0-9][A-Za-z0-9_.:-]{{0,{limits.MAX_ID - 1}}}$")
 
 TOP_KEYS = {"name", "title", "cell_size_m", "public_url", "walking_speed_mps", "step_free_speed_mps",
             "min_segment_m", "landmark_radius_m", "languages", "source", "imdf", "floors",
-            "pois", "portals", "theme"}
+            "pois", "portals", "theme", "help"}
 THEME_KEYS = {"logo", "accent"}
 LOGO_TYPES = (".png", ".jpg", ".jpeg", ".webp", ".svg")
 _COLOUR = re.compile(r"^#[0-9a-fA-F]{3}([0-9a-fA-F]{3})?$")
@@ -197,7 +197,8 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
     common = dict(name=name, root=root, cell_size_m=cell, cell_shape=shape, theme_logo=logo, theme_accent=accent,
                   public_url=field(lambda: _public_url(ck, ck.get(doc, "public_url", "", str, "",
                                                                   limit=limits.MAX_URL)), ""),
-                  title=field(lambda: ck.get(doc, "title", "", str, name), name), languages=tuple(langs), **speeds)
+                  title=field(lambda: ck.get(doc, "title", "", str, name), name), languages=tuple(langs),
+                  help=field(lambda: ck.get(doc, "help", "", str, ""), ""), **speeds)
     if source == "imdf":
         rel = field(lambda: ck.get(doc, "imdf", "", str, required=True))
         ck.done()

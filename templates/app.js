@@ -6,8 +6,9 @@
   var params = new URLSearchParams(location.search);
   var kiosk = params.get("kiosk");
   var state = { origin: null, dest: null, profile: params.get("profile") === "step_free" ? "step_free" : "default",
-                lang: V.languages[0], floor: null, route: null };
-  var P = window.G2G_PHRASES, S = window.G2G_SUMMARIES;
+                lang: V.languages[0], floor: null, route: null, shown: false };
+  var STATUS_EVERY_MS = 60000;
+  var P = window.G2G_PHRASES, S = window.G2G_SUMMARIES, R = window.G2GRoutes;
   var byId = new Map(), floorById = new Map();
   V.pois.forEach(function (p) { byId.set(p.id, p); });
   V.floors.forEach(function (f) { floorById.set(f.id, f); });
@@ -22,44 +23,28 @@
 
   function fold(s) { return s.normalize("NFD").replace(/[\u0300-\u036f]/g, "").toLowerCase(); }
 
-  var ALPHABET = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
-  var DIGIT = Object.create(null);
-  for (var a = 0; a < ALPHABET.length; a++) DIGIT[ALPHABET[a]] = a;
-
-  function decodeRoute(s, origin, target, profile) {
-    /* The inverse of site.encode_route: zigzag varints, 5 bits a character. */
-    var pos = 0;
-    function next() {
-      var z = 0, shift = 0, d;
-      do { d = DIGIT[s[pos++]]; z += (d & 31) * Math.pow(2, shift); shift += 5; } while (d & 32);
-      return z % 2 ? -(z + 1) / 2 : z / 2;
-    }
-    var dm = next(), n = next(), lines = [], floors = [], i;
-    for (i = 0; i < n; i++) lines.push(next());
-    for (i = 0; i < n; i++) floors.push(V.floors[next()].id);
-    var legs = [], nl = next(), r = origin.cell[0], c = origin.cell[1];
-    for (var l = 0; l < nl; l++) {
-      var floor = V.floors[next()].id, np = next(), poly = [];
-      for (i = 0; i < np; i++) { r += next(); c += next(); poly.push([r, c]); }
-      legs.push({ floor: floor, polyline: poly });
-    }
-    var distance = dm / 10, summary = next();
-    return { origin: origin.id, target: target.id, distance_m: distance,
-             time_s: Number((distance / V.speed_mps[profile]).toFixed(1)),
-             legs: legs, lines: lines, floors: floors, summary: summary };
-  }
-
   function spoken(m) {
-    /* Metres as the steps say them (_steps.spoken). */
+    /* Metres as the steps say them (_pieces.spoken). */
     var u = m < 10 ? 1 : m < 50 ? 5 : m < 200 ? 10 : 50;
     return Math.max(1, u * Math.floor(m / u + 0.5));
   }
 
   function routeSummary(route, lang) {
-    var book = S[lang] || S[V.languages[0]], dest = byId.get(route.target);
+    /* The book's entry for the route's shape, or the plain one written from its parts (a
+       shape no single closure makes: summary.render_key). */
+    var book = S.text[lang] || S.text[V.languages[0]], dest = byId.get(route.target);
+    var id = S.ids[route.summaryKey], entry;
+    if (id !== undefined) entry = book[id];
+    else {
+      var w = S.parts[lang] || S.parts[V.languages[0]], key = route.summaryKey.split("|");
+      var parts = key[0] ? key[0].split(",").map(function (r) { return w.rides[r]; }) : [];
+      entry = parts.length ? w.travel.split("{portals}").join(parts.join(w.then)) : w.walk;
+      entry = entry.split("{side}").join(w.side[+key[1]]);
+      entry = entry.charAt(0).toUpperCase() + entry.slice(1);
+    }
     var values = { destination: (dest.names && dest.names[lang]) || dest.name, distance: String(spoken(route.distance_m)),
                    minutes: String(Math.max(1, Math.floor(route.time_s / 60 + 0.5))) };
-    return book[route.summary].replace(/\{(destination|distance|minutes)\}/g, function (_, k) { return values[k]; });
+    return entry.replace(/\{(destination|distance|minutes)\}/g, function (_, k) { return values[k]; });
   }
 
   function routeText(route, lang) {
@@ -67,18 +52,117 @@
     return route.lines.map(function (id, i) { return (i + 1) + ". " + book[id]; });
   }
 
-  function loadRoutes(profile, origin) {
-    var key = profile + "/" + origin;
-    if (Object.prototype.hasOwnProperty.call(window.G2G_DATA, key)) return Promise.resolve(window.G2G_DATA[key]);
-    return new Promise(function (resolve, reject) {
+  var loading = Object.create(null);
+  function load(key, src) {
+    /* A data script (file:// has no fetch): resolves once window.G2G_DATA[key] is there. */
+    if (Object.prototype.hasOwnProperty.call(window.G2G_DATA, key)) return Promise.resolve();
+    if (!loading[key]) {
+      loading[key] = new Promise(function (resolve, reject) {
+        var s = document.createElement("script");
+        s.src = src;
+        s.onload = function () {
+          Object.prototype.hasOwnProperty.call(window.G2G_DATA, key) ? resolve() : reject(new Error("no data in " + src));
+        };
+        s.onerror = function () { delete loading[key]; reject(new Error("cannot load " + src)); };
+        document.head.appendChild(s);
+      });
+    }
+    return loading[key];
+  }
+
+  function findRoute(origin, dest, profile, closed) {
+    /* The route over the open overlay (routes.js), its piece files loaded first; null when
+       there is none. */
+    var i = R.poiIndex[origin.id], j = R.poiIndex[dest.id];
+    return load(R.poiKey(i), R.poiSrc(i)).then(function () {
+      var st = R.search(i, R.openHops(profile, closed)), way = R.choose(st, j);
+      if (!way) return null;
+      var items = R.chain(st, j, way);
+      return Promise.all(R.needs(items).map(function (n) { return load(n[0], n[1]); })).then(function () {
+        var route = R.compose(st, j, way, items, profile);
+        route.portals = items.filter(function (it) { return it.hop !== undefined; })
+          .map(function (it) { return V.portals[V.overlay.hop_portal[it.hop]].id; });
+        return route;
+      });
+    });
+  }
+
+  // --- closures: data/status.js, read on load and every 60 s (a script tag, as file:// has no fetch)
+  var closures = [];
+  var portalById = new Map();
+  V.portals.forEach(function (p) { portalById.set(p.id, p); });
+
+  function validStatus(doc) {
+    /* The reason a status document is not one the page can trust, or "". */
+    if (!doc || typeof doc !== "object" || doc.version !== 1 || !Array.isArray(doc.closed)) return "not a status document";
+    for (var i = 0; i < doc.closed.length; i++) {
+      var c = doc.closed[i];
+      if (!c || typeof c !== "object" || !portalById.has(c.portal)) return "closed[" + i + "].portal: no such portal";
+      if (c.reason !== undefined && typeof c.reason !== "string") return "closed[" + i + "].reason: not text";
+      if (c.until !== undefined && (typeof c.until !== "string" || isNaN(Date.parse(c.until)))) return "closed[" + i + "].until: not a time";
+    }
+    return "";
+  }
+
+  function activeClosures() {
+    var now = Date.now();
+    return closures.filter(function (c) { return !c.until || Date.parse(c.until) > now; });
+  }
+
+  function closedSet() {
+    var out = Object.create(null);
+    activeClosures().forEach(function (c) { out[c.portal] = true; });
+    return out;
+  }
+
+  function loadStatus() {
+    /* Re-add data/status.js; a broken or unknown file is ignored (and said on the console). */
+    return new Promise(function (resolve) {
+      var old = $("status-script");
+      if (old) old.remove();
+      window.G2G_STATUS = undefined;
       var s = document.createElement("script");
-      s.src = "data/routes/" + profile + "/" + encodeURIComponent(origin) + ".js";
+      s.id = "status-script";
+      s.src = "data/status.js?t=" + Date.now();
       s.onload = function () {
-        Object.prototype.hasOwnProperty.call(window.G2G_DATA, key) ? resolve(window.G2G_DATA[key]) : reject(new Error("no data"));
+        var why = validStatus(window.G2G_STATUS);
+        if (why) console.warn("data/status.js ignored (" + why + "): routes as built");
+        closures = why ? [] : window.G2G_STATUS.closed.slice();
+        resolve();
       };
-      s.onerror = function () { reject(new Error("cannot load " + s.src)); };
+      s.onerror = function () { closures = []; resolve(); };
       document.head.appendChild(s);
     });
+  }
+
+  function portalName(p) {
+    var floors = [];
+    p.cells.forEach(function (c) { var f = nm(floorById.get(c[0])); if (floors.indexOf(f) < 0) floors.push(f); });
+    return (p.name ? p.name : "the " + p.kind) + " (" + floors.join(" – ") + ")";
+  }
+
+  function until(c) {
+    if (!c.until) return "";
+    var d = new Date(Date.parse(c.until));
+    return " until " + d.toLocaleString(state.lang, { dateStyle: "medium", timeStyle: "short" });
+  }
+
+  function showClosures(route) {
+    /* The banner: what is closed, why, until when, and that the route shown avoids it. */
+    var box = $("closures"), active = activeClosures();
+    box.textContent = "";
+    box.hidden = !active.length;
+    active.forEach(function (c) {
+      var p = el("p");
+      p.textContent = "Out of service: " + portalName(portalById.get(c.portal)) + until(c) + "." +
+        (c.reason ? " " + c.reason + (/[.!?]$/.test(c.reason) ? "" : ".") : "");
+      box.appendChild(p);
+    });
+    if (active.length && route) {
+      var note = el("p", { "class": "avoids" });
+      note.textContent = "The route shown avoids it.";
+      box.appendChild(note);
+    }
   }
 
   function matches(q, exclude) {
@@ -241,21 +325,16 @@
     var summary = $("summary"), steps = $("steps");
     steps.textContent = ""; summary.textContent = ""; $("route-summary").textContent = "";
     $("qr").hidden = true;
-    if (!state.origin || !state.dest) { drawPanels(null); showFloor((state.origin || V.pois[0]).floor); return Promise.resolve(); }
-    var origin = state.origin, dest = state.dest, profile = state.profile;
-    return loadRoutes(profile, origin.id).then(function (data) {
+    if (!state.origin || !state.dest) {
+      showClosures(null); drawPanels(null); showFloor((state.origin || V.pois[0]).floor);
+      return Promise.resolve();
+    }
+    var origin = state.origin, dest = state.dest, profile = state.profile, closed = closedSet();
+    return findRoute(origin, dest, profile, closed).then(function (route) {
       if (state.origin !== origin || state.dest !== dest || state.profile !== profile) return;
-      var k = V.pois.indexOf(dest);
-      var route = data[k] ? decodeRoute(data[k], origin, dest, profile) : null;
       state.route = route;
-      if (!route) {
-        var warn = el("span", { "class": "warn" });
-        warn.textContent = profile === "step_free" ? "No step-free route to " + nm(dest) + ". Turn off “Step-free route” or ask at the information desk."
-                                                  : "No route to " + nm(dest) + " from here.";
-        summary.appendChild(warn);
-        drawPanels(null); showFloor(dest.floor);
-        return;
-      }
+      showClosures(route);
+      if (!route) return noRoute(origin, dest, profile, closed);
       summary.textContent = "About " + Math.round(route.distance_m) + " m · " + fmtTime(route.time_s);
       $("route-summary").textContent = routeSummary(route, state.lang);
       routeText(route, state.lang).forEach(function (line, i) {
@@ -272,6 +351,29 @@
       window.G2G_LAST_RENDER_MS = performance.now() - t0;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
     }).catch(function (err) { summary.textContent = "Route data missing: " + err.message; });
+  }
+
+  function noRoute(origin, dest, profile, closed) {
+    /* Say plainly that there is no route, and, when closures are why, which ones; never draw
+       a route through a closed portal. */
+    var warn = el("span", { "class": "warn" });
+    $("summary").appendChild(warn);
+    drawPanels(null); showFloor(dest.floor);
+    var what = profile === "step_free" ? "No step-free route to " : "No route to ";
+    var help = V.help ? " " + V.help : (profile === "step_free" ? " Turn off “Step-free route” or ask at the information desk." : "");
+    if (!Object.keys(closed).length) {
+      warn.textContent = what + nm(dest) + "." + help;
+      document.body.dataset.routeShown = origin.id + ">" + dest.id;
+      return;
+    }
+    return findRoute(origin, dest, profile, Object.create(null)).then(function (usual) {
+      var blocking = usual ? usual.portals.filter(function (id) { return closed[id]; }) : [];
+      var seen = Object.create(null), names = [];
+      blocking.forEach(function (id) { if (!seen[id]) { seen[id] = 1; names.push(portalName(portalById.get(id))); } });
+      warn.textContent = what + nm(dest) + (names.length ? " while " + names.join(" and ") + (names.length > 1 ? " are" : " is") +
+        " out of service." : ".") + help;
+      document.body.dataset.routeShown = origin.id + ">" + dest.id;
+    });
   }
 
   function showQr(url) {
@@ -349,12 +451,35 @@
     var to = params.get("to");
     if (byId.has(to)) state.dest = byId.get(to);
     relabel();
-    showRoute();
+    refreshStatus();
+    setInterval(refreshStatus, STATUS_EVERY_MS);
+  }
+
+  function refreshStatus() {
+    /* Read data/status.js again; redraw when what is closed now differs (a closure's
+       `until` passing counts). */
+    var before = Object.keys(closedSet()).sort().join(",");
+    return loadStatus().then(function () {
+      if (!state.shown || Object.keys(closedSet()).sort().join(",") !== before) {
+        state.shown = true;
+        return showRoute();
+      }
+    });
+  }
+
+  function shown(route) {
+    return route && { legs: route.legs, distance_m: route.distance_m, time_s: route.time_s,
+                      text: routeText(route, state.lang), summary: routeSummary(route, state.lang) };
   }
   window.G2G = { setDest: function (id) { $("dest").value = nm(byId.get(id)); return setDest(byId.get(id)); },
                  setOrigin: function (id) { return setOrigin(byId.get(id)); },
-                 route: function () { return state.route && { legs: state.route.legs, distance_m: state.route.distance_m,
-                                                              time_s: state.route.time_s, text: routeText(state.route, state.lang),
-                                                              summary: routeSummary(state.route, state.lang) }; } };
+                 route: function () { return shown(state.route); },
+                 refreshStatus: refreshStatus,
+                 compose: function (from, to, profile, closed) {
+                   /* Any route as the page would show it (tests read every pair this way). */
+                   var shut = Object.create(null);
+                   (closed || Object.keys(closedSet())).forEach(function (id) { shut[id] = true; });
+                   return findRoute(byId.get(from), byId.get(to), profile || "default", shut).then(shown);
+                 } };
   init();
 })();

@@ -62,50 +62,47 @@ def read_venue(vout: Path) -> dict:
     return _read_js(vout / "site" / "data" / "venue.js", "G2G_VENUE")
 
 
-def site_routes(vout: Path, profile: str, origin: str) -> dict:
-    """The kiosk's routes from one origin file, decoded here independently of the page:
-    {target: {"distance_m", "legs", "text": {lang: numbered lines}, "floors", "summary": {lang: text}}}."""
+def _varints(s: str) -> list[int]:
+    vals, z, shift = [], 0, 0
+    for ch in s:
+        d = _DIGITS[ch]
+        z |= (d & 31) << shift
+        shift += 5
+        if not d & 32:
+            vals.append(z >> 1 if z % 2 == 0 else -((z + 1) >> 1))
+            z = shift = 0
+    return vals
+
+
+def site_pieces(vout: Path) -> dict:
+    """Every piece of the kiosk's files, decoded here independently of the page:
+    {(source, node): {"moves", "turns", "lines", "side", "points"}}, a source being
+    "p/<poi id>" or "x/<exit>" and node its index among its floor's nodes; and the exits'
+    lengths of data/overlay.js as {(exit, node): (moves, turns)}."""
     site = vout / "site"
     venue = _read_js(site / "data" / "venue.js", "G2G_VENUE")
-    book = _read_js(site / "data" / "phrases.js", "G2G_PHRASES")
-    summaries = _read_js(site / "data" / "summaries.js", "G2G_SUMMARIES")
-    encoded = _read_js(site / "data" / "routes" / profile / f"{origin}.js", "]")
-    pois = venue["pois"]
-    start = next(p["cell"] for p in pois if p["id"] == origin)
+    ov = venue["overlay"]
     out = {}
-    for poi, s in zip(pois, encoded):
-        if not s:
-            continue
-        vals, z, shift = [], 0, 0
-        for ch in s:
-            d = _DIGITS[ch]
-            z |= (d & 31) << shift
-            shift += 5
-            if not d & 32:
-                vals.append(z >> 1 if z % 2 == 0 else -((z + 1) >> 1))
-                z = shift = 0
-        it = iter(vals)
-        dm, n = next(it), next(it)
-        ids = [next(it) for _ in range(n)]
-        floors = [venue["floors"][next(it)]["id"] for _ in range(n)]
-        legs, r, c = [], *start
-        for _ in range(next(it)):
-            floor, k = venue["floors"][next(it)]["id"], next(it)
-            poly = []
-            for _ in range(k):
+    sources = [(f"p/{p['id']}", site / "data/pieces/pois" / f"{p['id']}.js", p["cell"]) for p in venue["pois"]]
+    sources += [(f"x/{x}", site / "data/pieces/exits" / f"{x}.js", ov["ends"][e][1:]) for x, (e, _) in
+                enumerate(ov["exits"])]
+    for key, path, (r0, c0) in sources:
+        for node, s in enumerate(_read_js(path, "]")):
+            if not s:
+                out[key, node] = None
+                continue
+            it = iter(_varints(s))
+            moves, turns = [next(it) for _ in range(3)], next(it)
+            lines = [next(it) for _ in range(next(it))]
+            side, points, r, c = next(it), [], r0, c0
+            for _ in range(next(it)):
                 r, c = r + next(it), c + next(it)
-                poly.append([r, c])
-            legs.append({"floor": floor, "polyline": poly})
-        sid = next(it)
-        distance = dm / 10
-        time_s = float(Decimal(distance / venue["speed_mps"][profile]).quantize(Decimal("0.1"), ROUND_HALF_UP))
-        unit = 1 if distance < 10 else 5 if distance < 50 else 10 if distance < 200 else 50
-        values = {"distance": str(max(1, int(unit * math.floor(distance / unit + 0.5)))),
-                  "minutes": str(max(1, math.floor(time_s / 60 + 0.5)))}
-        out[poi["id"]] = {"distance_m": distance, "legs": legs, "floors": floors,
-                          "summary": {lang: entries[sid].replace("{destination}", poi["names"][lang])
-                                      .replace("{distance}", values["distance"]).replace("{minutes}", values["minutes"])
-                                      for lang, entries in summaries.items()},
-                          "text": {lang: [f"{i + 1}. {lines[k]}" for i, k in enumerate(ids)]
-                                   for lang, lines in book.items()}}
-    return out
+                points.append([r, c])
+            out[key, node] = {"moves": moves, "turns": turns, "lines": lines, "side": side, "points": points}
+    lengths = {}
+    for x, s in enumerate(_read_js(site / "data" / "overlay.js", "G2G_OVERLAY")):
+        it, node = iter(_varints(s)), 0
+        for h1 in it:
+            lengths[x, node] = None if not h1 else ([h1 - 1, next(it), next(it)], next(it))
+            node += 1
+    return out, lengths

@@ -6,7 +6,8 @@ from click.testing import CliRunner
 from g2g_build import cli, pipeline
 
 REPORT = {"venue": "orio", "stages": {"venue": "run", "grid": "reused"}, "routes_changed": 3,
-          "origin_files": {"written": 2, "kept": 66},
+          "piece_files": {"written": 2, "kept": 66},
+          "pieces": {"floors_recomputed": ["L1"], "recomputed": 900, "total": 1800},
           "unreachable": {"default": 0, "step_free": 2},
           "lines": {"requested": 10, "patterns": 6, "cached": 4, "rendered": 2,
                     "en": {"template": 0, "slm_rephrased": 7, "slm_copied": 1, "fallback": 2}},

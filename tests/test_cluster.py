@@ -33,10 +33,10 @@ def same_h5(a, b):
 
 @pytest.fixture(scope="module")
 def venue(tmp_path_factory):
-    """A generated 4-floor venue big enough for a few seconds of work: 4 x 384 x 384 cells, 40 POIs."""
+    """A generated 4-floor venue big enough for a few seconds of work: 4 x 512 x 512 cells, 80 POIs."""
     from bench.scale import make_venue
     root = tmp_path_factory.mktemp("cl") / "venues" / "gen"
-    make_venue(root, n_pois=40, size=384)
+    make_venue(root, n_pois=80, size=512)
     return root
 
 
@@ -80,7 +80,7 @@ def test_local_cluster_and_a_hand_started_cluster_give_the_same_bytes(venue, in_
     assert tree_digest(tmp_path / "hand" / venue.name / "site") == want
     same_h5(in_process / f"{venue.name}.h5", tmp_path / "hand" / venue.name / f"{venue.name}.h5")
     # the report says the same as in-process, and an unchanged rebuild on the cluster does nothing
-    assert r["routes_changed"] == 2 * 40 * 39 and r["stages"]["routes"] == "run"
+    assert r["routes_changed"] == 2 * 80 * 79 and r["stages"]["pieces"] == "run"
     with cluster.runner(workers=1) as run:
         again = pipeline.build_venue(venue, tmp_path / "local", render="template", runner=run)
     assert {s for s, v in again["stages"].items() if v == "run"} == {"venue"}
@@ -88,7 +88,7 @@ def test_local_cluster_and_a_hand_started_cluster_give_the_same_bytes(venue, in_
 
 def test_a_worker_killed_mid_build_changes_nothing(venue, in_process, tmp_path):
     want = tree_digest(in_process / "site")
-    origins = tmp_path / "b" / venue.name / "cache" / "origin"
+    floors = tmp_path / "b" / venue.name / "cache" / "pieces"
     with cluster.runner(workers=2) as run:
         pids = list(run.client.run(os.getpid).values())
         result = {}
@@ -96,8 +96,8 @@ def test_a_worker_killed_mid_build_changes_nothing(venue, in_process, tmp_path):
                                                                                  render="template", runner=run)))
         t.start()
         deadline = time.time() + 120
-        while (not origins.is_dir() or len(list(origins.iterdir())) < 8) and time.time() < deadline:
-            time.sleep(0.01)
+        while (not floors.is_dir() or not list(floors.iterdir())) and time.time() < deadline:
+            time.sleep(0.01)                              # the first floor's pieces are in
         assert t.is_alive(), "the build ended before a worker could be killed"
         os.kill(pids[0], signal.SIGKILL)                  # its tasks run again elsewhere
         t.join(timeout=300)
@@ -155,14 +155,14 @@ def test_a_client_killed_mid_build_leaves_the_published_site(venue, in_process, 
     edited = tmp_path / "venues" / venue.name
     shutil.copytree(venue, edited)
     text = (edited / "venue.toml").read_text()
-    (edited / "venue.toml").write_text(text.replace("cost_m = 20", "cost_m = 30"))    # slower lifts
+    (edited / "venue.toml").write_text("min_segment_m = 2.5\n" + text)    # every floor's pieces again
     cmd = [sys.executable, "-m", "g2g_build", "build", str(edited), "--out", str(out), "--render", "template",
            "--workers", "2"]
     p = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    origins = out / venue.name / "cache" / "origin"
-    before = len(list(origins.iterdir()))
+    floors = out / venue.name / "cache" / "pieces"
+    before = len(list(floors.iterdir()))
     deadline = time.time() + 120
-    while len(list(origins.iterdir())) < before + 8 and time.time() < deadline and p.poll() is None:
+    while len(list(floors.iterdir())) < before + 1 and time.time() < deadline and p.poll() is None:
         time.sleep(0.02)
     assert p.poll() is None, "the build ended before it could be killed"
     os.killpg(p.pid, signal.SIGKILL)                      # the client and its LocalCluster

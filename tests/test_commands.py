@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from g2g_build import _sight, _steps, commands, routing
+from g2g_build import _pieces, _sight, commands, routing
 from g2g_build.commands import terse_commands
 
 
 def test_terse_commands_run_length_and_floors():
     corners = np.array([[0, 5, 0], [0, 5, 4], [0, 2, 7], [1, 2, 7], [1, 2, 2]])
-    out = terse_commands(corners, ["Floor 0", "Floor 1"], lambda a, b: "escalator" if a[0] != b[0] else None)
+    out = terse_commands(corners, ["Floor 0", "Floor 1"], {2: "escalator"})
     assert out == ["Go East 4 steps", "Go North-East 3 steps",
                    "Take the escalator from Floor 0 to Floor 1", "Go West 5 steps"]
 
@@ -22,12 +22,12 @@ def test_diagonal_collapse_of_a_zigzag():
         pts += [(pts[-1][0], pts[-1][1] + 1), (pts[-1][0] - 1, pts[-1][1] + 1)]
     pts.append((pts[-1][0] + 3, pts[-1][1]))
     corners = np.array([[0, r, c] for r, c in pts])
-    assert terse_commands(corners, ["F"], lambda a, b: None) == ["Go North-East 3 steps", "Go South 3 steps"]
+    assert terse_commands(corners, ["F"], {}) == ["Go North-East 3 steps", "Go South 3 steps"]
 
 
 @pytest.mark.parametrize("m, said", [(0.2, 1), (4.4, 4), (9.6, 10), (12, 10), (13, 15), (48, 50), (104, 100), (230, 250)])
 def test_spoken_metres(m, said):
-    assert _steps.spoken(m) == said
+    assert _pieces.spoken(m) == said
 
 
 def exact_segment_clear(free, a, b):

@@ -166,7 +166,7 @@ def test_swapped_or_misplaced_cache_entries_are_recomputed(good, caplog):
     mini, out, want = good
     vout = out / "mini"
     want_routes = _export(vout)
-    for stage in ("origin", "grid"):
+    for stage in ("pieces", "grid"):
         a, b = sorted((vout / "cache" / stage).glob("*.npz"))[:2]
         tmp = a.with_name("swap")
         a.rename(tmp), b.rename(a), tmp.rename(b)
@@ -176,13 +176,13 @@ def test_swapped_or_misplaced_cache_entries_are_recomputed(good, caplog):
         assert sum("not stage" in m for m in caplog.messages) == 2, caplog.messages
         caplog.clear()
         assert tree_digest(vout / "site") == want and _export(vout) == want_routes
-    shutil.rmtree(vout / "cache" / "origin")
-    (vout / "cache" / "origin").write_text("not a folder")
+    shutil.rmtree(vout / "cache" / "pieces")
+    (vout / "cache" / "pieces").write_text("not a folder")
     shutil.rmtree(vout / "gens"), (vout / "current").unlink()
     with caplog.at_level("WARNING"):
         pipeline.build_venue(mini, out, render="template")
     assert any("not a folder" in m for m in caplog.messages)
-    assert (vout / "cache" / "origin").is_dir() and tree_digest(vout / "site") == want
+    assert (vout / "cache" / "pieces").is_dir() and tree_digest(vout / "site") == want
 
 
 # --- 7: input errors that hid or misled ----------------------------------------------------------

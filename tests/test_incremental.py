@@ -35,6 +35,8 @@ def test_blocking_a_door_regrids_one_floor_and_reports(tmp_path, mini):
     cv2.imwrite(str(mini / "a.png"), img)
     r = pipeline.build_venue(mini, tmp_path / "b", render="template")
     assert r["stages"]["grid:A"] == "run" and r["stages"]["grid:B"] == "reused"
+    assert r["stages"]["pieces:A"] == "run" and r["stages"]["pieces:B"] == "reused"      # only that floor's searches
+    assert r["pieces"]["floors_recomputed"] == ["A"] and r["pieces"]["recomputed"] == r["pieces"]["total"] // 2
     assert r["stages"]["routes"] == "run" and r["routes_changed"] > 0
     # desk (above the wall) now reaches the café only by stairs and lift; step-free it cannot
     assert r["unreachable"]["default"] == 0 and r["unreachable"]["step_free"] > 0
@@ -119,23 +121,24 @@ def test_sigkill_mid_build_then_rebuild_equals_clean(tmp_path):
         assert tree_digest(site) == want, frac
 
 
-def test_a_rename_rewrites_no_origin_file_and_a_move_rewrites_them(tmp_path, mini):
+def test_a_rename_rewrites_no_piece_file_and_a_move_rewrites_its_floors(tmp_path, mini):
     first = pipeline.build_venue(mini, tmp_path / "b", render="template")
-    assert first["origin_files"] == {"written": 8, "kept": 0}
+    assert first["piece_files"] == {"written": 8, "kept": 0}      # 2 POIs and 2 portal exits a floor
     _edit(mini, 'name = "Restrooms"', 'name = "Toilets"')         # only text changes
     r = pipeline.build_venue(mini, tmp_path / "b", render="template")
-    assert r["routes_changed"] == 0 and r["origin_files"] == {"written": 0, "kept": 8}
+    assert r["routes_changed"] == 0 and r["piece_files"] == {"written": 0, "kept": 8}
     assert "Toilets" in (tmp_path / "b" / "mini" / "site" / "data" / "phrases.js").read_text()
-    _edit(mini, 'cell = [10, 3]', 'cell = [11, 3]')               # the restrooms move: every origin sees it
+    _edit(mini, 'cell = [10, 3]', 'cell = [11, 3]')               # the restrooms move: every route to or from them changes
     r = pipeline.build_venue(mini, tmp_path / "b", render="template")
-    assert r["routes_changed"] == 2 * 6 and r["origin_files"]["written"] == 8
+    assert r["routes_changed"] == 2 * 6 and r["pieces"]["floors_recomputed"] == ["B"]
+    assert r["piece_files"] == {"written": 4, "kept": 4}           # floor B's sources; floor A's pieces are as they were
 
 
 def test_damaged_cache_entries_are_dropped_and_recomputed(tmp_path, mini, caplog):
     pipeline.build_venue(mini, tmp_path / "b", render="template")
     want = tree_digest(tmp_path / "b" / "mini" / "site")
     cache = tmp_path / "b" / "mini" / "cache"
-    entries = sorted(cache.glob("origin/*.npz")) + sorted(cache.glob("grid/*.npz"))
+    entries = sorted(cache.glob("pieces/*.npz")) + sorted(cache.glob("grid/*.npz"))
     entries[0].write_text("{}")                                    # poisoned
     entries[1].write_bytes(entries[1].read_bytes()[:100])          # cut short
     entries[-1].write_bytes(b"\0" * 40)
@@ -144,7 +147,7 @@ def test_damaged_cache_entries_are_dropped_and_recomputed(tmp_path, mini, caplog
     with caplog.at_level("WARNING"):
         r = pipeline.build_venue(mini, tmp_path / "b", render="template")
     assert sum("damaged cache entry" in m for m in caplog.messages) == 3
-    assert r["stages"]["routes"] == "run" and r["stages"]["grid"] == "run"
+    assert r["stages"]["pieces"] == "run" and r["stages"]["grid"] == "run"
     assert tree_digest(tmp_path / "b" / "mini" / "site") == want
 
 
@@ -152,7 +155,7 @@ def test_a_damaged_site_is_repaired_by_a_rebuild(tmp_path, mini):
     pipeline.build_venue(mini, tmp_path / "b", render="template")
     site = tmp_path / "b" / "mini" / "site"
     want = tree_digest(site)
-    (site / "data" / "routes" / "default" / "wc.js").unlink()
+    (site / "data" / "pieces" / "pois" / "wc.js").unlink()
     (site / "app.js").write_text("broken")
     r = pipeline.build_venue(mini, tmp_path / "b", render="template")
     assert r["stages"]["site"] == "run" and tree_digest(site) == want
@@ -179,16 +182,16 @@ def test_clean_keeps_the_published_generation_and_what_it_uses(tmp_path, mini):
         pipeline.build_venue(mini, out, render="template")
     vout = out / "mini"
     assert len(list((vout / "gens").iterdir())) == 2               # the build keeps the last two
-    # 8 origin entries a build (4 origins x 2 profiles); the first build's went with its generation
-    assert len(list((vout / "cache" / "origin").iterdir())) == 2 * 8
+    # a pieces entry a floor: A's as it was, B's of the last two builds (the first's went with its generation)
+    assert len(list((vout / "cache" / "pieces").iterdir())) == 3
     (vout / "gens" / ".tmp-crashed").mkdir()
-    (vout / "cache" / "origin" / ".x.npz.123.tmp").write_bytes(b"half")
+    (vout / "cache" / "pieces" / ".x.npz.123.tmp").write_bytes(b"half")
     want = tree_digest(vout / "site")
     r = CliRunner().invoke(cli.cli, ["clean", str(vout), "--keep", "1"])
     assert r.exit_code == 0, r.output
     assert "removed 1 old generations, 1 unfinished ones" in r.output
     assert sorted(p.name for p in (vout / "gens").iterdir()) == [(vout / "current").resolve().name]
-    assert len(list((vout / "cache" / "origin").iterdir())) == 8
+    assert len(list((vout / "cache" / "pieces").iterdir())) == 2
     assert tree_digest(vout / "site") == want
     again = pipeline.build_venue(mini, out, render="template")     # still a no-op
     assert {s for s, v in again["stages"].items() if v == "run"} == {"venue"}

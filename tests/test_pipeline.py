@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from g2g_build import pipeline
-from g2g_build.model import LINE_SOURCES
-from tests.conftest import ROOT, routes_of, site_routes
+from g2g_build.model import LINE_SOURCES, STEP_COLUMNS, STEP_ENUMS
+from tests.conftest import ROOT, routes_of, site_pieces
 from tests.instructions import check_route
 from tests.test_commands import exact_segment_clear
 
@@ -27,14 +27,9 @@ def check_bundle(vout: Path, name: str):
     assert ids == list(pois)
     turns = named = 0
     seen = 0
-    decoded = {}
+    check_site_pieces(vout, name)
     for profile, origin, target, r in routes_of(vout):
         seen += 1
-        if (profile, origin) not in decoded:
-            decoded[(profile, origin)] = site_routes(vout, profile, origin)
-        kiosk = decoded[(profile, origin)].pop(target)       # what the page shows equals the export
-        assert kiosk["legs"] == r["legs"] and kiosk["text"] == r["text"] and kiosk["summary"] == r["summary"]
-        assert kiosk["distance_m"] == r["distance_m"] and kiosk["floors"] == [s["floor"] for s in r["steps"]]
         for leg in r["legs"]:
             for a, b in zip(leg["polyline"][:-1], leg["polyline"][1:]):
                 assert exact_segment_clear(free[leg["floor"]], a, b), (origin, target, leg["floor"], a, b)
@@ -73,8 +68,39 @@ def check_bundle(vout: Path, name: str):
             if s["kind"] == "turn":
                 turns += 1
                 named += s["landmark"] is not None
-    assert not any(decoded.values())                           # no route in the site the export lacks
     return seen, turns, named, venue
+
+
+def check_site_pieces(vout: Path, name: str):
+    """Every piece in the kiosk's files is the HDF5 file's: its moves and turns (what the
+    page's search adds up), line ids, arrival side and drawn points; and overlay.js holds
+    each exit's moves and turns. (Chromium composes routes of them: test_site.)"""
+    pieces, lengths = site_pieces(vout)
+    venue = json.loads((vout / "site" / "data" / "venue.js").read_text().split("=", 1)[1].rstrip().rstrip(";"))
+    ov = venue["overlay"]
+    side, kind, arrive = STEP_COLUMNS.index("side"), STEP_COLUMNS.index("kind"), STEP_ENUMS["kind"].index("arrive")
+    with h5py.File(vout / f"{name}.h5") as f:
+        for k, fl in enumerate(f.attrs["floor_order"]):
+            g = f[f"pieces/{fl}"]
+            moves, turns, so, rows, line, lo, pts = (g["moves"][()], g["turns"][()], g["steps/offsets"][()],
+                                                      g["steps/rows"][()], g["steps/line"][()], g["legs/offsets"][()],
+                                                      g["legs/points"][()])
+            sources = [f"p/{venue['pois'][i]['id']}" for i in ov["floor_pois"][k]] + [f"x/{x}" for x in ov["floor_exits"][k]]
+            n_nodes = len(ov["floor_pois"][k]) + len(ov["floor_ends"][k])
+            assert len(moves) == len(sources) * n_nodes
+            for s, key in enumerate(sources):
+                for n in range(n_nodes):
+                    p, got = s * n_nodes + n, pieces[key, n]
+                    if moves[p, 0] < 0:
+                        assert got is None
+                        continue
+                    a, b = so[p], so[p + 1]
+                    assert got["moves"] == moves[p].tolist() and got["turns"] == turns[p]
+                    assert got["lines"] == line[a:b].tolist() and got["points"] == pts[lo[p]:lo[p + 1]].tolist()
+                    assert got["side"] == (rows[b - 1, side] if b > a and rows[b - 1, kind] == arrive else -1)
+                    if key.startswith("x/"):
+                        assert lengths[int(key[2:]), n] == (moves[p].tolist(), turns[p])
+
 
 
 CELL_M = {"mini": 1.0, "orio": 0.5}
@@ -89,7 +115,7 @@ def test_mini_build_follows_the_contract(mini_build):
     seen, turns, named, venue = check_bundle(vout, "mini")
     assert seen == 2 * 4 * 3
     assert report["unreachable"] == {"default": 0, "step_free": 0}
-    assert set(report["stages"]) >= {"venue", "grid", "routes", "steps", "phrases", "site"}
+    assert set(report["stages"]) >= {"venue", "grid", "pieces", "routes", "phrases", "site"}
     assert report["model"] == "template"
     for lang in ("en", "it"):
         assert report["lines"][lang]["template"] == report["lines"]["requested"]
@@ -101,8 +127,7 @@ def test_mini_build_follows_the_contract(mini_build):
         assert list(ds.attrs["cell_px"]) == [1.0, 1.0]
         assert ds[10, 5] == 0 and ds[10, 16] == 1          # the wall and its door
         assert f["routes/step_free/dist_m"].shape == (4, 4)
-    assert set(site_routes(vout, "default", "desk")) == {"cafe", "shop", "wc"}
-    js = (vout / "site/data/routes/default/desk.js").read_text()
+    js = (vout / "site/data/pieces/pois/desk.js").read_text()
     assert js.startswith("(window.G2G_DATA") and "<b>" not in js
     assert not list((vout / "site").rglob("*.json"))          # no twins: the page reads .js only
     assert "<b>" not in (vout / "site/data/phrases.js").read_text()      # escaped for a script

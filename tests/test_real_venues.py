@@ -82,14 +82,13 @@ def test_hospital_routes_never_cover_ink(built):
         ds = f["floors/F4/free"]
         x0, y0, x1, y1 = (int(v) for v in ds.attrs["crop"])
         cpx, cpy = (float(v) for v in ds.attrs["cell_px"])
-        offsets = f["routes/default/paths/offsets"][()]
-        corners = f["routes/default/paths/corners"][()]
-    n = int(math.isqrt(len(offsets) - 1))
+        offsets = f["pieces/F4/paths/offsets"][()]                 # every piece's search path
+        corners = f["pieces/F4/paths/corners"][()]
     cells = set()
-    for k in range(n * n):
+    for k in range(len(offsets) - 1):
         path = corners[offsets[k]:offsets[k + 1]]
         if len(path):
-            cells.update(map(tuple, routing.expand_corners(path[:, 1:])))
+            cells.update(map(tuple, routing.expand_corners(path)))
     for _, _, _, r in routes_of(out / "hospital", "default"):      # the drawn (smoothed) polylines too
         for leg in r["legs"]:
             for a, b in zip(leg["polyline"][:-1], leg["polyline"][1:]):

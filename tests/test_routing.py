@@ -6,9 +6,8 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path as sp_shortest
 
-from g2g_build import movingai, routing
-from g2g_build.graph import build_graph
-from g2g_build.model import Grid, PortalSpec
+from g2g_build import movingai, overlay, routing
+from g2g_build.model import FloorSpec, Grid, PoiSpec, PortalSpec, VenueSpec
 from tests.conftest import shared
 
 S2 = math.sqrt(2)
@@ -54,6 +53,26 @@ def turns(cells):
     return int(np.any(d[1:] != d[:-1], axis=1).sum())
 
 
+def venue_routes(floors: dict, pois, portals=(), profile="default", shape=(1.0, 1.0)):
+    """The build's own routes between ``pois`` ([(floor, row, col)]) on floors {id: free}:
+    (N x N lengths in cells, N x N turns, {(i, j): corner cells (floor, row, col)})."""
+    specs = tuple(FloorSpec(fid, fid, None, free.shape, ordinal=k) for k, (fid, free) in enumerate(floors.items()))
+    spec = VenueSpec("t", None, 1.0, specs, tuple(PoiSpec(f"p{i}", f"P{i}", "shop", f, (r, c))
+                                                  for i, (f, r, c) in enumerate(pois)), tuple(portals),
+                     cell_shape=shape)
+    grids = {fid: Grid(fid, free, (0, 0, free.shape[1], free.shape[0]), (1, 1)) for fid, free in floors.items()}
+    ov = overlay.build(spec, grids)
+    open_hops = overlay.hop_open(ov, [p.id for p in portals], profile)
+    n = len(pois)
+    dist, turn, paths = np.full((n, n), np.inf), np.zeros((n, n), int), {}
+    for i in range(n):
+        r = overlay.origin_routes(ov, open_hops, i)
+        dist[i], turn[i] = r.dist, r.turns
+        for j in range(n):
+            paths[i, j] = r.corners[r.corner_ptr[j]:r.corner_ptr[j + 1]]
+    return dist, turn, paths
+
+
 def test_three_by_three_by_eye():
     free = np.array([[1, 1, 1], [0, 0, 1], [1, 1, 1]], bool)
     length, cells = routing.shortest_path(free, (0, 0), (2, 0))
@@ -82,10 +101,9 @@ def test_fewest_turns_among_optimal_paths():
     length, cells = routing.shortest_path(free, (0, 0), (4, 10))
     assert length == pytest.approx(4 * S2 + 6)
     assert turns(cells) == 1
-    # the all-pairs router picks a one-turn path too
-    g = build_graph([Grid("A", free, (0, 0, 12, 12), (1, 1))], (), "default", 1.0)
-    t = routing.all_pairs(g, [g.node("A", 0, 0), g.node("A", 4, 10)], "default")
-    assert t.turns[0, 1] == 1 and len(t.path(0, 1)) == 3
+    # the venue's routes take a one-turn path too
+    dist, turn, paths = venue_routes({"A": free}, [("A", 0, 0), ("A", 4, 10)])
+    assert turn[0, 1] == 1 and len(paths[0, 1]) == 3
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -104,40 +122,36 @@ def test_matches_scipy_on_random_grids(seed):
         assert length == pytest.approx(ref[i, i + 1], abs=1e-9) if np.isfinite(ref[i, i + 1]) else length == math.inf
         if np.isfinite(length):
             check_path(free, path, length, cells[i], cells[i + 1])
-    # the venue router gives the same lengths and valid corner paths
-    g = build_graph([Grid("A", free, (0, 0, 31, 23), (1, 1))], (), "default", 1.0)
-    t = routing.all_pairs(g, [g.node("A", *c) for c in cells], "default")
-    np.testing.assert_allclose(t.dist, ref, atol=1e-9)
+    # the venue's routes have the same lengths and valid fewest-turn corner paths
+    dist, turn, paths = venue_routes({"A": free}, [("A", *c) for c in cells])
+    np.testing.assert_allclose(dist, ref, atol=1e-9)
     for i in range(8):
         for j in range(8):
             if i != j and np.isfinite(ref[i, j]):
-                full = routing.expand_corners(t.path(i, j)[:, 1:])
+                full = routing.expand_corners(paths[i, j][:, 1:])
                 check_path(free, full, ref[i, j], cells[i], cells[j])
-                assert turns(full) == t.turns[i, j]
+                assert turns(full) == turn[i, j]
 
 
 def test_portals_one_way_and_profiles():
-    a = Grid("A", np.ones((5, 5), bool), (0, 0, 5, 5), (1, 1))
-    b = Grid("B", np.ones((5, 5), bool), (0, 0, 5, 5), (1, 1))
+    open5 = np.ones((5, 5), bool)
     portals = (PortalSpec("esc", "escalator", (("A", 0, 0), ("B", 0, 0)), one_way=True, cost_m=3),
                PortalSpec("lift", "elevator", (("A", 4, 4), ("B", 4, 4)), cost_m=10))
-    g = build_graph([a, b], portals, "default", 1.0)
-    nodes = [g.node("A", 0, 1), g.node("B", 0, 1)]
-    t = routing.all_pairs(g, nodes, "default")
-    assert t.dist[0, 1] == pytest.approx(1 + 3 + 1)             # up the escalator
-    assert t.dist[1, 0] == pytest.approx(2 * (3 * S2 + 1) + 10)   # down only by the lift
-    path = t.path(1, 0)
-    assert [tuple(p) for p in path if p[1] == 4 and p[2] == 4] == [(1, 4, 4), (0, 4, 4)]
-    sf = routing.all_pairs(build_graph([a, b], portals, "step_free", 1.0), nodes, "step_free")
-    assert sf.dist[0, 1] == pytest.approx(2 * (3 * S2 + 1) + 10)  # no escalator when step-free
+    pois = [("A", 0, 1), ("B", 0, 1)]
+    dist, _, paths = venue_routes({"A": open5, "B": open5}, pois, portals)
+    assert dist[0, 1] == pytest.approx(1 + 3 + 1)             # up the escalator
+    assert dist[1, 0] == pytest.approx(2 * (3 * S2 + 1) + 10)   # down only by the lift
+    assert [tuple(p) for p in paths[1, 0] if p[1] == 4 and p[2] == 4] == [(1, 4, 4), (0, 4, 4)]
+    sf, _, _ = venue_routes({"A": open5, "B": open5}, pois, portals, "step_free")
+    assert sf[0, 1] == pytest.approx(2 * (3 * S2 + 1) + 10)  # no escalator when step-free
 
 
 def test_elevator_over_three_floors():
-    grids = [Grid(f, np.ones((3, 3), bool), (0, 0, 3, 3), (1, 1)) for f in "ABC"]
     lift = PortalSpec("lift", "elevator", (("A", 1, 1), ("B", 1, 1), ("C", 1, 1)), cost_m=4)
-    g = build_graph(grids, (lift,), "step_free", 1.0)
-    t = routing.all_pairs(g, [g.node("A", 1, 1), g.node("C", 1, 1)], "step_free")
-    assert t.dist[0, 1] == pytest.approx(8) and t.dist[1, 0] == pytest.approx(8)
+    dist, _, paths = venue_routes({f: np.ones((3, 3), bool) for f in "ABC"}, [("A", 1, 1), ("C", 1, 1)], (lift,),
+                                  "step_free")
+    assert dist[0, 1] == pytest.approx(8) and dist[1, 0] == pytest.approx(8)
+    assert [tuple(p) for p in paths[0, 1]] == [(0, 1, 1), (1, 1, 1), (2, 1, 1)]   # it passes floor B
 
 
 def test_movingai_sample_every_map():
@@ -171,16 +185,14 @@ def test_oblong_cells_match_scipy(shape):
     csr, ids = grid_csr(free, shape=shape)
     nodes = ids[cells[:, 0], cells[:, 1]]
     ref = sp_shortest(csr, indices=nodes)[:, nodes]
-    g = build_graph([Grid("A", free, (0, 0, 31, 23), (1, 1))], (), "default", 1.0, shape)
-    t = routing.all_pairs(g, [g.node("A", *c) for c in cells], "default")
-    np.testing.assert_allclose(t.dist, ref, atol=1e-9)
+    dist, turn, paths = venue_routes({"A": free}, [("A", *c) for c in cells], shape=shape)
+    np.testing.assert_allclose(dist, ref, atol=1e-9)
     assert np.isfinite(ref).sum() > 20
-    square = routing.all_pairs(build_graph([Grid("A", free, (0, 0, 31, 23), (1, 1))], (), "default", 1.0),
-                               [g.node("A", *c) for c in cells], "default")
-    assert not np.allclose(np.nan_to_num(square.dist, posinf=0), np.nan_to_num(t.dist, posinf=0))
+    square, _, _ = venue_routes({"A": free}, [("A", *c) for c in cells])
+    assert not np.allclose(np.nan_to_num(square, posinf=0), np.nan_to_num(dist, posinf=0))
     for i in range(8):
         for j in range(8):
             if i != j and np.isfinite(ref[i, j]):
-                full = routing.expand_corners(t.path(i, j)[:, 1:])
+                full = routing.expand_corners(paths[i, j][:, 1:])
                 check_path(free, full, ref[i, j], cells[i], cells[j], shape=shape)
-                assert turns(full) == t.turns[i, j]
+                assert turns(full) == turn[i, j]

@@ -211,7 +211,7 @@ def test_kiosk_qr_is_drawn_in_the_page_and_scans(page, hostile_site):
     png = np.frombuffer(box.screenshot(), np.uint8)
     text, _, _ = cv2.QRCodeDetector().detectAndDecode(cv2.imdecode(png, cv2.IMREAD_GRAYSCALE))
     assert text == "https://example.org/mini/index.html?from=desk&to=shop"
-    assert "qr" not in (hostile_site / "site" / "data" / "routes" / "default" / "desk.js").read_text()
+    assert "qr" not in (hostile_site / "site" / "data" / "pieces" / "pois" / "desk.js").read_text()
 
 
 def test_the_page_works_under_its_content_security_policy(page, hostile_site):

@@ -1,0 +1,432 @@
+"""Numba kernels: one source's floor paths -> drawn legs and structured steps of its pieces.
+
+A *piece* is the walk between two nodes of one floor (POIs and portal ends); a route is its
+pieces joined by portal hops (``overlay``). Each piece's corner path is expanded to its cells
+and string-pulled by line of sight (``_sight``): that is what the kiosk draws. The steps are
+read off a simplified copy of the drawn leg (Douglas-Peucker, tolerance ``SIMPLIFY`` x
+``min_segment_m``), as a person would give them:
+
+- a turn is announced when the heading has changed by ``BEND_DEG`` or more since the last
+  announced heading, so gentle pieces add up; a slight one (under 45 degrees) only where
+  the way straight on is open too (a fork), else it folds into its step;
+- a piece shorter than ``min_segment_m`` never makes a step of its own: inside a bend it
+  joins the turn after it; the first and the last stretch of a route, under ``END_FOLD`` x
+  ``min_segment_m``, fold into the departure ("leave X and turn left") and the arrival
+  ("turn right: X is there");
+- a turn names the nearest POI in sight of the bend, a departure or the walk out of a
+  portal the nearest POI in sight ahead (``TOWARDS_DEG``), and a walk over ``PAST_M`` the
+  POI in sight closest to it ("past X");
+- the arrival side is where the POI (its anchor: the cell, or an IMDF unit's centre) lies
+  from the end of the last straight stretch of at least ``min_segment_m``, against its
+  direction: ``ahead`` within ``AHEAD_DEG`` (or within a cell), else left or right by the
+  sign of the cross product.
+
+A piece that leaves a POI starts with the departure; one that leaves a portal end starts
+with the walk out of the portal (its kind is the piece's ``into_kind``); one that reaches a
+POI ends with the arrival; one that reaches a portal end just stops (the portal step is the
+route's). Turn grades follow Valhalla: ``< 45`` slight, ``45-135`` plain, ``135-170`` sharp,
+``>= 170`` u-turn. Step rows have the columns of ``model.STEP_COLUMNS`` and the enum values
+of ``model.STEP_ENUMS``; their spans index the piece's own points.
+
+Cells are ``ky`` x ``kx`` units of ``cell_m`` metres (both 1 but for oblong cells); every
+length and angle here is measured in those units, not in cells. The floor is one padded
+(H + 2, W + 2) uint8 array, bit 0 walkable: cell (r, c) is at (r + 1, c + 1).
+"""
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from g2g_build._sight import line_of_sight, string_pull
+from g2g_build.model import STEP_COLUMNS, STEP_ENUMS
+
+_C = {c: i for i, c in enumerate(STEP_COLUMNS)}
+KIND, TURN, HEADING, DIST, EXACT, LANDMARK = (_C[c] for c in ("kind", "turn", "heading", "distance_m", "exact_cm",
+                                                              "landmark"))
+FROM, TO, PORTAL, PKIND, UPDOWN, SIDE = (_C[c] for c in ("from_floor", "to_floor", "portal", "portal_kind", "updown",
+                                                        "side"))
+FLOOR, PAST, REF, ORIGIN, PT0, PT1 = (_C[c] for c in ("floor", "past", "ref", "origin", "point0", "point1"))
+NCOL = len(STEP_COLUMNS)
+DEPART, TURN_STEP, CONTINUE, PORTAL_STEP, ARRIVE = (STEP_ENUMS["kind"].index(k) for k in
+                                                    ("depart", "turn", "continue", "portal", "arrive"))
+STRAIGHT, SLIGHT_LEFT, LEFT, SHARP_LEFT, SLIGHT_RIGHT, RIGHT, SHARP_RIGHT, UTURN = (
+    STEP_ENUMS["turn"].index(t) for t in ("straight", "slight_left", "left", "sharp_left", "slight_right", "right",
+                                          "sharp_right", "uturn"))
+SIDE_LEFT, SIDE_RIGHT, SIDE_AHEAD = (STEP_ENUMS["side"].index(s) for s in ("left", "right", "ahead"))
+REF_LEAVE, REF_SCREEN = (STEP_ENUMS["ref"].index(r) for r in ("leave", "screen"))
+# compass words are 45-degree sectors anticlockwise from east, as _compass numbers them
+assert STEP_ENUMS["heading"][0] == "east" and STEP_ENUMS["heading"][2] == "north"
+
+BEND_DEG = 40.0        # heading change since the last announced one that makes a turn
+AHEAD_DEG = 30.0       # a destination within this angle of the walking direction is ahead
+TOWARDS_DEG = 30.0     # "towards X": X within this angle of the way out
+PAST_M = 30.0          # walks at least this long name a POI they pass
+SIMPLIFY = 0.75        # the steps read a copy of each leg simplified to SIMPLIFY x min_segment_m
+END_FOLD = 2.0         # the first and last stretches fold into departure / arrival under END_FOLD x min_segment_m
+
+
+class FloorPois(NamedTuple):
+    """The POIs of one floor, in POI order, as the step kernels see them."""
+
+    index: np.ndarray      # (P,) int64: each POI's index in the venue (what step rows name)
+    r: np.ndarray          # (P,) int64: its cell
+    c: np.ndarray
+    anchor_r: np.ndarray   # (P,) float64: where it is (its cell, or an IMDF unit's display point)
+    anchor_c: np.ndarray
+
+
+class StepParams(NamedTuple):
+    """The venue's step parameters, in units of the shorter cell side (``cell_m`` metres)."""
+
+    floor: int             # the floor's index (what step rows name)
+    cell_m: float
+    ky: float              # a cell's height and width in units
+    kx: float
+    min_seg: float         # metres
+    radius: float          # the landmark radius, in units
+
+
+class Leg(NamedTuple):
+    """Who a piece connects: the POI it leaves (-1 from a portal end), the kind of the portal
+    it leaves (-1 from a POI), the POI it reaches (-1 at a portal end), and the heading a
+    reader of the origin kiosk faces (degrees anticlockwise from east, NaN if none)."""
+
+    origin: int
+    into_kind: int
+    target: int
+    facing: float
+
+
+@numba.njit(cache=True)
+def spoken(m):
+    """Metres as people say them: 1 m under 10 m, 5 under 50, 10 under 200, else 50."""
+    unit = 1.0 if m < 10 else 5.0 if m < 50 else 10.0 if m < 200 else 50.0
+    return max(1, int(unit * math.floor(m / unit + 0.5)))
+
+
+@numba.njit(cache=True)
+def _heading(p0, p1, q0, q1, ky, kx):
+    """Degrees anticlockwise from east of the move (p0, p1) -> (q0, q1) (rows grow south)."""
+    return math.degrees(math.atan2(-(q0 - p0) * ky, (q1 - p1) * kx))
+
+
+@numba.njit(cache=True)
+def _delta(a, b):
+    return (b - a + 180.0) % 360.0 - 180.0
+
+
+@numba.njit(cache=True)
+def _compass(angle):
+    return int(round(angle / 45.0)) % 8
+
+
+@numba.njit(cache=True)
+def _turn(delta):
+    a = abs(delta)
+    if a < 20:
+        return STRAIGHT
+    left = delta > 0
+    if a < 45:
+        return SLIGHT_LEFT if left else SLIGHT_RIGHT
+    if a < 135:
+        return LEFT if left else RIGHT
+    if a < 170:
+        return SHARP_LEFT if left else SHARP_RIGHT
+    return UTURN
+
+
+@numba.njit(cache=True)
+def _nearest_in_sight(grid, pois, r, c, h, cone, leg, reach, params):
+    """The nearest POI (venue index) within ``reach`` units, in sight of padded cell (r, c)
+    and within ``cone`` degrees of heading ``h`` (180: any way), or -1; the leg's own POIs
+    are skipped, and the first in POI order wins on equal distance."""
+    best, best_d = -1, reach
+    for q in range(pois.index.size):
+        p = pois.index[q]
+        if p == leg.origin or p == leg.target:
+            continue
+        pr, pc = pois.r[q] + 1, pois.c[q] + 1
+        d = math.hypot((pr - r) * params.ky, (pc - c) * params.kx)
+        if d > best_d or (d == best_d and best >= 0):
+            continue
+        if cone < 180 and (d < 1 or abs(_delta(h, _heading(r, c, pr, pc, params.ky, params.kx))) > cone):
+            continue
+        if line_of_sight(grid, r, c, pr, pc):
+            best, best_d = p, d
+    return best
+
+
+@numba.njit(cache=True)
+def _past(grid, pois, poly, i0, i1, leg, landmark, params):
+    """The POI in sight of the walk poly[i0..i1] (padded cells) and closest to it, within
+    the landmark radius, or -1. The walk is sampled at its vertices and every radius / 4
+    units between them."""
+    ky, kx, radius = params.ky, params.kx, params.radius
+    spacing = max(1.0, radius / 4)
+    rmin, rmax = poly[i0:i1 + 1, 0].min(), poly[i0:i1 + 1, 0].max()     # every sample lies in this box
+    cmin, cmax = poly[i0:i1 + 1, 1].min(), poly[i0:i1 + 1, 1].max()
+    best, best_d = -1, radius
+    for q in range(pois.index.size):
+        p = pois.index[q]
+        if p == leg.origin or p == leg.target or p == landmark:
+            continue
+        pr, pc = pois.r[q] + 1, pois.c[q] + 1
+        if math.hypot(max(rmin - pr, 0, pr - rmax) * ky, max(cmin - pc, 0, pc - cmax) * kx) >= best_d:
+            continue                                   # no sample of the walk comes nearer
+        for s in range(i0, i1 + 1):
+            n = 1
+            if s < i1:
+                n = max(1, int(math.hypot((poly[s + 1, 0] - poly[s, 0]) * ky, (poly[s + 1, 1] - poly[s, 1]) * kx)
+                               / spacing))
+            for t in range(n):
+                sr = int(round(poly[s, 0] + (poly[s + 1, 0] - poly[s, 0]) * t / n)) if s < i1 else poly[s, 0]
+                sc = int(round(poly[s, 1] + (poly[s + 1, 1] - poly[s, 1]) * t / n)) if s < i1 else poly[s, 1]
+                d = math.hypot((pr - sr) * ky, (pc - sc) * kx)
+                if d < best_d and line_of_sight(grid, sr, sc, pr, pc):
+                    best, best_d = p, d
+    return best
+
+
+@numba.njit(cache=True)
+def leg_points(grid, corners):
+    """The string-pulled padded cells of a corner path (K, 2 floor cells) on one floor."""
+    n = 1
+    for i in range(1, corners.shape[0]):
+        n += max(abs(corners[i, 0] - corners[i - 1, 0]), abs(corners[i, 1] - corners[i - 1, 1]))
+    cells = np.empty((n, 2), np.int64)
+    cells[0, 0], cells[0, 1] = corners[0, 0] + 1, corners[0, 1] + 1
+    j = 1
+    for i in range(1, corners.shape[0]):
+        dr, dc = corners[i, 0] - corners[i - 1, 0], corners[i, 1] - corners[i - 1, 1]
+        sr, sc = (dr > 0) - (dr < 0), (dc > 0) - (dc < 0)
+        for _ in range(max(abs(dr), abs(dc))):
+            cells[j, 0], cells[j, 1] = cells[j - 1, 0] + sr, cells[j - 1, 1] + sc
+            j += 1
+    if n <= 2:
+        return cells
+    return cells[string_pull(grid, cells)]
+
+
+@numba.njit(cache=True)
+def _simplify(pts, tol):
+    """Douglas-Peucker: the indices of ``pts`` (M, 2) kept at tolerance ``tol``."""
+    n = pts.shape[0]
+    keep = np.zeros(n, np.bool_)
+    keep[0] = True
+    keep[n - 1] = True
+    stack = np.empty((n + 1, 2), np.int64)
+    stack[0, 0], stack[0, 1] = 0, n - 1
+    top = 1
+    while top:
+        top -= 1
+        a, b = stack[top, 0], stack[top, 1]
+        if b <= a + 1:
+            continue
+        ar, ac, br, bc = pts[a, 0], pts[a, 1], pts[b, 0], pts[b, 1]
+        length = math.hypot(br - ar, bc - ac)
+        far, at = -1.0, -1
+        for i in range(a + 1, b):
+            if length == 0:
+                d = math.hypot(pts[i, 0] - ar, pts[i, 1] - ac)
+            else:
+                d = abs((br - ar) * (ac - pts[i, 1]) - (ar - pts[i, 0]) * (bc - ac)) / length
+            if d > far:
+                far, at = d, i
+        if far > tol:
+            keep[at] = True
+            stack[top, 0], stack[top, 1] = a, at
+            stack[top + 1, 0], stack[top + 1, 1] = at, b
+            top += 2
+    return np.nonzero(keep)[0]
+
+
+@numba.njit(cache=True)
+def grow(arr, need):
+    if need <= arr.shape[0]:
+        return arr
+    out = np.empty((max(need, 2 * arr.shape[0]), arr.shape[1]), arr.dtype)
+    out[:arr.shape[0]] = arr
+    return out
+
+
+@numba.njit(cache=True)
+def new_step(steps, nst, kind, floor):
+    steps = grow(steps, nst + 1)
+    steps[nst, :] = -1
+    steps[nst, KIND], steps[nst, FLOOR] = kind, floor
+    return steps
+
+
+@numba.njit(cache=True)
+def _set_length(steps, i, metres):
+    steps[i, DIST] = spoken(metres)
+    steps[i, EXACT] = int(math.floor(metres * 100 + 0.5))
+
+
+@numba.njit(cache=True)
+def arrive_side(poly, anchor_r, anchor_c, min_len, ky, kx):
+    """SIDE_LEFT / RIGHT / AHEAD of the anchor from the last leg ``poly`` (M, 2 floor cells):
+    against the last straight stretch of at least ``min_len`` units, from its end (the
+    module docstring)."""
+    m = poly.shape[0]
+    if m < 2:
+        return SIDE_AHEAD
+    s = m - 2
+    while s > 0 and math.hypot((poly[s + 1, 0] - poly[s, 0]) * ky, (poly[s + 1, 1] - poly[s, 1]) * kx) < min_len:
+        s -= 1
+    dr, dc = (poly[s + 1, 0] - poly[s, 0]) * ky, (poly[s + 1, 1] - poly[s, 1]) * kx
+    vr, vc = (anchor_r - poly[s + 1, 0]) * ky, (anchor_c - poly[s + 1, 1]) * kx
+    if math.hypot(vr, vc) < 1.0:
+        return SIDE_AHEAD
+    cross = dc * -vr - -dr * vc                # x = col, y = -row
+    dot = dc * vc + dr * vr
+    if abs(math.degrees(math.atan2(cross, dot))) <= AHEAD_DEG:
+        return SIDE_AHEAD
+    return SIDE_LEFT if cross > 0 else SIDE_RIGHT
+
+
+@numba.njit(cache=True)
+def _fork(grid, r, c, h, reach, params):
+    """Is the way straight on from padded cell (r, c) at heading ``h`` open for ``reach``
+    units? Then a slight bend there is a choice worth announcing; otherwise the walk just
+    follows the corridor."""
+    a = math.radians(h)
+    return line_of_sight(grid, r, c, int(round(r - math.sin(a) * reach / params.ky)),
+                         int(round(c + math.cos(a) * reach / params.kx)))
+
+
+@numba.njit(cache=True)
+def _name_past(steps, cur, grid, pois, poly, leg, params):
+    """Name the POI a finished walking step passes, when it is long enough to need one."""
+    if cur >= 0 and steps[cur, EXACT] >= PAST_M * 100:
+        steps[cur, PAST] = _past(grid, pois, poly, steps[cur, PT0], steps[cur, PT1], leg, steps[cur, LANDMARK],
+                                 params)
+
+
+@numba.njit(cache=True)
+def walk(grid, pois, poly, leg, params):
+    """The walking steps of one drawn piece (padded cells), spans within it. Returns the
+    steps and what the arrival takes over: its turn (-1 for none), metres and first point."""
+    steps = np.full((8, NCOL), -1, np.int32)
+    if poly.shape[0] < 2:
+        return steps[:0], -1, 0.0, -1
+    ky, kx, cell_m, min_seg, k = params.ky, params.kx, params.cell_m, params.min_seg, params.floor
+    first_leg, last_leg = leg.origin >= 0, leg.target >= 0
+    scaled = poly.astype(np.float64)
+    scaled[:, 0] *= ky
+    scaled[:, 1] *= kx
+    keep = _simplify(scaled, SIMPLIFY * min_seg / cell_m)
+    cum = np.zeros(poly.shape[0])                     # drawn metres from the piece's start
+    for q in range(1, poly.shape[0]):
+        cum[q] = cum[q - 1] + math.hypot(scaled[q, 0] - scaled[q - 1, 0], scaled[q, 1] - scaled[q - 1, 1]) * cell_m
+    nst, cur, ref, walked, longest = 0, -1, 0.0, 0.0, 0.0
+    pending, pend_at, door_h = 0.0, -1, np.nan
+    end_m = END_FOLD * min_seg
+    for s in range(keep.size - 1):
+        i0, i1 = keep[s], keep[s + 1]
+        p0, p1, q0, q1 = poly[i0, 0], poly[i0, 1], poly[i1, 0], poly[i1, 1]
+        length = cum[i1] - cum[i0]                      # what is drawn; the heading is the simplified one
+        h = _heading(p0, p1, q0, q1, ky, kx)
+        last = s == keep.size - 2
+        if cur < 0:                                    # the piece's first step
+            if (length < min_seg or (first_leg and pending == 0 and length < end_m)) and not last:
+                if first_leg and pending == 0:
+                    door_h = h                         # the first metres out of the origin
+                pending += length
+                continue
+            if last and last_leg and not first_leg and pending + length < end_m:
+                return steps[:nst], -1, pending + length, 0
+            steps = new_step(steps, nst, DEPART if first_leg else CONTINUE, k)
+            steps[nst, TURN], steps[nst, HEADING] = STRAIGHT, _compass(h)
+            if first_leg and not np.isnan(leg.facing):
+                steps[nst, REF], steps[nst, TURN] = REF_SCREEN, _turn(_delta(leg.facing, h))
+            elif first_leg and not np.isnan(door_h) and _turn(_delta(door_h, h)) != STRAIGHT:
+                steps[nst, REF], steps[nst, TURN], steps[nst, ORIGIN] = REF_LEAVE, _turn(_delta(door_h, h)), leg.origin
+            elif not first_leg:
+                steps[nst, PKIND] = leg.into_kind
+            steps[nst, LANDMARK] = _nearest_in_sight(grid, pois, p0, p1, h, TOWARDS_DEG, leg, 2 * params.radius,
+                                                     params)
+            walked, longest = pending + length, length
+            steps[nst, PT0], steps[nst, PT1] = 0, i1
+            cur, ref, pending = nst, h, 0.0
+            _set_length(steps, cur, walked)
+            nst += 1
+            continue
+        d = _delta(ref, h)
+        if last and last_leg and length < end_m and (abs(d) >= BEND_DEG or pend_at >= 0):
+            _name_past(steps, cur, grid, pois, poly, leg, params)
+            at = pend_at if pend_at >= 0 else i0
+            return steps[:nst], _turn(d) if abs(d) >= BEND_DEG else -1, pending + length, at
+        slight = abs(d) < 45 and not _fork(grid, poly[i0, 0], poly[i0, 1], ref, 2 * min_seg / cell_m, params)
+        if abs(d) < BEND_DEG or slight or (length < min_seg and last):
+            walked += pending + length                 # a bend too slight to announce
+            _set_length(steps, cur, walked)
+            if length > longest:                       # the compass word: the longest piece's
+                longest = length
+                steps[cur, HEADING] = _compass(h)
+            steps[cur, PT1] = i1
+            pending, pend_at = 0.0, -1
+            continue
+        if length < min_seg:
+            if pend_at < 0:
+                pend_at = i0
+            pending += length                          # part of a bend: joins the turn after it
+            continue
+        _name_past(steps, cur, grid, pois, poly, leg, params)
+        at = pend_at if pend_at >= 0 else i0
+        steps = new_step(steps, nst, TURN_STEP, k)
+        steps[nst, TURN], steps[nst, HEADING] = _turn(d), _compass(h)
+        steps[nst, LANDMARK] = _nearest_in_sight(grid, pois, poly[at, 0], poly[at, 1], 0.0, 180.0, leg,
+                                                 params.radius, params)
+        walked, longest = pending + length, length
+        steps[nst, PT0], steps[nst, PT1] = at, i1
+        cur, ref, pending, pend_at = nst, h, 0.0, -1
+        _set_length(steps, cur, walked)
+        nst += 1
+    _name_past(steps, cur, grid, pois, poly, leg, params)
+    return steps[:nst], -1, 0.0, -1
+
+
+@numba.njit(cache=True, nogil=True)
+def source_pieces(grid, pois, params, corners, ptr, source, targets):
+    """Drawn points and steps of the pieces from one source to each of its targets.
+
+    ``corners`` (K, 2) / ``ptr`` (T+1,) are the search's corner paths (floor cells) to each
+    target, empty where it cannot be reached; ``source`` is the ``Leg`` the pieces share
+    (its ``target`` unused); ``targets`` (T,) the POI each reaches, -1 for a portal end.
+    Returns points (M, 2 floor cells), point_ptr (T+1,), steps (S, NCOL), step_ptr (T+1,).
+    """
+    n = ptr.size - 1
+    points = np.empty((1024, 2), np.int16)
+    steps = np.full((256, NCOL), -1, np.int32)
+    point_ptr = np.zeros(n + 1, np.int64)
+    step_ptr = np.zeros(n + 1, np.int64)
+    npt, nst = 0, 0
+    min_units = params.min_seg / params.cell_m
+    for j in range(n):
+        a, b = ptr[j], ptr[j + 1]
+        if b > a:
+            leg = Leg(source.origin, source.into_kind, targets[j], source.facing)
+            poly = leg_points(grid, corners[a:b])
+            points = grow(points, npt + poly.shape[0])
+            for q in range(poly.shape[0]):
+                points[npt + q, 0], points[npt + q, 1] = poly[q, 0] - 1, poly[q, 1] - 1
+            own, a_turn, a_len, a_pt0 = walk(grid, pois, poly, leg, params)
+            steps = grow(steps, nst + own.shape[0] + 1)
+            steps[nst:nst + own.shape[0]] = own
+            nst += own.shape[0]
+            if leg.target >= 0:
+                q = np.searchsorted(pois.index, leg.target)
+                floor_poly = (poly - 1).astype(np.float64)
+                steps = new_step(steps, nst, ARRIVE, params.floor)
+                steps[nst, LANDMARK], steps[nst, TURN] = leg.target, a_turn
+                steps[nst, SIDE] = arrive_side(floor_poly, pois.anchor_r[q], pois.anchor_c[q], min_units,
+                                               params.ky, params.kx)
+                steps[nst, EXACT] = int(math.floor(a_len * 100 + 0.5))
+                steps[nst, PT0], steps[nst, PT1] = (a_pt0 if a_pt0 >= 0 else poly.shape[0] - 1), poly.shape[0] - 1
+                nst += 1
+            npt += poly.shape[0]
+        point_ptr[j + 1], step_ptr[j + 1] = npt, nst
+    return points[:npt].copy(), point_ptr, steps[:nst].copy(), step_ptr
