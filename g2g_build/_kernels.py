@@ -387,3 +387,59 @@ def _make_astar(WITH_PATHS):
 
 astar_path = _make_astar(True)
 astar_length = _make_astar(False)
+
+
+# the direction (0..7 anticlockwise from east) of a move by the signs of its row and column steps, + 1
+DIRS = np.array([[3, 2, 1], [4, 0, 0], [5, 6, 7]], np.int64)
+
+
+@numba.njit(cache=True)
+def terse_runs(corners, ptr):
+    """The paper's run-length moves of each corner path (corners (K, 2) cells, path t at
+    ptr[t]:ptr[t + 1]): consecutive moves the same way joined, then its diagonal collapse
+    (``commands._collapse_diagonals``: unit moves alternating between two orthogonal
+    directions become one diagonal run). Returns (runs (R, 2): direction 0..7 anticlockwise
+    from east and count, run_ptr (T+1,))."""
+    n = ptr.size - 1
+    total = max(1, corners.shape[0])
+    out = np.empty((total, 2), np.int64)
+    run_ptr = np.zeros(n + 1, np.int64)
+    raw = np.empty((total, 2), np.int64)
+    k = 0
+    for t in range(n):
+        m = 0
+        for i in range(ptr[t] + 1, ptr[t + 1]):
+            dr, dc = corners[i, 0] - corners[i - 1, 0], corners[i, 1] - corners[i - 1, 1]
+            sr, sc = (dr > 0) - (dr < 0), (dc > 0) - (dc < 0)
+            d = DIRS[sr + 1, sc + 1]
+            cnt = max(abs(dr), abs(dc))
+            if m > 0 and raw[m - 1, 0] == d:
+                raw[m - 1, 1] += cnt
+            else:
+                raw[m, 0], raw[m, 1] = d, cnt
+                m += 1
+        i = 0
+        while i < m:
+            d, cnt = raw[i, 0], raw[i, 1]
+            j = i
+            if d % 2 == 0 and cnt == 1:
+                while (j + 1 < m and raw[j + 1, 1] == 1
+                       and raw[j + 1, 0] == (raw[i, 0] if (j - i) % 2 else raw[i + 1, 0])
+                       and ((raw[i + 1, 0] - d) % 8 + 8) % 8 in (2, 6)):
+                    j += 1
+            if j - i >= 1:
+                d2 = raw[i + 1, 0]
+                diag = (d + 1) % 8 if ((d2 - d) % 8 + 8) % 8 == 2 else (d + 7) % 8
+                out[k, 0], out[k, 1] = diag, (j - i + 1) // 2
+                k += 1
+                if (j - i + 1) % 2:
+                    out[k, 0], out[k, 1] = raw[j, 0], 1
+                    k += 1
+                i = j + 1
+            else:
+                out[k, 0], out[k, 1] = d, cnt
+                k += 1
+                i += 1
+        run_ptr[t + 1] = k
+    return out[:k].copy(), run_ptr
+

@@ -72,14 +72,14 @@ def route(build_dir, origin, target, profile, lang, as_json, closed):
     """Print one route of a built venue (build/<venue>)."""
     from g2g_build import export
     with export.Routes(build_dir) as routes:
-        r = routes.route(profile, origin, target, _ids(closed))
+        r = routes.route(profile, origin, target, _ids(closed), as_json=as_json)
         lang = lang or routes.languages[0]
         if lang not in routes.languages:
             raise VenueError(f"--lang {lang!r}: not built (have {', '.join(routes.languages)})")
     if r is None:
         raise BuildError(f"no {profile} route from {origin!r} to {target!r}: unreachable")
     if as_json:
-        click.echo(json.dumps(r, ensure_ascii=False, sort_keys=True))
+        click.echo(r)
     else:
         click.echo(f"{origin} -> {target} ({profile}): about {round(r['distance_m'])} m, "
                    f"{max(1, round(r['time_s'] / 60))} min")
@@ -95,11 +95,8 @@ def export_cmd(build_dir, profile, closed):
     from g2g_build import export
     out = click.get_text_stream("stdout")
     with export.Routes(build_dir) as routes:
-        for p in [profile] if profile else routes.profiles:
-            for i, origin in enumerate(routes.ids):
-                for target, r in routes.origin_routes(p, i, _ids(closed)):
-                    out.write(json.dumps({"origin": origin, "target": target, "profile": p, **r},
-                                         ensure_ascii=False, sort_keys=True) + "\n")
+        for line in routes.lines([profile] if profile else routes.profiles, _ids(closed)):
+            out.write(line + "\n")
 
 
 @cli.command("check")

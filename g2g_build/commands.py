@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import numpy as np
 
-from g2g_build import _pieces
+from g2g_build import _kernels, _pieces
 
 COMPASS = ("east", "north-east", "north", "north-west", "west", "south-west", "south", "south-east")
 TERSE_DIR = ("East", "North-East", "North", "North-West", "West", "South-West", "South", "South-East")
@@ -17,6 +17,8 @@ TERSE_DIR = ("East", "North-East", "North", "North-West", "West", "South-West", 
 
 def _dir_index(dr: int, dc: int) -> int:
     return int(round(math.degrees(math.atan2(-dr, dc)) / 45.0)) % 8
+
+
 
 
 def terse_commands(corners: np.ndarray, floor_names: list[str], hops: dict[int, str]) -> list[str]:
@@ -34,15 +36,15 @@ def terse_commands(corners: np.ndarray, floor_names: list[str], hops: dict[int, 
     ...                ["Floor 0", "Floor 1"], {2: "escalator"})
     ['Go East 3 steps', 'Go South-East 2 steps', 'Take the escalator from Floor 0 to Floor 1']
     """
+    corners = np.asarray(corners, np.int64).reshape(-1, 3)
+    delta = np.diff(corners[:, 1:], axis=0)
+    dirs = _kernels.DIRS[np.sign(delta[:, 0]) + 1, np.sign(delta[:, 1]) + 1].tolist()
+    counts = np.abs(delta).max(axis=1).tolist() if len(delta) else []
     runs: list[list] = []                   # [direction index or ("portal", kind, a, b), count]
-    for i, (a, b) in enumerate(zip(corners[:-1], corners[1:])):
+    for i, (d, n) in enumerate(zip(dirs, counts)):
         if i in hops:
-            runs.append([("portal", hops[i], int(a[0]), int(b[0])), 1])
-            continue
-        dr, dc = int(b[1] - a[1]), int(b[2] - a[2])
-        d = _dir_index(dr, dc)
-        n = max(abs(dr), abs(dc))
-        if runs and runs[-1][0] == d:
+            runs.append([("portal", hops[i], int(corners[i, 0]), int(corners[i + 1, 0])), 1])
+        elif runs and runs[-1][0] == d:
             runs[-1][1] += n
         else:
             runs.append([d, n])

@@ -286,7 +286,8 @@ def clean(vout: Path, keep: int = 2) -> dict:
 
 
 def _grids(spec, cache, hashes, timer):
-    """Grid per floor, reused when the floor's image (or IMDF file) and parameters are the same."""
+    """Grid per floor, reused when the floor's image (or IMDF file) and parameters are the same;
+    and a digest of each floor's cells."""
     grids, images, grid_keys = {}, {}, {}
     for f in spec.floors:
         with timer("grid"):
@@ -307,7 +308,9 @@ def _grids(spec, cache, hashes, timer):
                          tuple(float(v) for v in hit["cell_px"]))
             timer.mark("grid", hit is None)
             timer.mark(f"grid:{f.id}", hit is None)
-            grids[f.id], grid_keys[f.id] = g, k
+            # what the floor's pieces are keyed by: its cells, so an edit that changes none reruns nothing
+            grids[f.id], grid_keys[f.id] = g, hashlib.sha256(np.packbits(g.free).tobytes()
+                                                             + str(g.free.shape).encode()).hexdigest()[:32]
     return grids, images, grid_keys
 
 

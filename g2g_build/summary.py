@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import re
+from functools import lru_cache
 
 import numpy as np
 
@@ -101,7 +102,28 @@ def render_key(key: tuple, words: dict) -> str:
     return text[0].upper() + text[1:]
 
 
+_PLACEHOLDER = re.compile(r"\{(destination|distance|minutes)\}")
+
+
+def as_format(entry: str, literal=lambda text: text) -> str:
+    """``entry`` as a format string of its three placeholders ({0} destination, {1}
+    distance, {2} minutes), the rest of it passed through ``literal`` and its braces
+    escaped."""
+    parts = _PLACEHOLDER.split(entry)
+    return "".join("{%d}" % ("destination", "distance", "minutes").index(p) if k % 2
+                   else literal(p).replace("{", "{{").replace("}", "}}") for k, p in enumerate(parts))
+
+
+_format = lru_cache(maxsize=4096)(as_format)
+
+
+@lru_cache(maxsize=65536)
+def numbers(distance_m: float, time_s: float) -> tuple[str, str]:
+    """The spoken metres and whole minutes of a route, as text."""
+    return str(_pieces.spoken(distance_m)), str(minutes(time_s))
+
+
 def fill(entry: str, destination: str, distance_m: float, time_s: float) -> str:
-    """An entry for one route: its destination, spoken distance and minutes."""
-    values = {"destination": destination, "distance": str(_pieces.spoken(distance_m)), "minutes": str(minutes(time_s))}
-    return re.sub(r"\{(destination|distance|minutes)\}", lambda m: values[m.group(1)], entry)
+    """An entry for one route: its destination, spoken distance and minutes (one pass: a
+    name that looks like a placeholder stays as it is)."""
+    return _format(entry).format(destination, *numbers(distance_m, time_s))

@@ -6,7 +6,7 @@
   var params = new URLSearchParams(location.search);
   var kiosk = params.get("kiosk");
   var state = { origin: null, dest: null, profile: params.get("profile") === "step_free" ? "step_free" : "default",
-                lang: V.languages[0], floor: null, route: null, shown: false };
+                lang: V.languages[0], floor: null, route: null, closedShown: null };
   var STATUS_EVERY_MS = 60000;
   var P = window.G2G_PHRASES, S = window.G2G_SUMMARIES, R = window.G2GRoutes;
   var byId = new Map(), floorById = new Map();
@@ -326,10 +326,13 @@
     steps.textContent = ""; summary.textContent = ""; $("route-summary").textContent = "";
     $("qr").hidden = true;
     if (!state.origin || !state.dest) {
+      state.route = null;
+      state.closedShown = Object.keys(closedSet()).sort().join(",");
       showClosures(null); drawPanels(null); showFloor((state.origin || V.pois[0]).floor);
       return Promise.resolve();
     }
     var origin = state.origin, dest = state.dest, profile = state.profile, closed = closedSet();
+    state.closedShown = Object.keys(closed).sort().join(",");
     return findRoute(origin, dest, profile, closed).then(function (route) {
       if (state.origin !== origin || state.dest !== dest || state.profile !== profile) return;
       state.route = route;
@@ -456,14 +459,11 @@
   }
 
   function refreshStatus() {
-    /* Read data/status.js again; redraw when what is closed now differs (a closure's
-       `until` passing counts). */
-    var before = Object.keys(closedSet()).sort().join(",");
+    /* Read data/status.js again; redraw when what is closed now differs from what the page
+       shows (a closure's `until` passing counts). */
     return loadStatus().then(function () {
-      if (!state.shown || Object.keys(closedSet()).sort().join(",") !== before) {
-        state.shown = true;
-        return showRoute();
-      }
+      var now = Object.keys(closedSet()).sort().join(",");
+      if (state.closedShown === null || now !== state.closedShown) return showRoute();
     });
   }
 

@@ -48,3 +48,14 @@ def venue_lengths(spec, grids, profile, closed=()):
     g = csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(offset, offset))
     pois = [base[p.floor] + p.cell[0] * grids[p.floor].free.shape[1] + p.cell[1] for p in spec.pois]
     return dijkstra(g, indices=pois)[:, pois]
+
+
+def load(venue_dir):
+    """A venue's spec (POIs placed) and grids, as the build makes them."""
+    from pathlib import Path
+    from g2g_build import pipeline, store, venue
+    toml = Path(venue_dir) / "venue.toml"
+    spec = venue.parse_venue(store.read_text(toml), toml, Path(venue_dir))
+    images = {f.id: store.read_gray(f.image, f.id) if f.image else None for f in spec.floors}
+    grids = {f.id: pipeline.make_grid(spec, f, images[f.id]) for f in spec.floors}
+    return venue.place_pois(spec, grids, toml, images), grids

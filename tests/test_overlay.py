@@ -1,0 +1,103 @@
+"""Routing by pieces and overlay: the lengths of a search over the whole venue (``reference``,
+scipy) on every shipped venue and the Moving AI maps, with portals closed too; one set of
+pieces for both profiles; closures' summaries in the book."""
+
+import random
+
+import numpy as np
+import pytest
+
+from g2g_build import export, movingai, pipeline
+from tests.conftest import MINI, ROOT, shared
+from tests.reference import load, venue_lengths
+from tests.test_routing import venue_routes
+
+VENUES = {"mini": MINI, "orio": ROOT / "venues" / "orio", "hospital": ROOT / "venues" / "hospital",
+          "vegalsa": ROOT / "venues" / "vegalsa"}
+
+
+@pytest.fixture(scope="module")
+def builds(tmp_path_factory):
+    out = tmp_path_factory.mktemp("overlay")
+    return {name: pipeline.build_venue(path, out, render="template") and out / name for name, path in VENUES.items()}
+
+
+@pytest.mark.parametrize("name", list(VENUES))
+def test_lengths_equal_a_search_over_the_whole_venue(builds, name):
+    spec, grids = load(VENUES[name])
+    closed = (spec.portals[0].id,) if spec.portals else ()
+    with export.Routes(builds[name]) as routes:
+        for profile in routes.profiles:
+            for shut in ((), closed):
+                ref = venue_lengths(spec, grids, profile, shut)
+                open_hops = routes._open(profile, shut)
+                for i in range(len(spec.pois)):
+                    got = pipeline.overlay.origin_routes(routes.overlay, open_hops, i).dist
+                    assert np.array_equal(np.isfinite(got), np.isfinite(ref[i])), (profile, shut, i)
+                    both = np.isfinite(got)
+                    np.testing.assert_allclose(got[both], ref[i][both], rtol=0, atol=1e-9)
+
+
+def test_the_tables_say_what_the_routes_say(builds):
+    """dist_m of the HDF5 file is the overlay's length in metres; one set of pieces serves
+    both profiles (a floor's pieces are stored once)."""
+    import h5py
+    with export.Routes(builds["orio"]) as routes, h5py.File(builds["orio"] / "orio.h5") as f:
+        assert set(f["pieces"]) == {"L0", "L1"} and "routes" in f and set(f["routes"]) == {"default", "step_free"}
+        for profile in routes.profiles:
+            table = f[f"routes/{profile}/dist_m"][()]
+            for i in range(0, len(routes.ids), 5):
+                got = pipeline.overlay.origin_routes(routes.overlay, routes._open(profile), i).dist
+                np.testing.assert_allclose(table[i], (got * routes.cell_size_m).astype(np.float32), rtol=1e-6)
+
+
+def test_movingai_maps_through_the_overlay():
+    data = shared("movingai-grid-benchmarks")
+    rng = random.Random(3)
+    for m in sorted(data.glob("*.map"))[:4]:
+        free = movingai.read_map(m)
+        scen = [s for s in movingai.read_scen(m.with_suffix(".map.scen")) if s.start != s.goal]
+        pairs = rng.sample(scen, 5)
+        cells, index = [], {}
+        for s in pairs:
+            for c in (s.start, s.goal):
+                if tuple(c) not in index:
+                    index[tuple(c)] = len(cells)
+                    cells.append(tuple(c))
+        dist, _, _ = venue_routes({"A": free}, [("A", *c) for c in cells])
+        for s in pairs:
+            assert abs(dist[index[tuple(s.start)], index[tuple(s.goal)]] - s.optimal) <= s.tol, (m.name, s)
+
+
+def test_every_single_closure_shape_is_in_the_summary_book(builds):
+    """With any one portal closed, every route's summary is an entry of the book (so the
+    kiosk shows a written one, the model's where it wrote it)."""
+    with export.Routes(builds["orio"]) as routes:
+        for profile in routes.profiles:
+            for closed in routes.portal_ids:
+                for i, origin in enumerate(routes.ids):
+                    r = pipeline.overlay.origin_routes(routes.overlay, routes._open(profile, (closed,)), i)
+                    for j in np.flatnonzero(np.isfinite(r.dist)):
+                        if j != i:
+                            key = pipeline.summary.key_of(r.steps[r.step_ptr[j]:r.step_ptr[j + 1]])
+                            assert key in routes.summary_of, (profile, closed, origin, routes.ids[j], key)
+
+
+def test_export_writes_each_route_as_json_dumps_would(builds):
+    """The export's fast writer gives, character for character, ``json.dumps`` of the route
+    object (sorted keys), for every route of orio and vegalsa in both profiles and with a
+    portal closed; and ``route --json`` prints the same text."""
+    import json
+    for name in ("orio", "vegalsa"):
+        with export.Routes(builds[name]) as routes:
+            for closed in ((), (routes.portal_ids[0],)):
+                lines = iter(routes.lines(routes.profiles, closed))
+                for profile in routes.profiles:
+                    for i, origin in enumerate(routes.ids):
+                        for target, r in routes.origin_routes(profile, i, closed):
+                            want = json.dumps({"origin": origin, "target": target, "profile": profile, **r},
+                                              ensure_ascii=False, sort_keys=True)
+                            assert next(lines) == want, (name, closed, profile, origin, target)
+                assert next(lines, None) is None
+            assert routes.route("default", routes.ids[0], routes.ids[-1], as_json=True) == json.dumps(
+                routes.route("default", routes.ids[0], routes.ids[-1]), ensure_ascii=False, sort_keys=True)
