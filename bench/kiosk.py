@@ -51,6 +51,28 @@ def tap_times(site, kiosk, targets, screenshot=None):
     return times
 
 
+def closures_screenshot(vout, path):
+    """docs/closures.png: orio's kiosk with the up escalator closed by `status`: the banner
+    and the route around it (by the stairs)."""
+    import subprocess
+    import sys
+    from datetime import datetime, timedelta
+    until = (datetime.now().astimezone() + timedelta(hours=2)).replace(minute=0, second=0).isoformat()
+    subprocess.run([sys.executable, "-m", "g2g_build", "status", str(vout), "--close", "esc-up", "--reason",
+                    "Cleaning in progress", "--until", until], cwd=ROOT, check=True, capture_output=True)
+    from playwright.sync_api import sync_playwright
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1280, "height": 900})
+        page.goto(f"file://{(vout / 'site').resolve()}/index.html?kiosk=info&to=f-09")
+        page.wait_for_selector("body[data-route-shown='info>f-09']")
+        page.click("#tab-L1")
+        page.screenshot(path=str(path))
+        browser.close()
+    subprocess.run([sys.executable, "-m", "g2g_build", "status", str(vout), "--open", "esc-up"], cwd=ROOT, check=True,
+                   capture_output=True)
+
+
 def browser_taps(site, kiosk, n):
     """(first tap, median of the next ``n``) in ms for a built site."""
     pois = [p["id"] for p in read_js(site / "data" / "venue.js", "G2G_VENUE")["pois"]]
@@ -68,16 +90,18 @@ def run(quick=False):
         pois = [p["id"] for p in venue["pois"]]
         kiosk = next((p["id"] for p in venue["pois"] if p["kiosk"]), pois[0])
         total, files = site_size(site)
-        per_origin = [p.stat().st_size for p in (site / "data" / "routes" / "default").glob("*.js")]
+        per_origin = [p.stat().st_size for p in (site / "data" / "pieces" / "pois").glob("*.js")]
         routes = 2 * len(pois) * (len(pois) - 1)
         size_rows.append([name, len(pois), f"{total / 1e6:.2f} MB", f"{total / routes:.0f} B",
                           f"{statistics.median(per_origin) / 1e3:.1f} kB"])
         shot = ("f-03", ROOT / "docs" / "kiosk.png") if name == "orio" else None
         times = tap_times(site, kiosk, [t for t in pois if t != kiosk][:40], shot)
+        if name == "orio":
+            closures_screenshot(out / name, ROOT / "docs" / "closures.png")
         rows.append([name, len(times), f"{times[0]:.1f} ms", f"{statistics.median(times[1:]):.1f} ms",
                      f"{sorted(times)[int(len(times) * 0.95) - 1]:.1f} ms", f"{max(times[1:]):.1f} ms",
                      f"{sum(t < 50 for t in times[1:])} / {len(times) - 1}"])
     return [table("Kiosk: destination chosen -> instructions and route painted (headless Chromium, file://)",
                   ["venue", "taps", "first (loads the origin's data)", "median", "p95", "max", "under 50 ms"], rows),
             table("Bundle size", ["venue", "POIs", "site", "per route (both profiles, all languages)",
-                                  "per origin data file (median)"], size_rows)]
+                                  "per POI's piece file (median)"], size_rows)]

@@ -78,25 +78,3 @@ def lengths_string(moves, turns, first, count):
             k = _put(buf, k, moves[j, 2])
             k = _put(buf, k, turns[j])
     return buf[:k].copy()
-
-
-@numba.njit(cache=True, nogil=True)
-def route_hashes(decimetres, reach, points, point_ptr, steps, step_ptr):
-    """FNV-1a (64 bit) of each route's distance, drawn points and step rows; 0 where
-    ``reach`` is False. Used only to count the routes an edit changed."""
-    n = reach.size
-    out = np.zeros(n, np.uint64)
-    prime = np.uint64(1099511628211)
-    for j in range(n):
-        if not reach[j]:
-            continue
-        h = np.uint64(14695981039346656037)
-        h = (h ^ np.uint64(decimetres[j] & 0xFFFFFFFF)) * prime
-        for p in range(point_ptr[j], point_ptr[j + 1]):
-            for c in range(4):
-                h = (h ^ np.uint64(points[p, c] & 0xFFFF)) * prime
-        for s in range(step_ptr[j], step_ptr[j + 1]):
-            for c in range(steps.shape[1]):
-                h = (h ^ np.uint64(steps[s, c] & 0xFFFFFFFF)) * prime
-        out[j] = h | np.uint64(1)
-    return out

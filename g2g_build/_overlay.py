@@ -323,3 +323,40 @@ def summary_codes(pieces, ends, hops, portal_kind, ordinal, items, ptr):
                 side = pieces.steps[b - 1, SIDE]
         out[j] = _mix(h, side) | np.uint64(1)
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def piece_hashes(pieces):
+    """(P,) uint64: FNV-1a of each piece's floor, drawn points and step rows."""
+    n = pieces.floor.size
+    out = np.zeros(n, np.uint64)
+    for p in range(n):
+        h = _mix(np.uint64(14695981039346656037), pieces.floor[p])
+        for q in range(pieces.point_ptr[p], pieces.point_ptr[p + 1]):
+            h = _mix(_mix(h, pieces.points[q, 0]), pieces.points[q, 1])
+        for q in range(pieces.step_ptr[p], pieces.step_ptr[p + 1]):
+            for c in range(NCOL):
+                h = _mix(h, pieces.steps[q, c])
+        out[p] = h
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def route_hashes(piece_hash, hops, items, ptr, decimetres):
+    """(N,) uint64: a hash of each route (its distance, pieces and hops), 0 where there is
+    none. Used only to count the routes an edit changed."""
+    n = ptr.size - 1
+    out = np.zeros(n, np.uint64)
+    for j in range(n):
+        if ptr[j + 1] <= ptr[j]:
+            continue
+        h = _mix(np.uint64(14695981039346656037), decimetres[j])
+        for i in range(ptr[j], ptr[j + 1]):
+            item = items[i]
+            if item >= 0:
+                h = _mix(_mix(h, np.int64(piece_hash[item] & np.uint64(0xFFFFFFFF))), np.int64(piece_hash[item] >> np.uint64(32)))
+            else:
+                hop = -1 - item
+                h = _mix(_mix(_mix(h, -1 - hops.portal[hop]), hops.src[hop]), hops.dst[hop])
+        out[j] = h | np.uint64(1)
+    return out

@@ -21,8 +21,9 @@ class Previous:
     the phrasebook's line keys (ids are kept while most of them are still used) and the
     summary keys."""
 
-    def __init__(self, ids: list[str], profiles: dict, keys: list, summary_keys: list):
+    def __init__(self, ids: list[str], profiles: dict, keys: list, summary_keys: list, templates: dict | None = None):
         self.ids, self.profiles, self.keys, self.summary_keys = ids, profiles, keys, summary_keys
+        self.templates = templates or {}       # {digest: {lang: [line's template text by id]}}
         self.pos = {pid: k for k, pid in enumerate(ids)}
 
     @classmethod
@@ -37,11 +38,13 @@ class Previous:
                 keys = f["phrasebook/keys"][()].tolist()
                 used = int(f["phrasebook/used"][()].sum())
                 summary_keys = [json.loads(k) for k in f["summaries/keys"].asstr()[()]]
+                digest = f["phrasebook"].attrs.get("template_digest", "")
+                templates = {digest: {lang: ds.asstr()[()].tolist() for lang, ds in f["phrasebook/template"].items()}}
         except (OSError, KeyError):
             return None
         if used * 2 < len(keys) or any(len(k) != len(TEXT_COLUMNS) for k in keys[:1]):
-            keys = []                     # mostly unused lines, or an older key layout: number afresh
-        return cls(ids, profiles, keys, summary_keys)
+            keys, templates = [], {}      # mostly unused lines, or an older key layout: number afresh
+        return cls(ids, profiles, keys, summary_keys, templates)
 
     def origin(self, profile: str, ids: list[str], i: int, hashes: np.ndarray, reach: np.ndarray):
         """(routes changed, [origin, target] pairs newly unreachable) of origin ``i``."""

@@ -220,21 +220,6 @@ def summary_codes(ov: Overlay, items: np.ndarray, item_ptr: np.ndarray) -> np.nd
     return _overlay.summary_codes(ov.pieces, ov.ends, ov.hops, ov.portal_kind, ov.ordinal, items, item_ptr)
 
 
-def closure_codes(ov: Overlay, open_hops: np.ndarray, origin: int):
-    """The summary codes of every route from ``origin`` over ``open_hops``, and a function
-    giving the summary key of route j (assembled on demand: only new shapes need it)."""
-    dist, turns, via, pred, how = _overlay.best_routes(ov.ends, ov.hops, ov.ids, ov.lengths, open_hops, origin)
-    items, item_ptr = _overlay.chains(ov.ends, ov.ids, via, pred, how, origin)
-
-    def key_of(j):
-        from g2g_build.summary import key_of as of_rows
-        one = items[item_ptr[j]:item_ptr[j + 1]]
-        steps = _overlay.assemble(ov.pieces, ov.ends, ov.hops, ov.portal_kind, ov.ordinal, one,
-                                  np.array([0, len(one)], np.int64))[4]
-        return of_rows(steps)
-    return summary_codes(ov, items, item_ptr), key_of
-
-
 def rides(ov: Overlay, portals) -> np.ndarray:
     """(R, 3 + NCOL) int64: every ride a route can take on one portal, from its cell a to its
     cell b (a < b on a one-way portal), with the portal step ``_overlay.assemble`` makes of it:
@@ -266,3 +251,38 @@ def build(spec: VenueSpec, grids: dict) -> Overlay:
         floors.append(pieces.globalize(fp, layout.floor_pois[k], k))
     return make_overlay(layout, floors, [PORTAL_KINDS.index(p.kind) for p in spec.portals],
                         [f.ordinal for f in spec.floors], spec.cell_shape)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Rows:
+    """What the HDF5 tables and the summary book need of every route from one origin,
+    without assembling them: lengths, turns, the chains, the summary codes, the change
+    hashes, and the portals the routes take."""
+
+    dist: np.ndarray
+    turns: np.ndarray
+    items: np.ndarray
+    item_ptr: np.ndarray
+    codes: np.ndarray
+    hashes: np.ndarray
+    portals: np.ndarray        # the portals these routes take, sorted
+
+    def key_of(self, ov: Overlay, j: int) -> tuple:
+        """Route j's summary key (assembled on demand: only a new shape needs it)."""
+        from g2g_build.summary import key_of
+        one = self.items[self.item_ptr[j]:self.item_ptr[j + 1]]
+        steps = _overlay.assemble(ov.pieces, ov.ends, ov.hops, ov.portal_kind, ov.ordinal, one,
+                                  np.array([0, len(one)], np.int64))[4]
+        return key_of(steps)
+
+
+def rows(ov: Overlay, open_hops: np.ndarray, origin: int, *, piece_hash: np.ndarray, cell_size_m: float) -> Rows:
+    """``Rows`` of every route from POI ``origin`` over ``open_hops`` (``piece_hash`` from
+    ``_overlay.piece_hashes``); the kernels release the GIL, so origins run on threads."""
+    dist, turns, via, pred, how = _overlay.best_routes(ov.ends, ov.hops, ov.ids, ov.lengths, open_hops, origin)
+    items, item_ptr = _overlay.chains(ov.ends, ov.ids, via, pred, how, origin)
+    decimetres = np.where(np.isfinite(dist), np.round(np.round(dist * cell_size_m, 1) * 10), 0).astype(np.int64)
+    hashes = _overlay.route_hashes(piece_hash, ov.hops, items, item_ptr, decimetres)
+    hops = -1 - items[items < 0]
+    return Rows(dist, turns, items, item_ptr, summary_codes(ov, items, item_ptr), hashes,
+                np.unique(ov.hops.portal[hops]))

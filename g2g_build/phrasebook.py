@@ -97,11 +97,25 @@ class Phrasebook(KeyBook):
             row[c] = v
         return step_from_row(row, names)
 
-    def templates(self, lang: str, names: dict, poi_names: dict, floor_names: dict) -> list[str]:
+    def templates(self, lang: str, names: dict, poi_names: dict, floor_names: dict, known=()) -> list[str]:
         """Every line this build uses as the templates of ``lang`` write it (no number); ""
         for the lines of earlier builds that no route uses now. ``poi_names`` and
-        ``floor_names`` are in ``lang``."""
+        ``floor_names`` are in ``lang``; ``known`` are the previous build's texts by id, when
+        they were made from the same phrases and names (``template_digest``)."""
         out = [""] * len(self.keys)
         for i in sorted(self._used):
-            out[i] = phrasing.render(self.step(i, names), lang, poi_names, floor_names)
+            out[i] = known[i] if i < len(known) and known[i] else \
+                phrasing.render(self.step(i, names), lang, poi_names, floor_names)
         return out
+
+
+def template_digest(languages, poi_names: dict, floor_names: dict, names: dict) -> str:
+    """What the template text of a line depends on besides its key: the phrase files, the
+    names in every language, the ids lines name, and the code that renders them."""
+    from hashlib import sha256
+    from importlib import resources
+    here = resources.files("g2g_build")
+    blob = [here.joinpath(f"phrases/{lang}.json").read_bytes() for lang in languages]
+    blob += [here.joinpath(f"{m}.py").read_bytes() for m in ("phrasing", "phrasebook", "model")]
+    blob.append(repr((sorted(poi_names.items()), sorted(floor_names.items()), sorted(names.items()))).encode())
+    return sha256(b"\0".join(blob)).hexdigest()[:32]

@@ -16,17 +16,17 @@ import logging
 import os
 import re
 import time
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import asdict
-from functools import lru_cache
+from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
-from g2g_build import (_encode, changes, cluster, overlay, phrasebook, pieces, raster, site, status, store, summary,
-                       venue)
+from g2g_build import changes, cluster, overlay, phrasebook, pieces, raster, site, status, store, summary, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
 from g2g_build.model import LINE_SOURCES, PORTAL_KINDS, PROFILES, Grid
 
@@ -231,21 +231,14 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
         h5.layout(layout, rides)
         for f, fp, lines in zip(spec.floors, floors, piece_lines):
             h5.pieces(f.id, fp, lines)
-        changed, lost, unreachable = 0, {}, {}
-        for profile in PROFILES:
-            c, l, u = _routes(spec, ov, profile, sbook, h5, before, timer)
-            changed += c
-            unreachable[profile] = u
-            if l:
-                lost[profile] = l
         with timer("routes"):
-            _closure_summaries(spec, ov, sbook)
+            changed, lost, unreachable = _routes(spec, ov, sbook, h5, before, runner.threads)
         timer.mark("routes", True)
         with timer("phrases"):
-            lines, line_job = _phrase(spec, book, render, model, cache)
+            lines, line_job = _phrase(spec, book, render, model, cache, before)
             summaries, summary_sources, summary_counts, summary_job = _summaries(spec, sbook, render, model, cache)
             _write_english(line_job, summary_job, lines, summaries, summary_sources, model, timer, runner)
-        store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"])
+        store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"], lines["digest"])
         store.fill_summaries_h5(h5.f, sbook, summaries, summary_sources)
     finally:
         h5.close()
@@ -381,45 +374,44 @@ def _floor_pieces(spec, grids, grid_keys, layout, cache, timer, runner) -> list:
     return [pieces.globalize(fp, layout.floor_pois[k], k) for k, fp in enumerate(out)]
 
 
-def _routes(spec, ov, profile, sbook, h5, before, timer) -> tuple[int, list, int]:
-    """Every origin's routes of one profile over the overlay: their N x N rows in the HDF5
-    file, their summaries in the book and their change counts against the last build.
-    Returns (routes changed, pairs newly unreachable, unreachable pairs)."""
+def _routes(spec, ov, sbook, h5, before, threads) -> tuple[int, dict, dict]:
+    """Every origin's routes of each profile over the overlay, on every core: their N x N
+    rows in the HDF5 file, their summaries in the book and their change counts against the
+    last build; then the summary shapes of each profile's routes with any one portal closed
+    (only origins whose routes take that portal can change). Returns (routes changed, pairs
+    newly unreachable by profile, unreachable pairs by profile)."""
     n = len(spec.pois)
-    ids = [p.id for p in spec.pois]
-    h5.profile(profile, n, {"speed_mps": site.speed(spec, profile)})
-    open_hops = overlay.hop_open(ov, [p.id for p in spec.portals], profile)
-    changed, lost, unreachable = 0, [], 0
-    for i in range(n):
-        with timer("routes"):
-            r = overlay.origin_routes(ov, open_hops, i)
-        with timer("write"):
-            reach = np.isfinite(r.dist) & (np.arange(n) != i)
-            distance = np.where(reach, np.round(r.dist * spec.cell_size_m, 1), np.where(np.arange(n) == i, 0.0, np.inf))
-            decimetres = np.where(reach, np.round(distance * 10), 0).astype(np.int64)
-            summaries = sbook.ids_of(overlay.summary_codes(ov, r.items, r.item_ptr),
-                                     lambda j: summary.key_of(r.steps[r.step_ptr[j]:r.step_ptr[j + 1]]))
-            hashes = _encode.route_hashes(decimetres, reach, r.points, r.point_ptr, r.steps, r.step_ptr)
-            h5.origin(profile, i, dist_m=(r.dist * spec.cell_size_m).astype(np.float32), distance_m=distance,
-                      turns=r.turns.astype(np.int32), hashes=hashes, summary=summaries)
-            c, l = before.origin(profile, ids, i, hashes, reach) if before else (int(reach.sum()), [])
-            changed, unreachable = changed + c, unreachable + int((~np.isfinite(r.dist)).sum())   # the origin is 0
-            lost += l
-    if before is not None:
-        changed += before.gone(profile, ids)
-    return changed, lost, unreachable
-
-
-def _closure_summaries(spec, ov, sbook) -> None:
-    """Put in the summary book every shape a route takes with any one portal closed, so the
-    kiosk finds the alternative's summary written."""
-    portal_ids = [p.id for p in spec.portals]
-    for profile in PROFILES:
-        for closed in portal_ids:
-            open_hops = overlay.hop_open(ov, portal_ids, profile, (closed,))
-            for i in range(len(spec.pois)):
-                codes, key_of = overlay.closure_codes(ov, open_hops, i)
-                sbook.ids_of(codes, key_of)
+    ids, portal_ids = [p.id for p in spec.pois], [p.id for p in spec.portals]
+    piece_hash = overlay._overlay.piece_hashes(ov.pieces)
+    changed, lost, unreachable, takes = 0, {}, {}, {}
+    with ThreadPoolExecutor(threads) as pool:
+        for profile in PROFILES:
+            h5.profile(profile, n, {"speed_mps": site.speed(spec, profile)})
+            open_hops = overlay.hop_open(ov, portal_ids, profile)
+            lost[profile], unreachable[profile], takes[profile] = [], 0, []
+            rows = pool.map(partial(overlay.rows, ov, open_hops, piece_hash=piece_hash, cell_size_m=spec.cell_size_m),
+                            range(n))
+            for i, r in enumerate(rows):
+                reach = np.isfinite(r.dist) & (np.arange(n) != i)
+                h5.origin(profile, i, dist_m=(r.dist * spec.cell_size_m).astype(np.float32),
+                          distance_m=np.where(np.isfinite(r.dist), np.round(r.dist * spec.cell_size_m, 1), np.inf),
+                          turns=r.turns.astype(np.int32), hashes=r.hashes,
+                          summary=sbook.ids_of(r.codes, partial(r.key_of, ov)))
+                c, l = before.origin(profile, ids, i, r.hashes, reach) if before else (int(reach.sum()), [])
+                changed += c
+                lost[profile] += l
+                unreachable[profile] += int((~np.isfinite(r.dist)).sum())   # the origin is 0
+                takes[profile].append(set(r.portals.tolist()))
+            if before is not None:
+                changed += before.gone(profile, ids)
+        for profile in PROFILES:                 # a closed portal's alternatives: their summaries in the book
+            for c, closed in enumerate(portal_ids):
+                open_hops = overlay.hop_open(ov, portal_ids, profile, (closed,))
+                origins = [i for i in range(n) if c in takes[profile][i]]
+                for r in pool.map(partial(overlay.rows, ov, open_hops, piece_hash=piece_hash,
+                                          cell_size_m=spec.cell_size_m), origins):
+                    sbook.ids_of(r.codes, partial(r.key_of, ov))
+    return changed, {p: v for p, v in lost.items() if v}, unreachable
 
 
 def _summaries(spec, sbook, render, model, cache):
@@ -440,7 +432,7 @@ def _summaries(spec, sbook, render, model, cache):
     return texts, sources, counts, job
 
 
-def _phrase(spec, book, render, model, cache):
+def _phrase(spec, book, render, model, cache, before):
     """The phrasebook's text: every line in every language from the templates. Returns
     ({"text", "template", "source" (per English line: template, slm_rephrased, slm_copied or
     fallback), "counts", "model", "used" (the ids of the lines in use)}, and the SLM's English
@@ -449,13 +441,16 @@ def _phrase(spec, book, render, model, cache):
              "portal": [p.id for p in spec.portals]}
     poi_names = {lang: {p.id: p.name_in(lang) for p in spec.pois} for lang in spec.languages}
     floor_names = {lang: {f.id: f.name_in(lang) for f in spec.floors} for lang in spec.languages}
-    text = {lang: book.templates(lang, names, poi_names[lang], floor_names[lang]) for lang in spec.languages}
+    digest = phrasebook.template_digest(spec.languages, poi_names, floor_names, names)
+    known = before.templates.get(digest, {}) if before else {}
+    text = {lang: book.templates(lang, names, poi_names[lang], floor_names[lang], known.get(lang, ()))
+            for lang in spec.languages}
     template = {lang: list(lines) for lang, lines in text.items()}
     used = np.flatnonzero(book.used).tolist()
     counts = {"requested": len(used), "patterns": 0, "cached": 0, "rendered": 0,
               **{lang: {s: len(used) if s == "template" else 0 for s in LINE_SOURCES} for lang in spec.languages}}
     out = {"text": text, "template": template, "source": ["template"] * len(book), "counts": counts,
-           "model": "template", "used": used}
+           "model": "template", "used": used, "digest": digest}
     if render == "template" or "en" not in spec.languages:      # the model writes English only
         return out, None
     from g2g_build import slm

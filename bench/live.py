@@ -1,0 +1,119 @@
+"""Live-venue benchmark: the 1,000-POI scale venue built by this code and by the round before
+pieces (c7af1fa, from a git worktree, in the same run), one floor of four edited and rebuilt,
+vegalsa with one floor edited; bytes per route, the kiosk's first tap and tap-to-route,
+`status` and `export` times."""
+
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+
+import cv2
+
+from bench.common import ROOT, table
+from bench.scale import make_venue
+
+OLD = "c7af1fa"          # the last commit that searched every floor from every origin
+
+
+def build(venue, out, code=ROOT):
+    """(seconds, peak RSS MB, report) of ``python -m g2g_build build`` of ``venue`` (template)
+    in its own process, with the package of ``code``."""
+    probe = ("import sys; from g2g_build.cli import main; sys.argv = sys.argv[1:]\n"
+             "try:\n    main()\nfinally:\n"
+             "    print('PEAK_KB', [l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')][0],"
+             " file=sys.stderr)")
+    t = time.perf_counter()
+    r = subprocess.run([sys.executable, "-c", probe, "g2g_build", "build", str(venue), "--out", str(out),
+                        "--render", "template"], capture_output=True, text=True, cwd=code,
+                       env={**os.environ, "PYTHONPATH": str(code)})
+    secs = time.perf_counter() - t
+    if r.returncode:
+        raise RuntimeError(r.stderr[-2000:])
+    peak = int(r.stderr.rsplit("PEAK_KB", 1)[1].split()[0]) / 1024
+    return secs, peak, json.loads((out / venue.name / "report.json").read_text())
+
+
+def old_code() -> "os.PathLike":
+    """A worktree of the commit before pieces, under build/ (made once)."""
+    tree = ROOT / "build" / "bench-old"
+    if not (tree / "g2g_build").is_dir():
+        subprocess.run(["git", "worktree", "add", "--detach", "--force", str(tree), OLD], cwd=ROOT, check=True,
+                       capture_output=True)
+    return tree
+
+
+def wall(venue, floor_image):
+    """Paint a wall across the middle corridor of one floor's plan (the others unchanged)."""
+    img = cv2.imread(str(venue / floor_image), cv2.IMREAD_GRAYSCALE)
+    h, w = img.shape
+    img[h // 2 - 40:h // 2 + 40, w // 2:w // 2 + 6] = 0
+    cv2.imwrite(str(venue / floor_image), img)
+
+
+def site_bytes(vout):
+    return sum(p.stat().st_size for p in (vout / "site").resolve().rglob("*") if p.is_file())
+
+
+def timed_cmd(args, repeat=3):
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "g2g_build", *map(str, args)], cwd=ROOT, check=True,
+                       capture_output=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def run(quick=False):
+    n = 250 if quick else 1000
+    root = ROOT / "build" / "bench-live"
+    venue = root / "venues" / f"scale{n}"
+    shutil.rmtree(root, ignore_errors=True)
+    make_venue(venue, n)
+    old_s, old_peak, _ = build(venue, root / "old", old_code())
+    new_s, new_peak, rep = build(venue, root / "new")
+    vout = root / "new" / venue.name
+    routes = 2 * n * (n - 1) - sum(rep["unreachable"].values())
+    size = site_bytes(vout)
+    wall(venue, "floor2.png")
+    edit_s, _, edit = build(venue, root / "new")
+    from bench.kiosk import browser_taps
+    first, median = browser_taps(vout / "site", "p0", 20)
+    status_s = timed_cmd(["status", vout, "--close", "lift0", "--reason", "Maintenance"])
+    timed_cmd(["status", vout, "--open", "lift0"], 1)
+    t = time.perf_counter()
+    with open(os.devnull, "w") as sink:
+        subprocess.run([sys.executable, "-m", "g2g_build", "export", str(vout)], cwd=ROOT, check=True, stdout=sink,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+    export_s = time.perf_counter() - t
+    # vegalsa: a clean build, then one level edited (an opening closed in the IMDF file)
+    veg = root / "venues" / "vegalsa"
+    shutil.copytree(ROOT / "venues" / "vegalsa", veg)
+    veg_s, _, _ = build(veg, root / "veg")
+    doc = json.loads((veg / "mall.geojson").read_text())
+    levels = {f["id"]: f["properties"].get("ordinal") for f in doc["features"] if f.get("feature_type") == "level"}
+    top = max(levels, key=levels.get)
+    opening = next(i for i, f in enumerate(doc["features"]) if f.get("feature_type") == "opening"
+                   and f["properties"].get("level_id") == top)
+    del doc["features"][opening]
+    (veg / "mall.geojson").write_text(json.dumps(doc))
+    veg_edit_s, _, veg_edit = build(veg, root / "veg")
+    rows = [[f"scale, {n} POIs, 4 floors of 1024 x 1024 cells: full build",
+             f"{old_s:.0f} s, {old_peak:.0f} MB", f"{new_s:.0f} s, {new_peak:.0f} MB",
+             f"**{100 * new_s / old_s:.0f} %** of before (target <= 40 %)"],
+            [f"the same, one floor of four edited ({', '.join(edit['pieces']['floors_recomputed'])})", "-",
+             f"{edit_s:.0f} s", f"**{100 * edit_s / new_s:.0f} %** of the full build (target <= 30 %)"],
+            [f"vegalsa, one level edited ({', '.join(veg_edit['pieces']['floors_recomputed'])})", "-",
+             f"{veg_edit_s:.1f} s (full {veg_s:.1f} s)", f"**{100 * veg_edit_s / veg_s:.0f} %** (target <= 35 %)"]]
+    kiosk = [[n, routes, f"{size / 1e6:.1f} MB", f"**{size / routes:.1f}** (<= 40)", f"**{first:.0f} ms** (<= 100)",
+              f"**{median:.1f} ms** (<= 20)", f"**{1000 * status_s:.0f} ms**",
+              f"{export_s:.0f} s, **{routes / export_s:,.0f} routes/s** (>= 10,000)"]]
+    return [table("Live: builds before pieces (c7af1fa, same run) and now, and one-floor edits",
+                  ["build", "before (seconds, peak RSS)", "now", "ratio"], rows),
+            table("Live: the bundle of pieces, closures and the export",
+                  ["POIs", "routes (both profiles)", "site", "bytes / route", "first tap", "tap-to-route (median)",
+                   "status --close", "export (every route, to /dev/null)"], kiosk)]
