@@ -31,6 +31,8 @@ class Ends(NamedTuple):
     floor_ptr: np.ndarray    # (F+1,) int64: ends floor_ptr[f]:floor_ptr[f + 1] are on floor f
     pe_end: np.ndarray       # (PE,) int64: the end of each portal end (portal, cell index)
     pe_exit: np.ndarray      # (PE,) int64: the way out on foot from it (an exit), -1 if none arrives
+    pe_floor_ptr: np.ndarray  # (F+1,) int64: portal ends on floor f are by_floor[pe_floor_ptr[f]:…[f + 1]]
+    pe_by_floor: np.ndarray  # (PE,) int64: the portal ends by floor, in index order within each
 
 
 class Hops(NamedTuple):
@@ -134,9 +136,10 @@ def best_routes(ends, hops, ids, lengths, hop_open, origin):
         p = row + ids.poi_col[j]
         if f == f0 and length[p] < np.inf:
             out_d[j], out_t[j], via[j] = length[p], piece_turns[p], -1
-        for pe in range(PE):
+        for q in range(ends.pe_floor_ptr[f], ends.pe_floor_ptr[f + 1]):
+            pe = ends.pe_by_floor[q]
             x, s = ends.pe_exit[pe], E + pe
-            if x < 0 or dist[s] == np.inf or ends.floor[ends.pe_end[pe]] != f:
+            if x < 0 or dist[s] == np.inf:
                 continue
             p = ids.exit_row[x] + ids.poi_col[j]
             if length[p] == np.inf:

@@ -52,13 +52,19 @@ class Previous:
         if prof is None or ids[i] not in self.pos:
             return int(reach.sum()), []
         oi = self.pos[ids[i]]
-        js = np.array([self.pos.get(pid, -1) for pid in ids])
+        js = self._positions(ids)
         known = js >= 0
         old = np.zeros(len(ids), np.uint64)
         old[known] = prof["hash"][oi, js[known]]
         was = np.zeros(len(ids), bool)
         was[known] = prof["reachable"][oi, js[known]] & (js[known] != oi)
         return int((old != hashes).sum()), [[ids[i], ids[j]] for j in np.flatnonzero(was & ~reach)]
+
+    def _positions(self, ids: list[str]) -> np.ndarray:
+        """Each POI's index in the published generation, -1 for a new one (once a build)."""
+        if getattr(self, "_for", None) is not ids:
+            self._for, self._js = ids, np.array([self.pos.get(pid, -1) for pid in ids], np.int64)
+        return self._js
 
     def gone(self, profile: str, ids: list[str]) -> int:
         """Routes from or to POIs that are no longer in the venue."""

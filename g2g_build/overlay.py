@@ -123,8 +123,12 @@ def make_overlay(layout: Layout, floors: list, portal_kind, ordinal, cell_shape)
     for i, (p, _, e) in enumerate(layout.pe):
         pe_exit[i] = exit_of.get((int(e), int(portal_kind[p])), -1)
     floor_ptr = np.searchsorted(layout.ends[:, 0], np.arange(layout.n_floors + 1)).astype(np.int64)
+    pe_floor = layout.ends[layout.pe[:, 2], 0] if len(layout.pe) else np.zeros(0, np.int64)
+    pe_by_floor = np.argsort(pe_floor, kind="stable").astype(np.int64)
     ends = _overlay.Ends(layout.ends[:, 0].copy(), layout.ends[:, 1].copy(), layout.ends[:, 2].copy(), floor_ptr,
-                         layout.pe[:, 2].copy(), pe_exit)
+                         layout.pe[:, 2].copy(), pe_exit,
+                         np.searchsorted(pe_floor[pe_by_floor], np.arange(layout.n_floors + 1)).astype(np.int64),
+                         pe_by_floor)
     hop_from = layout.pe[layout.hops[:, 0], 2] if len(layout.hops) else np.zeros(0, np.int64)
     hops = _overlay.Hops(np.searchsorted(hop_from, np.arange(E + 1)).astype(np.int64), layout.hops[:, 0].copy(),
                          layout.hops[:, 1].copy(), layout.pe[layout.hops[:, 0], 0].copy() if len(layout.hops)
@@ -276,13 +280,16 @@ class Rows:
         return key_of(steps)
 
 
-def rows(ov: Overlay, open_hops: np.ndarray, origin: int, *, piece_hash: np.ndarray, cell_size_m: float) -> Rows:
+def rows(ov: Overlay, open_hops: np.ndarray, origin: int, *, piece_hash: np.ndarray | None, cell_size_m: float) -> Rows:
     """``Rows`` of every route from POI ``origin`` over ``open_hops`` (``piece_hash`` from
-    ``_overlay.piece_hashes``); the kernels release the GIL, so origins run on threads."""
+    ``_overlay.piece_hashes``; None when only the summaries are wanted: no hashes then); the
+    kernels release the GIL, so origins run on threads."""
     dist, turns, via, pred, how = _overlay.best_routes(ov.ends, ov.hops, ov.ids, ov.lengths, open_hops, origin)
     items, item_ptr = _overlay.chains(ov.ends, ov.ids, via, pred, how, origin)
-    decimetres = np.where(np.isfinite(dist), np.round(np.round(dist * cell_size_m, 1) * 10), 0).astype(np.int64)
-    hashes = _overlay.route_hashes(piece_hash, ov.hops, items, item_ptr, decimetres)
+    hashes = None
+    if piece_hash is not None:
+        decimetres = np.where(np.isfinite(dist), np.round(np.round(dist * cell_size_m, 1) * 10), 0).astype(np.int64)
+        hashes = _overlay.route_hashes(piece_hash, ov.hops, items, item_ptr, decimetres)
     hops = -1 - items[items < 0]
     return Rows(dist, turns, items, item_ptr, summary_codes(ov, items, item_ptr), hashes,
                 np.unique(ov.hops.portal[hops]))

@@ -42,6 +42,21 @@ def spoken(steps: np.ndarray) -> np.ndarray:
     return keys
 
 
+# the key columns that name a POI (a floor's pieces number them within the floor)
+POI_COLUMNS = tuple(i for i, c in enumerate(TEXT_COLUMNS) if c in ("landmark", "past", "origin"))
+
+
+def distinct(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(the distinct line keys of step rows (U, len(TEXT_COLUMNS)) int64, the key of each
+    row (R,) int32), by one sort of whole rows."""
+    keys = np.ascontiguousarray(spoken(steps))
+    if not len(keys):
+        return np.zeros((0, len(TEXT_COLUMNS)), np.int64), np.zeros(0, np.int32)
+    rows = keys.view(np.dtype((np.void, keys.dtype.itemsize * keys.shape[1]))).reshape(-1)
+    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    return keys[first], inverse.reshape(-1).astype(np.int32)
+
+
 def said(step: Step) -> Step:
     """``step`` as its line states it (``spoken`` for one Step)."""
     kind = STEP_ENUMS["kind"].index(step.kind)
@@ -55,7 +70,8 @@ class KeyBook:
     out the next id to a new key and marks it used by this build."""
 
     def __init__(self, keys=()):
-        self.keys: list[tuple] = [tuple(tuple(v) if isinstance(v, list) else v for v in k) for k in keys]
+        self.keys: list[tuple] = [tuple(tuple(v) if isinstance(v, list) else v for v in k) if any(
+            isinstance(v, list) for v in k) else tuple(k) for k in keys]
         self._ids = {k: i for i, k in enumerate(self.keys)}
         self._used: set[int] = set()
 
@@ -82,13 +98,13 @@ class Phrasebook(KeyBook):
     """Line keys in id order; ``ids(steps)`` maps one route's step rows to line ids."""
 
     def ids(self, steps: np.ndarray) -> np.ndarray:
-        """Line ids of step rows (one route's or one origin's, routes one after another)."""
-        keys = spoken(steps)
-        if not len(keys):
-            return np.zeros(0, np.int32)
-        unique, inverse = np.unique(keys, axis=0, return_inverse=True)
-        found = np.array([self.id(key) for key in map(tuple, unique.tolist())], np.int32)
-        return found[inverse.reshape(-1)]
+        """Line ids of step rows."""
+        return self.ids_of(*distinct(steps))
+
+    def ids_of(self, keys: np.ndarray, key_of: np.ndarray) -> np.ndarray:
+        """Line ids of rows whose keys are ``keys[key_of]`` (``distinct``)."""
+        found = np.array([self.id(key) for key in map(tuple, keys.tolist())], np.int32)
+        return found[key_of] if len(found) else np.zeros(0, np.int32)
 
     def step(self, i: int, names: dict):
         """The Step a line states (what it does not say left out)."""

@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from g2g_build import _kernels, _pieces
+from g2g_build import _kernels, _pieces, phrasebook
 from g2g_build.model import Grid, VenueSpec
 from g2g_build.routing import floor_grid
 
@@ -36,6 +36,8 @@ class FloorPieces:
     points        (M, 2) int16      the drawn leg (row, col)
     step_ptr      (S*T+1,) int64    into steps
     steps         (R, NCOL) int32   structured steps (``model.STEP_COLUMNS``), spans within the piece
+    line_keys     (U, 12) int64     the distinct lines the steps say (``phrasebook.spoken``)
+    line_of       (R,) int32        the line of each step, into line_keys
     ============  ================  ==========================================================
     """
 
@@ -47,8 +49,11 @@ class FloorPieces:
     points: np.ndarray
     step_ptr: np.ndarray
     steps: np.ndarray
+    line_keys: np.ndarray | None = None         # (not kept in the HDF5 file, which has each step's line id)
+    line_of: np.ndarray | None = None
 
-    FIELDS = ("moves", "turns", "corner_ptr", "corners", "point_ptr", "points", "step_ptr", "steps")
+    FIELDS = ("moves", "turns", "corner_ptr", "corners", "point_ptr", "points", "step_ptr", "steps", "line_keys",
+              "line_of")
 
     def arrays(self) -> dict:
         return {f: getattr(self, f) for f in self.FIELDS}
@@ -104,12 +109,14 @@ def task_params(spec: VenueSpec, layout, k: int) -> dict:
 
 def globalize(fp: FloorPieces, floor_pois: np.ndarray, k: int) -> FloorPieces:
     """A floor's pieces with the venue's POI numbers and floor ``k`` in their steps."""
-    steps = fp.steps.copy()
+    steps, keys = fp.steps.copy(), fp.line_keys.copy()      # (a floor from the cache: it has its lines)
     number = np.append(np.asarray(floor_pois, np.int64), -1)           # -1 stays -1
     for col in (_pieces.LANDMARK, _pieces.PAST, _pieces.ORIGIN):
         steps[:, col] = number[steps[:, col]]
+    for col in phrasebook.POI_COLUMNS:
+        keys[:, col] = number[keys[:, col]]
     steps[:, _pieces.FLOOR] = k
-    return FloorPieces(**{**fp.arrays(), "steps": steps})
+    return FloorPieces(**{**fp.arrays(), "steps": steps, "line_keys": keys})
 
 
 def grid_plan(free: np.ndarray) -> np.ndarray:
@@ -158,10 +165,12 @@ def join(batches: list[dict]) -> FloorPieces:
         out = np.zeros(len(counts) + 1, np.int64)
         np.cumsum(counts, out=out[1:])
         return out
+    steps = cat["steps"].reshape(-1, _pieces.NCOL).astype(np.int32)
+    keys, line_of = phrasebook.distinct(steps)
     return FloorPieces(moves=cat["moves"].reshape(-1, 3).astype(np.int32), turns=cat["turns"].astype(np.int32),
                        corner_ptr=ptr(cat["corner_n"]), corners=cat["corners"].reshape(-1, 2).astype(np.int16),
                        point_ptr=ptr(cat["point_n"]), points=cat["points"].reshape(-1, 2).astype(np.int16),
-                       step_ptr=ptr(cat["step_n"]), steps=cat["steps"].reshape(-1, _pieces.NCOL).astype(np.int32))
+                       step_ptr=ptr(cat["step_n"]), steps=steps, line_keys=keys, line_of=line_of)
 
 
 def batches(n_sources: int, slots: int) -> list[tuple[int, int]]:

@@ -221,27 +221,33 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
     ov = overlay.make_overlay(layout, floors, [PORTAL_KINDS.index(p.kind) for p in spec.portals],
                               [f.ordinal for f in spec.floors], spec.cell_shape)
     with timer("routes"):
-        piece_lines = [book.ids(fp.steps) for fp in floors]
+        piece_lines = [book.ids_of(fp.line_keys, fp.line_of) for fp in floors]
         ride_rows = overlay.rides(ov, spec.portals)
         rides = np.column_stack([ride_rows[:, :3], book.ids(ride_rows[:, 3:])]) if len(ride_rows) else \
             np.zeros((0, 4), np.int64)
     h5 = store.RouteFile(gen.h5)
     try:
-        store.fill_venue_h5(h5.f, spec, grids)
-        h5.layout(layout, rides)
-        for f, fp, lines in zip(spec.floors, floors, piece_lines):
-            h5.pieces(f.id, fp, lines)
+        with timer("write"):
+            store.fill_venue_h5(h5.f, spec, grids)
+            h5.layout(layout, rides)
+            for f, fp, lines in zip(spec.floors, floors, piece_lines):
+                h5.pieces(f.id, fp, lines)
         with timer("routes"):
-            changed, lost, unreachable = _routes(spec, ov, sbook, h5, before, runner.threads)
+            # the book's template entries are what the page writes for a shape it lacks: the
+            # alternatives' shapes are worth a pass only when the model writes the summaries
+            changed, lost, unreachable = _routes(spec, ov, sbook, h5, before, runner.threads,
+                                                 closures=render == "slm" and "en" in spec.languages)
         timer.mark("routes", True)
         with timer("phrases"):
             lines, line_job = _phrase(spec, book, render, model, cache, before)
             summaries, summary_sources, summary_counts, summary_job = _summaries(spec, sbook, render, model, cache)
             _write_english(line_job, summary_job, lines, summaries, summary_sources, model, timer, runner)
-        store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"], lines["digest"])
-        store.fill_summaries_h5(h5.f, sbook, summaries, summary_sources)
+        with timer("write"):
+            store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"], lines["digest"])
+            store.fill_summaries_h5(h5.f, sbook, summaries, summary_sources)
     finally:
-        h5.close()
+        with timer("write"):
+            h5.close()
     with timer("site"):
         for rel, data in site.static_files(spec, grids, images, list(PROFILES), lines["text"], summaries, sbook,
                                            ov, rides, floors).items():
@@ -374,12 +380,13 @@ def _floor_pieces(spec, grids, grid_keys, layout, cache, timer, runner) -> list:
     return [pieces.globalize(fp, layout.floor_pois[k], k) for k, fp in enumerate(out)]
 
 
-def _routes(spec, ov, sbook, h5, before, threads) -> tuple[int, dict, dict]:
+def _routes(spec, ov, sbook, h5, before, threads, closures: bool) -> tuple[int, dict, dict]:
     """Every origin's routes of each profile over the overlay, on every core: their N x N
     rows in the HDF5 file, their summaries in the book and their change counts against the
-    last build; then the summary shapes of each profile's routes with any one portal closed
-    (only origins whose routes take that portal can change). Returns (routes changed, pairs
-    newly unreachable by profile, unreachable pairs by profile)."""
+    last build; then, with ``closures``, the summary shapes of each profile's routes with
+    any one portal closed (only origins whose routes take that portal can change: the
+    others' routes stay as they are), so the model writes those too. Returns (routes
+    changed, pairs newly unreachable by profile, unreachable pairs by profile)."""
     n = len(spec.pois)
     ids, portal_ids = [p.id for p in spec.pois], [p.id for p in spec.portals]
     piece_hash = overlay._overlay.piece_hashes(ov.pieces)
@@ -393,24 +400,24 @@ def _routes(spec, ov, sbook, h5, before, threads) -> tuple[int, dict, dict]:
                             range(n))
             for i, r in enumerate(rows):
                 reach = np.isfinite(r.dist) & (np.arange(n) != i)
-                h5.origin(profile, i, dist_m=(r.dist * spec.cell_size_m).astype(np.float32),
+                h5.origin(i, dist_m=r.dist * spec.cell_size_m,
                           distance_m=np.where(np.isfinite(r.dist), np.round(r.dist * spec.cell_size_m, 1), np.inf),
-                          turns=r.turns.astype(np.int32), hashes=r.hashes,
-                          summary=sbook.ids_of(r.codes, partial(r.key_of, ov)))
+                          turns=r.turns, hash=r.hashes, summary=sbook.ids_of(r.codes, partial(r.key_of, ov)))
                 c, l = before.origin(profile, ids, i, r.hashes, reach) if before else (int(reach.sum()), [])
                 changed += c
                 lost[profile] += l
                 unreachable[profile] += int((~np.isfinite(r.dist)).sum())   # the origin is 0
                 takes[profile].append(set(r.portals.tolist()))
+            h5.end_profile(profile)
             if before is not None:
                 changed += before.gone(profile, ids)
-        for profile in PROFILES:                 # a closed portal's alternatives: their summaries in the book
+        for profile in PROFILES if closures else ():      # a closed portal's alternatives: their summaries
             for c, closed in enumerate(portal_ids):
                 open_hops = overlay.hop_open(ov, portal_ids, profile, (closed,))
                 origins = [i for i in range(n) if c in takes[profile][i]]
-                for r in pool.map(partial(overlay.rows, ov, open_hops, piece_hash=piece_hash,
-                                          cell_size_m=spec.cell_size_m), origins):
-                    sbook.ids_of(r.codes, partial(r.key_of, ov))
+                for r in pool.map(partial(overlay.rows, ov, open_hops, piece_hash=None, cell_size_m=spec.cell_size_m),
+                                  origins):
+                    sbook.add(r.codes, partial(r.key_of, ov))
     return changed, {p: v for p, v in lost.items() if v}, unreachable
 
 

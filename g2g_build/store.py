@@ -384,21 +384,24 @@ class RouteFile:
             self._put(f"{g}/{grp}/{name}", rows)
         self._put(f"{g}/steps/line", np.asarray(lines, np.int32))
 
-    def profile(self, profile: str, n: int, attrs: dict) -> None:
-        g = self.f.create_group(f"routes/{profile}")
-        g.attrs.update(attrs)
-        for name, dtype in (("dist_m", np.float32), ("distance_m", np.float64), ("turns", np.int32),
-                            ("hash", np.uint64), ("summary", np.int32)):
-            g.create_dataset(name, (n, n), dtype)
+    TABLES = (("dist_m", np.float32), ("distance_m", np.float64), ("turns", np.int32), ("hash", np.uint64),
+              ("summary", np.int32))
 
-    def origin(self, profile: str, i: int, *, dist_m, distance_m, turns, hashes, summary) -> None:
-        """Row ``i`` of the profile's N x N tables."""
+    def profile(self, profile: str, n: int, attrs: dict) -> None:
+        """Start a profile's N x N tables (held here, written by ``end_profile``)."""
+        self.f.create_group(f"routes/{profile}").attrs.update(attrs)
+        self.tables = {name: np.zeros((n, n), dtype) for name, dtype in self.TABLES}
+
+    def origin(self, i: int, **rows) -> None:
+        """Row ``i`` of the profile's tables: dist_m, distance_m, turns, hash, summary."""
+        for name, row in rows.items():
+            self.tables[name][i] = row
+
+    def end_profile(self, profile: str) -> None:
         g = self.f[f"routes/{profile}"]
-        g["dist_m"][i] = dist_m
-        g["distance_m"][i] = distance_m
-        g["turns"][i] = turns
-        g["hash"][i] = hashes
-        g["summary"][i] = summary
+        for name, table in self.tables.items():
+            g.create_dataset(name, data=table)
+        self.tables = {}
 
 
 def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:

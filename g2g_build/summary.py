@@ -45,18 +45,24 @@ class SummaryBook(KeyBook):
         super().__init__(keys)
         self._codes: dict[int, int] = {}
 
+    def add(self, codes: np.ndarray, key_of) -> None:
+        """Put in the book the keys of routes with ``codes`` it does not know yet."""
+        unique, first = np.unique(codes, return_index=True)
+        for code, j in zip(unique.tolist(), first.tolist()):
+            if code and code not in self._codes:
+                self._codes[code] = self.id(key_of(j))
+
     def ids_of(self, codes: np.ndarray, key_of) -> np.ndarray:
         """(N,) int32 summary ids of routes with ``codes`` (0: no route, id -1);
         ``key_of(j)`` gives route j's key."""
-        unique, first, inverse = np.unique(codes, return_index=True, return_inverse=True)
-        found = np.full(len(unique), -1, np.int32)
-        for u, (code, j) in enumerate(zip(unique.tolist(), first.tolist())):
-            if code:
-                if code not in self._codes:
-                    self._codes[code] = self.id(key_of(j))
-                found[u] = self._codes[code]
-                self._used.add(found[u])
-        return found[inverse.reshape(-1)]
+        known, out = self._codes, []
+        for j, code in enumerate(codes.tolist()):
+            sid = known.get(code)
+            if sid is None:
+                sid = known[code] = self.id(key_of(j)) if code else -1
+            out.append(sid)
+        self._used.update(set(out) - {-1})
+        return np.array(out, np.int32)
 
     def templates(self, lang: str, floor_names: dict[str, str], floors: list[str]) -> list[str]:
         """Every used entry as the templates of ``lang`` write it, placeholders kept; "" for

@@ -7,7 +7,7 @@
   var kiosk = params.get("kiosk");
   var state = { origin: null, dest: null, profile: params.get("profile") === "step_free" ? "step_free" : "default",
                 lang: V.languages[0], floor: null, route: null, closedShown: null };
-  var STATUS_EVERY_MS = 60000;
+  var STATUS_EVERY_MS = 60000, QR_AFTER_MS = 250, qrTimer = null;
   var P = window.G2G_PHRASES, S = window.G2G_SUMMARIES, R = window.G2GRoutes;
   var byId = new Map(), floorById = new Map();
   V.pois.forEach(function (p) { byId.set(p.id, p); });
@@ -247,13 +247,22 @@
             hh = Math.abs(fw * Math.sin(a)) + Math.abs(fh * Math.cos(a));
         box = [cx - w / 2, cy - hh / 2, w, hh];
       }
-      var svg = el("svg", { viewBox: box.join(" "), role: "img", id: "map-" + f.id }, true);
-      var map = el("g", { "class": "map", transform: turn !== null ? "rotate(" + (-turn) + " " + cx + " " + cy + ")" : "" }, true);
-      map.appendChild(el("image", { href: f.image, x: 0, y: 0, width: fw, height: fh, preserveAspectRatio: "none" }, true));
+      // the plan and the route are two stacked SVGs with one box: the plan's is a layer of its
+      // own, painted once, so drawing a route repaints only the route
+      var rotate = turn !== null ? "rotate(" + (-turn) + " " + cx + " " + cy + ")" : "";
+      var stage = el("div", { "class": "stage" });
+      var plan = el("svg", { viewBox: box.join(" "), "class": "plan", "aria-hidden": "true" }, true);
+      var under = el("g", { transform: rotate }, true);
+      under.appendChild(el("image", { href: f.image, x: 0, y: 0, width: fw, height: fh, preserveAspectRatio: "none" }, true));
+      plan.appendChild(under);
+      var svg = el("svg", { viewBox: box.join(" "), role: "img", id: "map-" + f.id, "class": "over" }, true);
+      var map = el("g", { "class": "map", transform: rotate }, true);
       overlays[f.id] = el("g", { "class": "overlay" }, true);
       map.appendChild(overlays[f.id]);
       svg.appendChild(map);
-      panel.appendChild(svg);
+      stage.appendChild(plan);
+      stage.appendChild(svg);
+      panel.appendChild(stage);
       panels.appendChild(panel);
     });
     relabel();
@@ -325,6 +334,7 @@
     var summary = $("summary"), steps = $("steps");
     steps.textContent = ""; summary.textContent = ""; $("route-summary").textContent = "";
     $("qr").hidden = true;
+    clearTimeout(qrTimer);
     if (!state.origin || !state.dest) {
       state.route = null;
       state.closedShown = Object.keys(closedSet()).sort().join(",");
@@ -349,8 +359,11 @@
       });
       drawPanels(route);
       showFloor(route.legs[0].floor);
-      if (kiosk && V.public_url) showQr(V.public_url.replace(/\/+$/, "") + "/index.html?from=" +
-                                        encodeURIComponent(origin.id) + "&to=" + encodeURIComponent(dest.id));
+      if (kiosk && V.public_url) {             // a moment after the route: encoding it takes longer than drawing it
+        var link = V.public_url.replace(/\/+$/, "") + "/index.html?from=" + encodeURIComponent(origin.id) + "&to=" +
+          encodeURIComponent(dest.id);
+        qrTimer = setTimeout(function () { if (state.route === route) showQr(link); }, QR_AFTER_MS);
+      }
       window.G2G_LAST_RENDER_MS = performance.now() - t0;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
     }).catch(function (err) { summary.textContent = "Route data missing: " + err.message; });
@@ -454,8 +467,17 @@
     var to = params.get("to");
     if (byId.has(to)) state.dest = byId.get(to);
     relabel();
-    refreshStatus();
+    refreshStatus().then(function () { if (kiosk && state.origin) preload(); });
     setInterval(refreshStatus, STATUS_EVERY_MS);
+  }
+
+  function preload() {
+    /* A kiosk shows routes from one place all day: read its piece file and every portal exit's
+       while it waits, one after another, so no tap waits for a file. */
+    var i = R.poiIndex[state.origin.id], files = [[R.poiKey(i), R.poiSrc(i)]].concat(R.exitFiles());
+    files.reduce(function (done, f) {
+      return done.then(function () { return load(f[0], f[1]).catch(function () {}); });
+    }, Promise.resolve());
   }
 
   function refreshStatus() {

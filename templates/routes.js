@@ -231,6 +231,10 @@
              summaryKey: keyRides.join(",") + "|" + side };
   }
 
+  function exitFiles() {
+    return O.exits.map(function (x, i) { return [exitKey(i), exitSrc(i)]; });
+  }
+
   window.G2GRoutes = { poiIndex: poiIndex, poiKey: poiKey, poiSrc: poiSrc, openHops: openHops, search: search,
-                       choose: choose, chain: chain, needs: needs, compose: compose };
+                       choose: choose, chain: chain, needs: needs, compose: compose, exitFiles: exitFiles };
 })();

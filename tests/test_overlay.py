@@ -69,10 +69,16 @@ def test_movingai_maps_through_the_overlay():
             assert abs(dist[index[tuple(s.start)], index[tuple(s.goal)]] - s.optimal) <= s.tol, (m.name, s)
 
 
-def test_every_single_closure_shape_is_in_the_summary_book(builds):
-    """With any one portal closed, every route's summary is an entry of the book (so the
-    kiosk shows a written one, the model's where it wrote it)."""
-    with export.Routes(builds["orio"]) as routes:
+def test_every_single_closure_shape_is_in_the_summary_book(tmp_path, monkeypatch):
+    """With the model writing summaries, every route's summary shape with any one portal
+    closed is an entry of the book, so the kiosk shows the model's wording for the
+    alternative too. (A template build skips the pass: its entries are the very text the
+    page writes for a shape it lacks.)"""
+    from g2g_build import slm
+    from tests.stub_model import RewritingModel
+    monkeypatch.setattr(slm, "Model", RewritingModel)
+    pipeline.build_venue(VENUES["orio"], tmp_path, render="slm")
+    with export.Routes(tmp_path / "orio") as routes:
         for profile in routes.profiles:
             for closed in routes.portal_ids:
                 for i, origin in enumerate(routes.ids):
@@ -81,6 +87,8 @@ def test_every_single_closure_shape_is_in_the_summary_book(builds):
                         if j != i:
                             key = pipeline.summary.key_of(r.steps[r.step_ptr[j]:r.step_ptr[j + 1]])
                             assert key in routes.summary_of, (profile, closed, origin, routes.ids[j], key)
+        alt = routes.route("default", "info", "f-09", ("esc-up",))
+        assert alt["summary_source"]["en"] == "slm"
 
 
 def test_export_writes_each_route_as_json_dumps_would(builds):

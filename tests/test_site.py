@@ -94,7 +94,7 @@ def test_kiosk_deep_link_from_file(page, hostile_site):
     page.goto(f"{url(hostile_site)}/index.html?kiosk=desk&to=wc")
     assert_route_shown(page, hostile_site, "desk", "wc")
     assert page.locator("#here").inner_text() == "You are here: Help Desk"
-    assert page.locator("#qr svg path").count() == 1
+    page.wait_for_selector("#qr svg path")                 # drawn a moment after the route
     # the route has two floors: the tabs switch the drawn panel
     page.click("#tab-B")
     assert page.locator("#panel-B").is_visible() and not page.locator("#panel-A").is_visible()
@@ -206,6 +206,7 @@ def test_kiosk_qr_is_drawn_in_the_page_and_scans(page, hostile_site):
     import numpy as np
     page.goto(f"{url(hostile_site)}/index.html?kiosk=desk&to=shop")
     assert_route_shown(page, hostile_site, "desk", "shop")
+    page.wait_for_selector("#qr-img svg")
     box = page.locator("#qr-img svg")
     box.evaluate("s => { s.style.width = '400px'; s.style.height = '400px'; }")
     png = np.frombuffer(box.screenshot(), np.uint8)
@@ -306,7 +307,7 @@ def test_oblong_cells_keep_the_plans_shape(tmp_path, browser):
     assert_route_shown(pg, vout, "desk", "cafe")
     assert pg.evaluate("G2G_VENUE.cell_shape") == [1.0, 2.0]
     assert pg.locator("#map-A").get_attribute("viewBox") == "0 0 20 20"
-    assert pg.locator("#map-A image").get_attribute("width") == "20"
+    assert pg.locator("#panel-A svg.plan image").get_attribute("width") == "20"
     full = route_json(vout, "desk", "cafe")
     pts = pg.locator("#panel-A polyline.route").first.get_attribute("points")
     assert pts == " ".join(f"{(c + 0.5) * 2:g},{r + 0.5:g}" for r, c in full["legs"][0]["polyline"])
