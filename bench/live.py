@@ -38,12 +38,17 @@ def build(venue, out, code=ROOT):
 
 
 def old_code() -> "os.PathLike":
-    """A worktree of the commit before pieces, under build/ (made once)."""
-    tree = ROOT / "build" / "bench-old"
+    """A worktree of the commit before pieces, under build/ (made once), and a folder that
+    puts its g2g_build and its templates (as g2g_templates) first on the path."""
+    tree, path = ROOT / "build" / "bench-old", ROOT / "build" / "bench-old-path"
     if not (tree / "g2g_build").is_dir():
         subprocess.run(["git", "worktree", "add", "--detach", "--force", str(tree), OLD], cwd=ROOT, check=True,
                        capture_output=True)
-    return tree
+    path.mkdir(parents=True, exist_ok=True)
+    for name, target in (("g2g_build", tree / "g2g_build"), ("g2g_templates", tree / "templates")):
+        if not (path / name).exists():
+            (path / name).symlink_to(target)
+    return path
 
 
 def wall(venue, floor_image):
@@ -74,13 +79,17 @@ def run(quick=False):
     venue = root / "venues" / f"scale{n}"
     shutil.rmtree(root, ignore_errors=True)
     make_venue(venue, n)
-    old_s, old_peak, _ = build(venue, root / "old", old_code())
+    old = old_code()
+    build(ROOT / "tests" / "fixtures" / "mini", root / "warm", old)       # its numba cache, before the clock
+    old_s, old_peak, _ = build(venue, root / "old", old)
     new_s, new_peak, rep = build(venue, root / "new")
     vout = root / "new" / venue.name
     routes = 2 * n * (n - 1) - sum(rep["unreachable"].values())
     size = site_bytes(vout)
-    wall(venue, "floor2.png")
-    edit_s, _, edit = build(venue, root / "new")
+    edits = []                                   # each floor in turn edited and rebuilt
+    for k in range(4):
+        wall(venue, f"floor{k}.png")
+        edits.append(build(venue, root / "new"))
     from bench.kiosk import browser_taps
     first, median = browser_taps(vout / "site", "p0", 20)
     status_s = timed_cmd(["status", vout, "--close", "lift0", "--reason", "Maintenance"])
@@ -104,9 +113,10 @@ def run(quick=False):
     veg_edit_s, _, veg_edit = build(veg, root / "veg")
     rows = [[f"scale, {n} POIs, 4 floors of 1024 x 1024 cells: full build",
              f"{old_s:.0f} s, {old_peak:.0f} MB", f"{new_s:.0f} s, {new_peak:.0f} MB",
-             f"**{100 * new_s / old_s:.0f} %** of before (target <= 40 %)"],
-            [f"the same, one floor of four edited ({', '.join(edit['pieces']['floors_recomputed'])})", "-",
-             f"{edit_s:.0f} s", f"**{100 * edit_s / new_s:.0f} %** of the full build (target <= 30 %)"],
+             f"**{100 * new_s / old_s:.0f} %** of before (target <= 40 %)"]]
+    rows += [[f"the same, floor {', '.join(e['pieces']['floors_recomputed'])} of four edited", "-", f"{s:.0f} s",
+              f"**{100 * s / new_s:.0f} %** of the full build (target <= 30 %)"] for s, _, e in edits]
+    rows += [
             [f"vegalsa, one level edited ({', '.join(veg_edit['pieces']['floors_recomputed'])})", "-",
              f"{veg_edit_s:.1f} s (full {veg_s:.1f} s)", f"**{100 * veg_edit_s / veg_s:.0f} %** (target <= 35 %)"]]
     kiosk = [[n, routes, f"{size / 1e6:.1f} MB", f"**{size / routes:.1f}** (<= 40)", f"**{first:.0f} ms** (<= 100)",

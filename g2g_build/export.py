@@ -248,7 +248,7 @@ class Writer:
         source at once (a route's first piece is one of its origin's, so all of them are
         wanted soon)."""
         if item not in self._pieces:
-            p, k = self.r.overlay.pieces, self.r.overlay.pieces.floor[item]
+            k = self.r.overlay.pieces.floor[item]
             first = self._base[k] + (item - self._base[k]) // self._nodes[k] * self._nodes[k]
             self._from_source(first, first + self._nodes[k])
         return self._pieces[item]

@@ -1,7 +1,5 @@
 import json
-import math
 import shutil
-from decimal import ROUND_HALF_UP, Decimal
 from pathlib import Path
 
 import pytest
@@ -9,6 +7,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 SHARED = ROOT.parent / "shared" / "data"
 MINI = ROOT / "tests" / "fixtures" / "mini"
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync", "--no-first-run", "--disable-quic"]
 
 
 def shared(sub: str) -> Path:
@@ -25,6 +26,47 @@ def mini(tmp_path) -> Path:
     dst = tmp_path / "venues" / "mini"
     shutil.copytree(MINI, dst)
     return dst
+
+
+@pytest.fixture
+def good(tmp_path, mini):
+    """The mini venue built once into ``tmp_path/b``; returns (venue dir, out, site digest)."""
+    from bench.common import tree_digest
+    from g2g_build import pipeline
+    pipeline.build_venue(mini, tmp_path / "b", render="template")
+    return mini, tmp_path / "b", tree_digest(tmp_path / "b" / "mini" / "site")
+
+
+def refused(venue_dir, out, want, match, one_line=True):
+    """A build of ``venue_dir`` into ``out`` is exit 2 (one line, with ``one_line``, matching
+    ``match``) and the published site stays ``want``; returns the message."""
+    from bench.common import tree_digest
+    from g2g_build import pipeline
+    from g2g_build.errors import VenueError
+    with pytest.raises(VenueError, match=match) as err:
+        pipeline.build_venue(venue_dir, out, render="template")
+    assert err.value.exit_code == 2 and not (one_line and "\n" in str(err.value))
+    assert tree_digest(out / venue_dir.name / "site") == want
+    return str(err.value)
+
+
+@pytest.fixture(scope="session")
+def browser():
+    """Debian's headless Chromium, driven by Playwright (the browser tests skip without it)."""
+    from playwright.sync_api import sync_playwright
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="session")
+def orio_site(tmp_path_factory):
+    """One template build of orio, shared by the browser tests that only read it."""
+    from g2g_build import pipeline
+    out = tmp_path_factory.mktemp("orio-site")
+    pipeline.build_venue(ROOT / "venues" / "orio", out, render="template")
+    return out / "orio"
 
 
 @pytest.fixture(scope="session")

@@ -81,3 +81,24 @@ def check_route(route, anchor, cell_m, min_seg_m):
     assert steps[-1]["kind"] == "arrive" and steps[-1]["landmark"] == route["target"]
     assert steps[-1]["side"] == arrival_side(route["legs"][-1]["polyline"], anchor, min_seg_m / cell_m)
     return short
+
+
+def hidden_turn(route, cell_m, min_m=5.0):
+    """The largest change of heading, in degrees, between two drawn pieces of at least
+    ``min_m`` inside one walking step (shorter pieces between them skipped): a bend the
+    visitor meets that no step announces. 0 when no step has two such pieces."""
+    pts = [tuple(p) for leg in route["legs"] for p in leg["polyline"]]
+    worst = 0.0
+    for s in route["steps"]:
+        if s["kind"] == "portal":
+            continue
+        a, b = s["span"]
+        prev = None
+        for i in range(a, b):
+            if math.dist(pts[i], pts[i + 1]) * cell_m < min_m:
+                continue
+            h = heading(pts[i], pts[i + 1])
+            if prev is not None:
+                worst = max(worst, abs(delta(prev, h)))
+            prev = h
+    return worst

@@ -15,8 +15,7 @@ from click.testing import CliRunner
 
 from bench.common import tree_digest
 from g2g_build import cli, pipeline, site, store, venue
-from g2g_build.errors import VenueError
-from tests.conftest import MINI, ROOT, routes_of
+from tests.conftest import MINI, ROOT, refused, routes_of
 from tests.stub_model import RewritingModel
 from tests.test_incremental import _edit
 
@@ -26,20 +25,6 @@ ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
 def run_cli(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "g2g_build", *map(str, args)], capture_output=True, text=True,
                           env=ENV, cwd=cwd)
-
-
-@pytest.fixture
-def good(tmp_path, mini):
-    pipeline.build_venue(mini, tmp_path / "b", render="template")
-    return mini, tmp_path / "b", tree_digest(tmp_path / "b" / "mini" / "site")
-
-
-def refused(venue_dir, out, want, match):
-    with pytest.raises(VenueError, match=match) as err:
-        pipeline.build_venue(venue_dir, out, render="template")
-    assert err.value.exit_code == 2
-    assert tree_digest(out / venue_dir.name / "site") == want
-    return str(err.value)
 
 
 # --- 1, 2: templates run in a sandbox, and only from inside the venue ------------------------
@@ -191,7 +176,7 @@ def test_an_unknown_key_does_not_hide_the_other_mistakes(good):
     mini, out, want = good
     _edit(mini, "cell_size_m = 1.0", "cell_size_m = 1.0\ncolour = 'red'")
     _edit(mini, "cell = [10, 15]", "cell = [10, 99]")
-    msg = refused(mini, out, want, r"colour: unknown key")
+    msg = refused(mini, out, want, r"colour: unknown key", one_line=False)
     assert "pois[2].cell = [10, 99]: outside floor 'B'" in msg
 
 

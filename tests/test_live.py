@@ -9,27 +9,16 @@ import subprocess
 import sys
 import time
 from datetime import datetime, timedelta, timezone
+from pathlib import Path
 
 import pytest
 
 from bench.common import tree_digest
 from g2g_build import export, pipeline
-from tests.conftest import MINI, ROOT
-from tests.test_site import CHROMIUM, url
+from tests.conftest import CHROMIUM, MINI, ROOT
+from tests.test_site import url
 
-pytestmark = pytest.mark.skipif(not __import__("pathlib").Path(CHROMIUM).exists(),
-                                reason="Debian chromium is not installed (make browser)")
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-        "--disable-sync", "--no-first-run", "--disable-quic"]
-
-
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        yield b
-        b.close()
+pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian chromium is not installed (make browser)")
 
 
 def status(vout, *args):
@@ -85,21 +74,14 @@ def assert_page_equals_export(pg, vout, profile, closed=()):
     return want
 
 
-@pytest.fixture(scope="module")
-def orio(tmp_path_factory):
-    out = tmp_path_factory.mktemp("live")
-    pipeline.build_venue(ROOT / "venues" / "orio", out, render="template")
-    return out / "orio"
-
-
-def test_every_orio_pair_in_the_page_is_route_json(browser, orio):
-    pg = open_page(browser, orio)
+def test_every_orio_pair_in_the_page_is_route_json(browser, orio_site):
+    pg = open_page(browser, orio_site)
     for profile in ("default", "step_free"):
-        want = assert_page_equals_export(pg, orio, profile)
+        want = assert_page_equals_export(pg, orio_site, profile)
         assert len(want) == 34 * 33
-    sample = json.loads(subprocess.run([sys.executable, "-m", "g2g_build", "route", str(orio), "info", "f-09", "--json"],
+    sample = json.loads(subprocess.run([sys.executable, "-m", "g2g_build", "route", str(orio_site), "info", "f-09", "--json"],
                                        capture_output=True, text=True, cwd=ROOT, check=True).stdout)
-    assert sample == exported(orio, "default")[("info", "f-09")]         # export and route --json agree
+    assert sample == exported(orio_site, "default")[("info", "f-09")]         # export and route --json agree
     assert not [m for m in pg.messages if m[0] in ("error", "pageerror")]
     pg.close()
 
@@ -108,9 +90,9 @@ def _uses(route, portal):
     return any(s["kind"] == "portal" and s["portal"] == portal for s in route["steps"])
 
 
-def test_a_closed_escalator_reroutes_the_open_page_after_one_command(browser, orio, tmp_path):
+def test_a_closed_escalator_reroutes_the_open_page_after_one_command(browser, orio_site, tmp_path):
     vout = tmp_path / "orio"
-    shutil.copytree(orio, vout, symlinks=True)
+    shutil.copytree(orio_site, vout, symlinks=True)
     before = exported(vout, "default")
     target = next(t for (o, t), r in before.items() if o == "info" and _uses(r, "esc-up"))
     pg = open_page(browser, vout, f"?from=info&to={target}", clock=True)    # (a kiosk would reset when idle)
@@ -149,9 +131,9 @@ def test_a_closed_escalator_reroutes_the_open_page_after_one_command(browser, or
     pg.close()
 
 
-def test_a_closure_whose_time_has_passed_counts_as_open(browser, orio, tmp_path):
+def test_a_closure_whose_time_has_passed_counts_as_open(browser, orio_site, tmp_path):
     vout = tmp_path / "orio"
-    shutil.copytree(orio, vout, symlinks=True)
+    shutil.copytree(orio_site, vout, symlinks=True)
     soon = (datetime.now(timezone.utc) + timedelta(minutes=2)).isoformat(timespec="seconds")
     assert status(vout, "--close", "esc-up", "--until", soon).returncode == 0
     before = exported(vout, "default")
@@ -200,9 +182,9 @@ def test_no_step_free_route_while_every_lift_is_closed(browser, tmp_path):
     pg.close()
 
 
-def test_a_broken_status_file_gives_the_usual_routes(browser, orio, tmp_path):
+def test_a_broken_status_file_gives_the_usual_routes(browser, orio_site, tmp_path):
     vout = tmp_path / "orio"
-    shutil.copytree(orio, vout, symlinks=True)
+    shutil.copytree(orio_site, vout, symlinks=True)
     target = "f-09"
     for broken in (b"window.G2G_STATUS = {not json", b'window.G2G_STATUS = {"version": 1, "closed": [{"portal": "x"}]};'):
         (vout / "site" / "data" / "status.js").write_bytes(broken)
@@ -214,9 +196,9 @@ def test_a_broken_status_file_gives_the_usual_routes(browser, orio, tmp_path):
         pg.close()
 
 
-def test_status_checks_its_input_and_the_file_like_venue_toml(orio, tmp_path):
+def test_status_checks_its_input_and_the_file_like_venue_toml(orio_site, tmp_path):
     vout = tmp_path / "orio"
-    shutil.copytree(orio, vout, symlinks=True)
+    shutil.copytree(orio_site, vout, symlinks=True)
     site = tree_digest(vout / "site")
     for args, message in ((["--close", "esc-9"], "--close 'esc-9': no such portal"),
                           (["--close", "lift", "--until", "tomorrow"], "--until = 'tomorrow': expected an ISO-8601 time"),
@@ -237,9 +219,9 @@ def test_status_checks_its_input_and_the_file_like_venue_toml(orio, tmp_path):
         assert r.returncode == 2 and str(path) in r.stderr and message in r.stderr, r.stderr
 
 
-def test_a_rebuild_keeps_the_closures(orio, tmp_path):
+def test_a_rebuild_keeps_the_closures(orio_site, tmp_path):
     vout = tmp_path / "orio"
-    shutil.copytree(orio, vout, symlinks=True)
+    shutil.copytree(orio_site, vout, symlinks=True)
     assert status(vout, "--close", "lift", "--reason", "Repairs").returncode == 0
     text = (ROOT / "venues" / "orio" / "venue.toml").read_text()
     edited = tmp_path / "venues" / "orio"
@@ -250,13 +232,13 @@ def test_a_rebuild_keeps_the_closures(orio, tmp_path):
     assert status(vout, "--list").stdout.strip() == "lift: closed (Repairs)"
 
 
-def test_a_one_floor_edit_gives_what_a_clean_build_gives(browser, orio, tmp_path):
+def test_a_one_floor_edit_gives_what_a_clean_build_gives(browser, orio_site, tmp_path):
     """Orio with a shop front walled up on the first floor: the rebuild reruns that floor's
     searches only, and its export and its kiosk (text and polylines of every pair) are a
     clean build's of the edited venue. Line ids may differ, the words may not."""
     import cv2
     inc = tmp_path / "inc"
-    shutil.copytree(orio.parent, inc, symlinks=True)
+    shutil.copytree(orio_site.parent, inc, symlinks=True)
     edited = tmp_path / "venues" / "orio"
     shutil.copytree(ROOT / "venues" / "orio", edited)
     plan = cv2.imread(str(edited / "first.png"), cv2.IMREAD_GRAYSCALE)

@@ -19,24 +19,9 @@ import pytest
 
 from bench.common import tree_digest
 from g2g_build import pipeline, site
-from g2g_build.errors import BuildError, VenueError
-from tests.conftest import MINI, ROOT, routes_of
+from g2g_build.errors import BuildError
+from tests.conftest import MINI, ROOT, refused, routes_of
 from tests.test_incremental import _edit
-
-
-@pytest.fixture
-def good(tmp_path, mini):
-    """The mini venue built once into ``tmp_path/b``; returns (venue dir, out, site digest)."""
-    pipeline.build_venue(mini, tmp_path / "b", render="template")
-    return mini, tmp_path / "b", tree_digest(tmp_path / "b" / "mini" / "site")
-
-
-def refused(venue_dir, out, want, match):
-    with pytest.raises(VenueError, match=match) as err:
-        pipeline.build_venue(venue_dir, out, render="template")
-    assert err.value.exit_code == 2 and "\n" not in str(err.value)
-    assert tree_digest(out / venue_dir.name / "site") == want
-    return str(err.value)
 
 
 BAD_TOML = [

@@ -12,9 +12,8 @@ from pathlib import Path
 import pytest
 
 from g2g_build import pipeline
-from tests.conftest import MINI, ROOT
+from tests.conftest import CHROMIUM, MINI, ROOT
 
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 HOSTILE = "<img src=x onerror=alert(1)>"
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian chromium is not installed (make browser)")
 
@@ -29,17 +28,6 @@ def hostile_site(tmp_path_factory):
                     .replace('title = "Mini Mall"', 'title = "Mini </title><script>alert(2)</script>"'))
     pipeline.build_venue(venue, root / "build", render="template")
     return root / "build" / "mini"
-
-
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-            "--disable-sync", "--no-first-run", "--disable-quic"])
-        yield b
-        b.close()
 
 
 @pytest.fixture
@@ -173,13 +161,6 @@ def test_no_step_free_route_is_said(tmp_path, browser):
     pg.wait_for_selector(".summary .warn")
     assert "No step-free route" in pg.locator("#summary").inner_text()
     pg.close()
-
-
-@pytest.fixture(scope="module")
-def orio_site(tmp_path_factory):
-    out = tmp_path_factory.mktemp("orio-site")
-    pipeline.build_venue(ROOT / "venues" / "orio", out, render="template")
-    return out / "orio"
 
 
 def test_orio_page_decodes_what_route_json_says(browser, orio_site):
