@@ -8,7 +8,10 @@ read off a simplified copy of the drawn leg (Douglas-Peucker, tolerance ``SIMPLI
 
 - a turn is announced when the heading has changed by ``BEND_DEG`` or more since the last
   announced heading, so gentle pieces add up; a slight one (under 45 degrees) only where
-  the way straight on is open too (a fork), else it folds into its step;
+  the way straight on is open too (a fork), else it folds into its step; and whenever a
+  piece of ``LOCAL_M`` or more turns ``LOCAL_DEG`` or more from the last such piece of its
+  step, so that a right bend and a left one never net out into one "walk" (graded by
+  that local change);
 - a piece shorter than ``min_segment_m`` never makes a step of its own: inside a bend it
   joins the turn after it; the first and the last stretch of a route, under ``END_FOLD`` x
   ``min_segment_m``, fold into the departure ("leave X and turn left") and the arrival
@@ -60,6 +63,8 @@ REF_LEAVE, REF_SCREEN = (STEP_ENUMS["ref"].index(r) for r in ("leave", "screen")
 assert STEP_ENUMS["heading"][0] == "east" and STEP_ENUMS["heading"][2] == "north"
 
 BEND_DEG = 40.0        # heading change since the last announced one that makes a turn
+LOCAL_DEG = 40.0       # ... or between two pieces of at least LOCAL_M in a row, however the bends net out
+LOCAL_M = 5.0
 AHEAD_DEG = 30.0       # a destination within this angle of the walking direction is ahead
 TOWARDS_DEG = 30.0     # "towards X": X within this angle of the way out
 PAST_M = 30.0          # walks at least this long name a POI they pass
@@ -306,6 +311,36 @@ def _name_past(steps, cur, grid, pois, poly, leg, params):
 
 
 @numba.njit(cache=True)
+def _long_pieces(poly, cum, ky, kx):
+    """The heading of each drawn piece of at least ``LOCAL_M`` (NaN for shorter ones), and
+    the points where one turns ``LOCAL_DEG`` or more from the long piece before it (the
+    simplified leg keeps them, so that such a bend is where a step can start)."""
+    n = poly.shape[0]
+    long_h = np.full(max(n - 1, 0), np.nan)
+    bends = np.zeros(n, np.bool_)
+    prev = np.nan
+    for q in range(n - 1):
+        if cum[q + 1] - cum[q] >= LOCAL_M:
+            long_h[q] = _heading(poly[q, 0], poly[q, 1], poly[q + 1, 0], poly[q + 1, 1], ky, kx)
+            if not np.isnan(prev) and abs(_delta(prev, long_h[q])) >= LOCAL_DEG:
+                bends[q] = True
+            prev = long_h[q]
+    return long_h, np.nonzero(bends)[0]
+
+
+@numba.njit(cache=True)
+def _first_last(long_h, i0, i1):
+    """The headings of the first and the last long drawn piece between points i0 and i1."""
+    first, last = np.nan, np.nan
+    for q in range(i0, i1):
+        if not np.isnan(long_h[q]):
+            if np.isnan(first):
+                first = long_h[q]
+            last = long_h[q]
+    return first, last
+
+
+@numba.njit(cache=True)
 def walk(grid, pois, poly, leg, params):
     """The walking steps of one drawn piece (padded cells), spans within it. Returns the
     steps and what the arrival takes over: its turn (-1 for none), metres and first point."""
@@ -317,11 +352,12 @@ def walk(grid, pois, poly, leg, params):
     scaled = poly.astype(np.float64)
     scaled[:, 0] *= ky
     scaled[:, 1] *= kx
-    keep = _simplify(scaled, SIMPLIFY * min_seg / cell_m)
     cum = np.zeros(poly.shape[0])                     # drawn metres from the piece's start
     for q in range(1, poly.shape[0]):
         cum[q] = cum[q - 1] + math.hypot(scaled[q, 0] - scaled[q - 1, 0], scaled[q, 1] - scaled[q - 1, 1]) * cell_m
-    nst, cur, ref, walked, longest = 0, -1, 0.0, 0.0, 0.0
+    long_h, bends = _long_pieces(poly, cum, ky, kx)
+    keep = np.union1d(_simplify(scaled, SIMPLIFY * min_seg / cell_m), bends)
+    nst, cur, ref, walked, longest, run_h = 0, -1, 0.0, 0.0, 0.0, np.nan
     pending, pend_at, door_h = 0.0, -1, np.nan
     end_m = END_FOLD * min_seg
     for s in range(keep.size - 1):
@@ -348,7 +384,7 @@ def walk(grid, pois, poly, leg, params):
                 steps[nst, PKIND] = leg.into_kind
             steps[nst, LANDMARK] = _nearest_in_sight(grid, pois, p0, p1, h, TOWARDS_DEG, leg, 2 * params.radius,
                                                      params)
-            walked, longest = pending + length, length
+            walked, longest, run_h = pending + length, length, _first_last(long_h, i0, i1)[1]
             steps[nst, PT0], steps[nst, PT1] = 0, i1
             cur, ref, pending = nst, h, 0.0
             _set_length(steps, cur, walked)
@@ -360,16 +396,22 @@ def walk(grid, pois, poly, leg, params):
             at = pend_at if pend_at >= 0 else i0
             return steps[:nst], _turn(d) if abs(d) >= BEND_DEG else -1, pending + length, at
         slight = abs(d) < 45 and not _fork(grid, poly[i0, 0], poly[i0, 1], ref, 2 * min_seg / cell_m, params)
-        if abs(d) < BEND_DEG or slight or (length < min_seg and last):
+        first_h, last_h = _first_last(long_h, i0, i1)
+        local = not np.isnan(run_h) and not np.isnan(first_h) and abs(_delta(run_h, first_h)) >= LOCAL_DEG
+        if local:
+            d = _delta(run_h, first_h)                 # the bend the visitor meets, not the net one
+        elif abs(d) < BEND_DEG or slight or (length < min_seg and last):
             walked += pending + length                 # a bend too slight to announce
             _set_length(steps, cur, walked)
             if length > longest:                       # the compass word: the longest piece's
                 longest = length
                 steps[cur, HEADING] = _compass(h)
+            if not np.isnan(last_h):
+                run_h = last_h
             steps[cur, PT1] = i1
             pending, pend_at = 0.0, -1
             continue
-        if length < min_seg:
+        elif length < min_seg:
             if pend_at < 0:
                 pend_at = i0
             pending += length                          # part of a bend: joins the turn after it
@@ -380,7 +422,7 @@ def walk(grid, pois, poly, leg, params):
         steps[nst, TURN], steps[nst, HEADING] = _turn(d), _compass(h)
         steps[nst, LANDMARK] = _nearest_in_sight(grid, pois, poly[at, 0], poly[at, 1], 0.0, 180.0, leg,
                                                  params.radius, params)
-        walked, longest = pending + length, length
+        walked, longest, run_h = pending + length, length, last_h
         steps[nst, PT0], steps[nst, PT1] = at, i1
         cur, ref, pending, pend_at = nst, h, 0.0, -1
         _set_length(steps, cur, walked)

@@ -69,6 +69,10 @@ class Routes:
         self.summary_parts = {lang: summary.parts(lang, dict(zip(self.floors, self.floor_names_in(lang))),
                                                   self.floors) for lang in self.languages}
         self.poi_names = {lang: dict(zip(self.ids, json.loads(f.attrs["poi_names"])[lang])) for lang in self.languages}
+        grammar = json.loads(f.attrs["poi_grammar"])
+        # a destination with grammar: (its subject form, its number) per language (summary.subject)
+        self.subjects = {lang: [summary.subject(lang, self.poi_names[lang][pid], g) for pid, g in
+                                zip(self.ids, grammar[lang])] for lang in self.languages}
         self.profiles = list(f["routes"])
         self.cell_size_m = float(np.min(f.attrs["cell_size_m"]))
         cell = np.atleast_1d(np.asarray(f.attrs["cell_size_m"], np.float64))
@@ -169,13 +173,20 @@ class Routes:
                 "steps": [step_from_row(row, self.names).as_json() for row in rows],
                 "text": _numbered(self.text, ids), "template": _numbered(self.template, ids),
                 "source": [self.source[k] for k in ids],
-                "summary": {lang: summary.fill(book[sid] if sid is not None else
-                                               summary.render_key(key, self.summary_parts[lang]),
-                                               target[lang][self.ids[j]], distance, time_s)
-                            for lang, book in self.summaries.items()},
-                "summary_source": {lang: "slm" if lang == "en" and sid is not None
+                "summary": {lang: summary.fill(self._summary_entry(sid, key, lang, j), self.subjects[lang][j][0]
+                                               or target[lang][self.ids[j]], distance, time_s)
+                            for lang in self.languages},
+                "summary_source": {lang: "slm" if lang == "en" and sid is not None and not self.subjects["en"][j][0]
                                    and self.summary_source[sid].startswith("slm") else "template"
                                    for lang in self.languages}}
+
+    def _summary_entry(self, sid, key, lang: str, j: int) -> str:
+        """Route j's summary entry: the book's, or written from its parts where the book lacks
+        it or the destination has grammar (its verb agrees: ``summary.subject``)."""
+        number = self.subjects[lang][j][1]
+        if sid is not None and not number:
+            return self.summaries[lang][sid]
+        return summary.render_key(key, self.summary_parts[lang], number)
 
     def _hops(self, r: overlay.OriginRoutes, j: int) -> dict[int, str]:
         """{corner index: portal kind} of the hops of route j (from its chain)."""
@@ -217,7 +228,9 @@ class Writer:
         self._summaries: dict = {}             # (summary id or key, language) -> its format string
         self._said_by: dict = {}               # summary id -> summary_source's text
         self._langs = sorted(routes.languages)
-        self._dest = {lang: [_STR(routes.poi_names[lang][pid])[1:-1] for pid in routes.ids] for lang in self._langs}
+        self._dest = {lang: [_STR(said or routes.poi_names[lang][pid])[1:-1]
+                             for pid, (said, _) in zip(routes.ids, routes.subjects[lang])] for lang in self._langs}
+        self._named_en = [bool(said) for said, _ in routes.subjects.get("en", [("", "")] * len(routes.ids))]
         self._text_format = "{{" + ", ".join(f'"{lang}": [{{}}]' for lang in self._langs) + "}}"
         self._text_format_str = "{{" + ", ".join(f'"{lang}": "{{}}"' for lang in self._langs) + "}}"
         shapes = [routes.overlay.layout.floor_shape(k) for k in range(len(routes.floors))]
@@ -329,13 +342,13 @@ class Writer:
                                         "polyline": [[int(ov.ends.r[e]), int(ov.ends.c[e])]]}, ensure_ascii=False)
         return self._ends[e]
 
-    def _summary(self, sid, key, lang: str) -> str:
-        """The summary entry (the book's, or written from its parts) as a format string of
-        the destination, metres and minutes whose text is already JSON-escaped."""
-        k = (sid if sid is not None else key, lang)
+    def _summary(self, sid, key, lang: str, j: int) -> str:
+        """Route j's summary entry (``Routes._summary_entry``) as a format string of the
+        destination, metres and minutes whose text is already JSON-escaped."""
+        number = self.r.subjects[lang][j][1]
+        k = (sid if sid is not None and not number else key, lang, number)
         if k not in self._summaries:
-            R = self.r
-            entry = R.summaries[lang][sid] if sid is not None else summary.render_key(key, R.summary_parts[lang])
+            entry = self.r._summary_entry(sid, key, lang, j)
             self._summaries[k] = summary.as_format(entry, lambda part: _STR(part)[1:-1])
         return self._summaries[k]
 
@@ -396,10 +409,10 @@ class Writer:
             numbers = summary.numbers(distance, time_s)
             text = self._text_format.format(*cols[:n_langs])
             template = self._text_format.format(*cols[n_langs:2 * n_langs])
-            said = self._text_format_str.format(*[self._summary(sid, key, lang).format(self._dest[lang][j], *numbers)
+            said = self._text_format_str.format(*[self._summary(sid, key, lang, j).format(self._dest[lang][j], *numbers)
                                                   for lang in self._langs])
             tail = (f'"source": [{cols[-1]}], "steps": [{", ".join(steps)}], "summary": {said}, '
-                    f'"summary_source": {self._summary_source(sid)}')
+                    f'"summary_source": {self._summary_source(None if self._named_en[j] else sid)}')
             head = f'{{"distance_m": {distance!r}, "legs": [{", ".join(legs)}], '
             rest = f'"template": {template}, "terse": [{", ".join(terse)}], "text": {text}, "time_s": {time_s!r}}}'
             if extra:

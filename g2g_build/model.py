@@ -14,6 +14,33 @@ PROFILES = {"default": PORTAL_KINDS, "step_free": ("elevator", "ramp")}
 LINE_SOURCES = ("template", "slm_rephrased", "slm_copied", "fallback")
 
 
+GRAMMAR = {"en": ("sg", "pl"), "it": ("m.sg", "m.pl", "f.sg", "f.pl")}   # what ``grammar`` may say per language
+
+
+class Name(str):
+    """A name in one language with its grammar there ("m.pl": gender and number; "" when
+    the venue gives none: a proper name, said without an article). It is the name
+    wherever a string is; the phrase files read ``grammar``."""
+
+    __slots__ = ("grammar",)
+
+    def __new__(cls, text: str, grammar: str = ""):
+        self = super().__new__(cls, text)
+        self.grammar = grammar
+        return self
+
+    def __repr__(self):              # what the template digest hashes: the grammar too
+        return f"{str.__repr__(self)}/{self.grammar}" if self.grammar else str.__repr__(self)
+
+    @property
+    def plural(self) -> bool:
+        return self.grammar.endswith("pl")
+
+
+def _named(item, lang: str) -> Name:
+    return Name(dict(item.names).get(lang, item.name), dict(item.grammar).get(lang, ""))
+
+
 def _frozen_array(obj, name, dtype):
     arr = np.array(getattr(obj, name), dtype=dtype)
     arr.setflags(write=False)
@@ -34,9 +61,10 @@ class FloorSpec:
     ordinal: int = 0
     names: tuple[tuple[str, str], ...] = ()   # (language, name) where it differs by language
     short_name: str = ""                      # the kiosk's floor tab ("L1"), the name if empty
+    grammar: tuple[tuple[str, str], ...] = ()  # (language, "m.sg"...) as ``GRAMMAR`` allows
 
-    def name_in(self, lang: str) -> str:
-        return dict(self.names).get(lang, self.name)
+    def name_in(self, lang: str) -> Name:
+        return _named(self, lang)
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,9 +80,10 @@ class PoiSpec:
     names: tuple[tuple[str, str], ...] = ()   # (language, name) where it differs by language
     anchor: tuple[float, float] | None = None  # where the POI is (row, col cells), if not its cell
     facing: float | None = None               # kiosks: compass bearing a reader faces, degrees
+    grammar: tuple[tuple[str, str], ...] = ()  # (language, "m.pl"...) as ``GRAMMAR`` allows
 
-    def name_in(self, lang: str) -> str:
-        return dict(self.names).get(lang, self.name)
+    def name_in(self, lang: str) -> Name:
+        return _named(self, lang)
 
 
 @dataclass(frozen=True, slots=True)

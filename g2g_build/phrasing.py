@@ -37,23 +37,53 @@ def load_phrases(lang: str) -> dict:
     return json.loads(resources.files("g2g_build").joinpath(f"phrases/{lang}.json").read_text("utf-8"))
 
 
-def with_article(phrases: dict, preposition: str, name: str) -> str:
-    """``preposition`` + ``name`` with the article the language's rules give it, contracted.
+def with_article(phrases: dict, preposition: str, name: str, default: str | None = "m.sg") -> str:
+    """``preposition`` ("" for none) + ``name`` with the article its grammar takes, contracted
+    ("al", "dai", "all'"), by the language's ``articles``. A name without grammar takes
+    ``default``'s article (a floor: "al Primo piano"), or with ``default=None`` none (a
+    proper name: "da Zara", "ad Armani").
 
     Examples
     --------
     >>> it = load_phrases("it")
     >>> [with_article(it, "a", n) for n in ("Primo piano", "Ingresso", "Seminterrato", "Zoo")]
     ['al Primo piano', "all'Ingresso", 'al Seminterrato', 'allo Zoo']
+    >>> from g2g_build.model import Name
+    >>> [with_article(it, p, Name("Servizi igienici", "m.pl"), None) for p in ("da", "a", "")]
+    ['dai Servizi igienici', 'ai Servizi igienici', 'i Servizi igienici']
+    >>> [with_article(it, "a", n, None) for n in (Name("Area ristorazione", "f.sg"), "Armani", "Zara")]
+    ["all'Area ristorazione", 'ad Armani', 'a Zara']
     >>> with_article(load_phrases("en"), "a", "First Floor")
     'First Floor'
     """
     rules = phrases.get("articles")
     if not rules:
         return name
-    article = next(a for pattern, a in rules["rules"] if re.match(pattern, name))
-    joined = rules["contract"][preposition][article]
+    grammar = getattr(name, "grammar", "") or default
+    if grammar is None:
+        joined = next(a for pattern, a in rules["bare"][preposition] if re.match(pattern, name))
+    else:
+        article = next(a for pattern, a in rules["forms"][grammar] if re.match(pattern, name))
+        joined = rules["contract"][preposition][article] if preposition else article
+    if not joined:
+        return name
     return f"{joined}{name}" if joined.endswith("'") else f"{joined} {name}"
+
+
+def _name_forms(phrases: dict, key: str, name: str) -> dict:
+    """The tokens of one name: itself, with each preposition of the language ("da_origin":
+    "dai Servizi igienici") and with its article alone ("il_origin"); and, when the name has
+    grammar, "the_<key>" (the article form, which only such a name has) and "be" (the verb
+    that agrees with it)."""
+    out = {key: name}
+    rules = phrases.get("articles")
+    for prep in (rules["contract"] if rules else ()):
+        out[f"{prep}_{key}"] = with_article(phrases, prep, name, None)
+    out[f"il_{key}"] = with_article(phrases, "", name, None)
+    if getattr(name, "grammar", ""):
+        out[f"the_{key}"] = out[f"il_{key}"]
+        out[f"be_{key}"] = phrases["words"]["be"]["pl" if name.plural else "sg"]
+    return out
 
 
 def step_tokens(step: Step, names: dict[str, str], floor_names: dict[str, str], phrases: dict) -> dict:
@@ -74,10 +104,13 @@ def step_tokens(step: Step, names: dict[str, str], floor_names: dict[str, str], 
         "origin": names.get(step.origin) if step.origin else None,
         "destination": names.get(step.landmark) if step.kind == "arrive" else None,
         "side": w["side"].get(step.side) if step.side in ("left", "right") else None,
-        "at": clause["at"].format(name=at) if at else "",
-        "towards": clause["towards"].format(name=towards) if towards else "",
-        "past": clause["past"].format(name=names[step.past]) if step.past else "",
+        "at": clause["at"].format(**_name_forms(phrases, "name", at)) if at else "",
+        "towards": clause["towards"].format(**_name_forms(phrases, "name", towards)) if towards else "",
+        "past": clause["past"].format(**_name_forms(phrases, "name", names[step.past])) if step.past else "",
     }
+    for key in ("origin", "destination"):
+        if tok[key]:
+            tok.update(_name_forms(phrases, key, tok[key]))
     if tok["to_floor"]:
         tok["a_to_floor"] = with_article(phrases, "a", tok["to_floor"])
     return {k: v for k, v in tok.items() if v is not None}
@@ -112,3 +145,29 @@ def template_lines(steps: tuple[Step, ...], lang: str, names: dict[str, str],
     ['1. Start by walking north for about 12 m.', '2. Finally, you will reach your destination, Zara, on your left.']
     """
     return [f"{i + 1}. {render(step, lang, names, floor_names)}" for i, step in enumerate(steps)]
+
+
+def awkward(text: str, lang: str, names=()) -> str | None:
+    """Why ``text`` reads wrong or awkwardly in ``lang``, by the phrase file's ``avoid`` list
+    (a pattern and its reason each), or None. ``names`` (POI and floor names) are masked
+    first, so a name ("Bora Bora") is never taken for a doubled word.
+
+    >>> awkward("Then turn left and walk about 20 m.", "en") is None
+    True
+    >>> awkward("Ride the stairs up to First Floor.", "en")
+    'stairs and ramps are walked, not ridden'
+    >>> awkward("Bora Bora is on your left.", "en", ["Bora Bora"]) is None
+    True
+    """
+    for nm in sorted(names, key=len, reverse=True):
+        if nm:
+            text = text.replace(nm, "Name")
+    for pattern, why in _avoid(lang):
+        if pattern.search(text):
+            return why
+    return None
+
+
+@lru_cache(maxsize=None)
+def _avoid(lang: str) -> tuple:
+    return tuple((re.compile(p), why) for p, why in load_phrases(lang).get("avoid", ()))

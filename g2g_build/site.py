@@ -19,7 +19,7 @@ import jinja2.nodes
 import numpy as np
 from jinja2.sandbox import SandboxedEnvironment
 
-from g2g_build import _encode
+from g2g_build import _encode, summary
 from g2g_build.errors import VenueError
 from g2g_build.model import PROFILES, VenueSpec
 
@@ -64,7 +64,9 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> 
                     "rows": int(grids[f.id].free.shape[0]), "cols": int(grids[f.id].free.shape[1])}
                    for f in spec.floors],
         "pois": [{"id": p.id, "name": p.name, "names": _names(spec, p), "category": p.category, "floor": p.floor,
-                  "cell": list(p.cell), "aliases": list(p.aliases), "kiosk": p.kiosk, "facing": p.facing}
+                  "cell": list(p.cell), "aliases": list(p.aliases), "kiosk": p.kiosk, "facing": p.facing,
+                  "said": {lang: summary.subject(lang, p.name_in(lang), p.name_in(lang).grammar)
+                           for lang in spec.languages if p.name_in(lang).grammar}}
                  for p in spec.pois],
         "portals": [{"id": p.id, "kind": p.kind, "name": p.name, "one_way": p.one_way,
                      "cells": [list(c) for c in p.cells]} for p in spec.portals],
@@ -143,7 +145,6 @@ def overlay_file(ov, floors: list) -> bytes:
 def summaries_file(spec: VenueSpec, texts: dict[str, list[str]], book) -> bytes:
     """``data/summaries.js``: the book's entries per language (placeholders kept), the id of
     each key as the page spells it, and the words to write a summary the book lacks."""
-    from g2g_build import summary
     floors = [f.id for f in spec.floors]
     doc = {"text": texts, "ids": {summary.key_text(k): i for i, k in enumerate(book.keys) if book.used[i]},
            "parts": {lang: summary.parts(lang, {f.id: f.name_in(lang) for f in spec.floors}, floors)

@@ -91,8 +91,8 @@ SHOTS = {
     "portal": [
         ("take: the escalator\ngo: up to Upper Deck", "Ride the escalator up to Upper Deck."),
         ("take: the stairs\ngo: down to Lower Deck", "Use the stairs to go down to Lower Deck."),
-        ("take: the elevator\ngo: up to Upper Deck", "Go up to Upper Deck in the elevator."),
-        ("take: the stairs", "Use the stairs here."),
+        ("take: the elevator\ngo: up to Upper Deck", "Go up to Upper Deck by elevator."),
+        ("take: the stairs", "Take the stairs."),
     ],
     "arrive": [
         ("destination: Kiva Cafe\nwhere: on your right", "You have arrived: Kiva Cafe is on your right."),
@@ -117,21 +117,21 @@ SHOTS = {
          "Lumen Books is straight ahead at the end, about 30 m and 1 min away."),
         ("destination: Kiva Cafe\ntake: the escalator up to Upper Deck\nwhere: on your right at the end\n"
          "distance: about 120 m\ntime: about 2 min",
-         "Ride the escalator up to Upper Deck; Kiva Cafe is then on your right, about 120 m and 2 min in all."),
+         "Ride the escalator up to Upper Deck; Kiva Cafe is on your right at the end, about 120 m and 2 min in all."),
         ("destination: Lumen Books\ntake: the elevator down to Lower Deck\nwhere: on your left at the end\n"
          "distance: about 80 m\ntime: about 2 min",
          "Take the elevator down to Lower Deck; Lumen Books is on your left at the end, about 80 m and 2 min in all."),
         ("destination: Kiva Cafe\ntake: the stairs up to Upper Deck\nwhere: straight ahead at the end\n"
          "distance: about 70 m\ntime: about 1 min",
-         "Use the stairs up to Upper Deck; Kiva Cafe is then straight ahead, about 70 m and 1 min in all."),
+         "Walk up the stairs to Upper Deck; at the end, Kiva Cafe is straight ahead, about 70 m and 1 min in all."),
         ("destination: Kiva Cafe\ntake: the escalator up to Upper Deck\ntake: the escalator up to Sky Deck\n"
          "where: on your left at the end\ndistance: about 150 m\ntime: about 3 min",
-         "Ride the escalator up to Upper Deck, then the escalator up to Sky Deck; Kiva Cafe is on your left, "
-         "about 150 m and 3 min in all."),
+         "Ride the escalator up to Upper Deck, then the escalator up to Sky Deck; Kiva Cafe is on your left "
+         "at the end, about 150 m and 3 min in all."),
         ("destination: Lumen Books\ntake: the stairs down to Lower Deck\ntake: the elevator down to Sky Deck\n"
          "where: on your right at the end\ndistance: about 200 m\ntime: about 4 min",
-         "Use the stairs down to Lower Deck, then the elevator down to Sky Deck; Lumen Books is then on your "
-         "right, about 200 m and 4 min in all."),
+         "Walk down the stairs to Lower Deck, then take the elevator down to Sky Deck; Lumen Books is on your "
+         "right at the end, about 200 m and 4 min in all."),
     ],
 }
 
@@ -517,11 +517,13 @@ def _for_model(step) -> bool:
 
 
 def _check(text, step, names, floor_names):
-    # only the POIs the step itself names may appear: then the line is right on every
-    # route that shares it
+    """Why a model line is not published for ``step``: a fact wrong (only the POIs the step
+    itself names may appear: then the line is right on every route that shares it), or the
+    language check; None when it passes both."""
     return check_line(text, step, names=names, floor_names=floor_names,
                       route_pois={step.landmark, step.past, step.origin} - {None}, all_pois=names,
-                      is_last=step.kind == "arrive")
+                      is_last=step.kind == "arrive") or \
+        phrasing.awkward(text, "en", [*names.values(), *floor_names.values()])
 
 
 def _sample(model, todo, keep, max_new_tokens) -> int:
@@ -591,7 +593,8 @@ def summary_batch(model, context, batch) -> tuple[dict, int]:
         entry, _, portals, side = item
         v = SUMMARY_VALUES
         why = check_summary(text, portals=portals, destination=v["destination"], side=side, distance=v["distance"],
-                            minutes=v["minutes"], all_pois=names, floor_names=floor_names)
+                            minutes=v["minutes"], all_pois=names, floor_names=floor_names) or \
+            phrasing.awkward(text, "en", [v["destination"], *floor_names.values()])
         pattern = wording.pattern_of(text, v) if why is None else None
         if pattern is None:
             log.debug("rejected summary %r for %r: %s", text, entry, why or "not one of each fact")

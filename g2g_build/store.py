@@ -426,6 +426,8 @@ def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
     f.attrs.update({"venue": spec.name, "cell_size_m": cell, "languages": list(spec.languages),
                     "floor_order": [fl.id for fl in spec.floors],
                     "poi_names": json.dumps({lang: [p.name_in(lang) for p in spec.pois] for lang in spec.languages}),
+                    "poi_grammar": json.dumps({lang: [p.name_in(lang).grammar for p in spec.pois]
+                                               for lang in spec.languages}),
                     "floor_names": json.dumps({lang: [f.name_in(lang) for f in spec.floors] for lang in spec.languages})})
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from g2g_build import _pieces, phrasing
 from g2g_build.phrasebook import KeyBook
-from g2g_build.model import STEP_COLUMNS, STEP_ENUMS
+from g2g_build.model import STEP_COLUMNS, STEP_ENUMS, Name
 
 _C = {c: i for i, c in enumerate(STEP_COLUMNS)}
 _PORTAL, _ARRIVE = STEP_ENUMS["kind"].index("portal"), STEP_ENUMS["kind"].index("arrive")
@@ -96,16 +96,29 @@ def parts(lang: str, floor_names: dict[str, str], floors: list[str]) -> dict:
                     portal=w["portal"][kind_name], updown=w["updown"][updown_name], to_floor=name,
                     a_to_floor=phrasing.with_article(phrases, "a", name))
     return {"rides": rides, "then": s["then"], "travel": s["travel"], "walk": s["walk"],
+            "travel_named": s["travel_named"], "walk_named": s["walk_named"], "be": w["be"],
             "side": [s["side"][side] for side in STEP_ENUMS["side"]]}
 
 
-def render_key(key: tuple, words: dict) -> str:
-    """One entry (placeholders kept) from its key and ``parts``."""
+def render_key(key: tuple, words: dict, number: str = "") -> str:
+    """One entry (placeholders kept) from its key and ``parts``; for a destination with
+    grammar (``number`` "sg" or "pl") the entry whose verb agrees with it."""
     *portals, side = key
     rides = [words["rides"][".".join(map(str, p))] for p in portals]
-    text = words["travel"].replace("{portals}", words["then"].join(rides)) if rides else words["walk"]
-    text = text.replace("{side}", words["side"][side])
+    named = "_named" if number else ""
+    text = (words["travel" + named].replace("{portals}", words["then"].join(rides)) if rides
+            else words["walk" + named])
+    text = text.replace("{side}", words["side"][side]).replace("{be}", words["be"][number] if number else "")
     return text[0].upper() + text[1:]
+
+
+def subject(lang: str, name: str, grammar: str) -> tuple[str, str]:
+    """(the destination as a summary's subject, "sg" / "pl") for a name with ``grammar``
+    ("I Servizi igienici", "pl"), or ("", "") for one without: the book's entry serves it."""
+    if not grammar:
+        return "", ""
+    said = phrasing.with_article(phrasing.load_phrases(lang), "", Name(name, grammar), None)
+    return said[0].upper() + said[1:], "pl" if grammar.endswith("pl") else "sg"
 
 
 _PLACEHOLDER = re.compile(r"\{(destination|distance|minutes)\}")

@@ -37,9 +37,9 @@ TOP_KEYS = {"name", "title", "cell_size_m", "public_url", "walking_speed_mps", "
 THEME_KEYS = {"logo", "accent"}
 LOGO_TYPES = (".png", ".jpg", ".jpeg", ".webp", ".svg")
 _COLOUR = re.compile(r"^#[0-9a-fA-F]{3}([0-9a-fA-F]{3})?$")
-FLOOR_KEYS = {"id", "name", "names", "short_name", "image", "grid", "rule", "threshold", "ink_below", "crop",
+FLOOR_KEYS = {"id", "name", "names", "grammar", "short_name", "image", "grid", "rule", "threshold", "ink_below", "crop",
               "mask", "ordinal"}
-POI_KEYS = {"id", "name", "names", "category", "floor", "cell", "px", "m", "aliases", "kiosk", "snap", "facing"}
+POI_KEYS = {"id", "name", "names", "grammar", "category", "floor", "cell", "px", "m", "aliases", "kiosk", "snap", "facing"}
 PORTAL_KEYS = {"id", "kind", "name", "cells", "px", "m", "one_way", "cost_m", "same_floor"}
 
 
@@ -147,6 +147,18 @@ class _Checker:
             if not isinstance(name, str) or not name.strip():
                 self.fail(f"{where}.names.{lang}", name, "expected a name")
             self.text(f"{where}.names.{lang}", name)
+        return tuple(sorted(value.items()))
+
+    def grammar(self, table: dict, where: str) -> tuple[tuple[str, str], ...]:
+        """``grammar = {it = "m.pl", en = "pl"}``: how each language's phrases treat the name
+        (gender and number); a name without one is said as a proper name."""
+        from g2g_build.model import GRAMMAR
+        value = self.get(table, "grammar", where, dict, {})
+        for lang, g in value.items():
+            if lang not in GRAMMAR:
+                self.fail(f"{where}.grammar.{lang}", g, f"no grammar for this language (have {', '.join(GRAMMAR)})")
+            if g not in GRAMMAR[lang]:
+                self.fail(f"{where}.grammar.{lang}", g, f"expected one of {', '.join(GRAMMAR[lang])}")
         return tuple(sorted(value.items()))
 
     def ident(self, table: dict, where: str) -> str:
@@ -371,8 +383,8 @@ class _Placer:
         return int((y - y0) * rows / (y1 - y0)), int((x - x0) * cols / (x1 - x0))
 
 
-OVERLAY_FLOOR_KEYS = {"id", "name", "names", "short_name"}
-OVERLAY_POI_KEYS = {"id", "name", "names", "category", "aliases", "kiosk", "facing"}
+OVERLAY_FLOOR_KEYS = {"id", "name", "names", "grammar", "short_name"}
+OVERLAY_POI_KEYS = {"id", "name", "names", "grammar", "category", "aliases", "kiosk", "facing"}
 
 
 def _overlay(ck: _Checker, spec: VenueSpec, doc: dict) -> VenueSpec:
@@ -388,6 +400,7 @@ def _overlay(ck: _Checker, spec: VenueSpec, doc: dict) -> VenueSpec:
             ck.fail(f"{where}.id", fid, f"no such IMDF level (have {', '.join(map(repr, floors))})")
         f = floors[fid]
         floors[fid] = replace(f, name=ck.get(t, "name", where, str, f.name), names=ck.names(t, where) or f.names,
+                              grammar=ck.grammar(t, where) or f.grammar,
                               short_name=ck.get(t, "short_name", where, str, f.short_name))
     pois = {p.id: p for p in spec.pois}
     place = _Placer(ck, spec.floors, spec.cell_m)
@@ -460,6 +473,7 @@ def _floor(ck: _Checker, t: dict, i: int, root: Path, oblong) -> FloorSpec:
                     f"[{max(2, round(h / px_x))}, {cols}] or [{rows}, {max(2, round(w / px_y))}] (or give "
                     f"cell_size_m = [y, x])")
     return FloorSpec(id=fid, name=ck.get(t, "name", where, str, fid), names=ck.names(t, where),
+                     grammar=ck.grammar(t, where),
                      short_name=ck.get(t, "short_name", where, str, ""), image=image,
                      grid=(rows, cols), rule=rule, threshold=threshold,
                      ink_below=ink_below, crop=crop, masks=masks,
@@ -499,7 +513,7 @@ def _poi(ck: _Checker, t: dict, i: int, place) -> PoiSpec:
     if facing is not None and not (kiosk and 0 <= facing < 360):
         ck.fail(f"{where}.facing", facing, "a kiosk's compass bearing in degrees, 0 to 360 (0 = up on the plan)"
                 if kiosk else "only a kiosk (kiosk = true) has a facing")
-    return PoiSpec(id=ck.ident(t, where), name=name, names=ck.names(t, where),
+    return PoiSpec(id=ck.ident(t, where), name=name, names=ck.names(t, where), grammar=ck.grammar(t, where),
                    facing=None if facing is None else float(facing),
                    category=ck.get(t, "category", where, str, "other"),
                    floor=floor, cell=cell,

@@ -41,6 +41,8 @@ keeping leave leaving left look make metre metres meter meters more move near no
 or out over pass passing past proceed reach reaching ride riding right roughly see set sharp sharply short
 slight slightly start starting step stop straight take taking that the then there this through to toward
 towards turn turning until up use using veer walk walking way when will with within you you'll your""".split()
+# in a summary, after its last floor: words that put the destination at the portal or next in line
+NEAR = re.compile(r"\b(then|there|here|just|right away|immediately|directly|outside|next to)\b", re.I)
 _CAPITAL = re.compile(r"(?<![:.!?]\s)(?<!^)\b[A-Z][\w'-]*")
 
 
@@ -232,6 +234,14 @@ def check_summary(text: str, *, portals: list[tuple[str, str, str]], destination
         return "does not say once that the destination is ahead"
     if portals and not re.search(r"\b(take|ride|use|go|head)\b", residue, re.I):
         return "does not say to take the portals"
+    # the route may walk and turn after its last portal: the side is the end's, and nothing
+    # after the floors places the destination at the portal ("is then straight ahead")
+    if not re.search(r"\bat the end\b", text, re.I):
+        return "gives the side without 'at the end'"
+    tail = text[max((m.end() for _, nm in found for m in re.finditer(re.escape(nm), text)), default=0):]
+    near = NEAR.search(tail)
+    if near:
+        return f"says {near.group(0)!r} of the destination, which the turns after the last portal may belie"
     extra = sorted({w for w in re.findall(r"[a-z']+", residue.lower())
                     if w not in _vocabulary() | {"min", "mins", "minute", "minutes", "all", "total", "away", "end",
                                                  "time", "foot", "it's"}})

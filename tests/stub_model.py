@@ -32,7 +32,7 @@ class RewritingModel:
         rows = [line.split(": ", 1) for line in prompt.splitlines()]
         f, takes = dict(rows), [v for k, v in rows if k == "take"]
         head = "Take " + ", then ".join(takes) + "; " if takes else ""
-        return f"{head}{f['destination']} is {f['where'].replace(' at the end', '')}, {f['distance']} and {f['time']} in all."
+        return f"{head}{f['destination']} is {f['where']}, {f['distance']} and {f['time']} in all."
 
     @staticmethod
     def write(f: dict, first_try: bool) -> str:

@@ -1,6 +1,6 @@
 """Golden files, one per step kind x modifier, as osrm-text-instructions keeps them:
 tests/golden/<case>.json = {"steps", "names": {lang: {poi: name}}, "floors": {lang: {floor: name}},
-"expected": {lang: lines}}. Regenerate on purpose with ``UPDATE=1 pytest tests/test_phrasing.py``
+"grammar": {lang: {poi: "m.pl"}} (optional), "expected": {lang: lines}}. Regenerate on purpose with ``UPDATE=1 pytest tests/test_phrasing.py``
 and review ``git diff``."""
 
 import json
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from g2g_build.model import Step
+from g2g_build.model import Name, Step
 from g2g_build.phrasing import load_phrases, render_step, template_lines
 
 GOLDEN = Path(__file__).parent / "golden"
@@ -20,7 +20,10 @@ CASES = sorted(GOLDEN.glob("*.json"))
 def test_golden(case):
     doc = json.loads(case.read_text())
     steps = tuple(Step(**s) for s in doc["steps"])
-    got = {lang: template_lines(steps, lang, doc["names"][lang], doc["floors"][lang]) for lang in ("en", "it")}
+    grammar = doc.get("grammar", {})
+    names = {lang: {p: Name(n, grammar.get(lang, {}).get(p, "")) for p, n in doc["names"][lang].items()}
+             for lang in ("en", "it")}
+    got = {lang: template_lines(steps, lang, names[lang], doc["floors"][lang]) for lang in ("en", "it")}
     if os.environ.get("UPDATE"):
         doc["expected"] = got
         case.write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n")

@@ -11,7 +11,7 @@ import pytest
 
 from g2g_build import imdf, pipeline, routing, store
 from tests.conftest import ROOT, read_venue, routes_of
-from tests.instructions import check_route
+from tests.instructions import check_route, hidden_turn
 
 
 @pytest.fixture(scope="module")
@@ -152,6 +152,28 @@ def test_instructions_a_visitor_can_trust(built, venue, cell_m, targets):
     assert slight / turns <= targets["slight"], (slight, turns)
     assert short / walks <= 0.01, (short, walks)
     assert long_named > 0.5 * long_walks
+
+
+@pytest.mark.parametrize("venue", ["orio", "hospital", "vegalsa"])
+def test_no_turn_hides_inside_a_walk(built, venue):
+    """Every route of both profiles: no walking step holds two drawn pieces of 5 m or more
+    whose headings differ by 45 degrees or more (a right bend and a left one that net out
+    into "walk about 60 m"), the median step count stays at most 5, and every line, in
+    every language, passes the language check."""
+    from g2g_build import export, phrasing
+    out, _ = built
+    worst, n_steps = [], []
+    with export.Routes(out / venue) as routes:
+        cell_m = routes.cell_size_m
+        names = [*routes.floor_names] + [n for lang in routes.languages for n in routes.poi_names[lang].values()]
+        for lang in routes.languages:
+            for text in [*routes.text[lang], *routes.summaries[lang]]:
+                assert not text or phrasing.awkward(text, lang, names) is None, (lang, text)
+    for _, origin, target, r in routes_of(out / venue):
+        worst.append((hidden_turn(r, cell_m), origin, target))
+        n_steps.append(len(r["steps"]))
+    assert max(worst)[0] < 45, max(worst)
+    assert np.median(n_steps) <= 5
 
 
 ITALIAN = ROOT / "tests" / "fixtures" / "italian_lines.txt"

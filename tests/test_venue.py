@@ -35,6 +35,10 @@ def test_parses_the_mini_venue():
     (lambda t: t.replace('["A", 2, 17], ["B", 2, 17]', '["A", 2, 17], ["Q", 2, 17]'), r"portals\[0\].cells\[1\] = 'Q': no such floor"),
     (lambda t: t.replace('kind = "stairs"', 'kind = "teleporter"'), r"portals\[0\].kind = 'teleporter': expected one of"),
     (lambda t: t.replace('cell_size_m = 1.0', 'cell_size_m = "big"'), r"cell_size_m = 'big': expected int or float"),
+    (lambda t: t.replace('id = "shop"', 'id = "shop"\ngrammar = {it = "n.pl"}'),
+     r"pois\[2\].grammar.it = 'n.pl': expected one of m.sg, m.pl, f.sg, f.pl"),
+    (lambda t: t.replace('id = "shop"', 'id = "shop"\ngrammar = {fr = "m.sg"}'),
+     r"pois\[2\].grammar.fr = 'm.sg': no grammar for this language"),
 ])
 def test_bad_input_names_file_field_and_value(edit, message):
     with pytest.raises(VenueError, match=message) as err:

@@ -89,16 +89,60 @@ def test_summaries_say_exactly_the_route():
     floors = {"L0": "Ground Floor", "L1": "First Floor"}
     facts = dict(portals=[("escalator", "up", "First Floor")], destination="Zara", side="left", distance="120",
                  minutes="2", all_pois=names, floor_names=floors)
-    ok = "Ride the escalator up to First Floor; Zara is then on your left, about 120 m and 2 min in all."
+    ok = "Ride the escalator up to First Floor; Zara is on your left at the end, about 120 m and 2 min in all."
     assert check_summary(ok, **facts) is None
     for bad, why in [(ok.replace("escalator", "elevator"), "portals"), (ok.replace("up", "down"), "up and down"),
                      (ok.replace("First", "Ground"), "floors"), (ok.replace("left", "right"), "side"),
                      (ok.replace("120", "130"), "numbers"), (ok.replace("Zara", "Bella Moda"), "Zara"),
                      (ok.replace("Ride", "Enjoy"), "take the portals"),
                      (ok.replace(" in all.", ". Have fun. Bye."), "two sentences"),
-                     ("Ride the escalator up to Zara; First Floor is then on your left, about 120 m and 2 min.",
-                      "to 'First Floor'")]:
+                     ("Ride the escalator up to Zara; First Floor is on your left at the end, about 120 m and 2 min.",
+                      "to 'First Floor'"),
+                     (ok.replace(" at the end", ""), "at the end"),
+                     (ok.replace("is on", "is then on"), "'then'"),
+                     (ok.replace("is on", "is there, on"), "'there'")]:
         got = check_summary(bad, **facts)
         assert got is not None and why in got, (bad, got)
     assert check_summary("Zara is about 120 m away, 2 min straight ahead, straight ahead.",
                          **{**facts, "portals": [], "side": "ahead"}) is not None
+
+
+def test_summaries_of_real_routes_imply_nothing_the_route_belies(orio_site):
+    """Real orio routes that turn after their last portal: a summary that puts the
+    destination "then straight ahead" of the portal, or gives its side without "at the
+    end", is refused; what the build publishes for every route says "at the end" and
+    nothing after the last floor that places the destination at the portal."""
+    from g2g_build import export
+    from g2g_build.verify import NEAR, check_summary
+    from tests.conftest import routes_of
+    with export.Routes(orio_site) as routes:
+        names = dict(zip(routes.ids, (routes.poi_names["en"][p] for p in routes.ids)))
+        floors = dict(zip(routes.floors, routes.floor_names))
+    tried = 0
+    for _, origin, target, r in routes_of(orio_site, "default"):
+        text, steps = r["summary"]["en"], r["steps"]
+        last = max((i for i, s in enumerate(steps) if s["kind"] == "portal"), default=-1)
+        tail = text[max(text.rfind(f) + len(f) for f in floors.values() if f in text):] if last >= 0 else text
+        assert "at the end" in text and not NEAR.search(tail), (origin, target, text)
+        if target == "g-11":             # grammar = {it = "m.pl", en = "pl"}: the verb agrees
+            assert "Restrooms (Ground) are about" in text and r["summary_source"]["en"] == "template"
+            assert "I Servizi igienici (piano terra) sono a circa" in r["summary"]["it"], r["summary"]["it"]
+        turns_after = any(s["kind"] == "turn" or s["turn"] not in (None, "straight") for s in steps[last + 1:])
+        if last < 0 or not turns_after or tried >= 40:
+            continue
+        tried += 1
+        rides = [(s["portal_kind"], s["updown"], floors[s["to_floor"]]) for s in steps if s["kind"] == "portal"
+                 and s["updown"]]
+        dest, side = names[target], steps[-1]["side"]
+        where = {"left": "on your left", "right": "on your right", "ahead": "straight ahead"}[side]
+        m, mins = text.split(" m and ")[0].split()[-1], text.split(" min")[0].split()[-1]
+        facts = dict(portals=rides, destination=dest, side=side, distance=m, minutes=mins, all_pois=names,
+                     floor_names=floors)
+        head = f"Take the {rides[0][0]} {rides[0][1]} to {rides[0][2]}" + "".join(
+            f", then the {k} {u} to {f}" for k, u, f in rides[1:])
+        good = f"{head}; {dest} is {where} at the end, about {m} m and {mins} min in all."
+        assert check_summary(good, **facts) is None, good
+        for bad in (f"{head}; {dest} is then {where}, about {m} m and {mins} min in all.",
+                    f"{head}; {dest} is {where}, about {m} m and {mins} min in all."):
+            assert check_summary(bad, **facts) is not None, bad
+    assert tried == 40
