@@ -42,7 +42,7 @@ def measure(build_dir):
     """The wording figures of one built venue (``build/<venue>``)."""
     from g2g_build import export, phrasing
     out = {"routes": 0, "hidden60": 0, "hidden45": 0, "steps": [], "turns": 0, "turns_named": 0, "near": 0,
-           "no_end": 0, "lines": 0, "model_lines": 0, "summaries": set(), "model_summaries": set(),
+           "no_end": 0, "lines": 0, "model_lines": 0, "model_summaries": 0,
            "awkward": {"en": set(), "it": set()}, "unique": {"en": set(), "it": set()}}
     with export.Routes(build_dir) as routes:
         cell_m = routes.cell_size_m
@@ -67,9 +67,7 @@ def measure(build_dir):
             en = [t.split(". ", 1)[1] for t in r["text"]["en"]]
             out["lines"] += len(en)
             out["model_lines"] += sum(s == "slm_rephrased" for s in r["source"])
-            out["summaries"].add(r["summary"]["en"])
-            if r["summary_source"]["en"] == "slm_rephrased":
-                out["model_summaries"].add(r["summary"]["en"])
+            out["model_summaries"] += r["summary_source"]["en"] == "slm"
     for lang, texts in out["unique"].items():
         out["awkward"][lang] = {t for t in texts if phrasing.awkward(t, lang)}
     return out
@@ -89,7 +87,7 @@ def run(quick=False):
                      " / ".join(f"{len(m['unique'][l]) - len(m['awkward'][l])} of {len(m['unique'][l])}"
                                 for l in ("en", "it")),
                      f"**{pct(m['model_lines'], m['lines'])}**",
-                     f"**{pct(len(m['model_summaries']), len(m['summaries']))}**",
+                     f"**{pct(m['model_summaries'], n)}**",
                      f"**{pct(m['turns_named'], m['turns'])}**"])
     return [table("Wording: every route of both profiles, default model (targets: 0 hidden turns of 60 degrees, "
                   "at most 0.5 % of 45, median steps at most 5 on vegalsa, 0 misleading summaries, the language "
@@ -98,4 +96,4 @@ def run(quick=False):
                   ["venue", "routes", "hidden turns >= 60 deg", ">= 45 deg", "median steps",
                    "summaries: then/there with a turn after the last portal", "side without 'at the end'",
                    "unique texts passing the language check (en / it)", "English lines the model's",
-                   "unique summaries the model's", "turns naming a landmark"], rows)]
+                   "routes whose summary is the model's", "turns naming a landmark"], rows)]

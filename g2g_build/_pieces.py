@@ -63,7 +63,7 @@ REF_LEAVE, REF_SCREEN = (STEP_ENUMS["ref"].index(r) for r in ("leave", "screen")
 assert STEP_ENUMS["heading"][0] == "east" and STEP_ENUMS["heading"][2] == "north"
 
 BEND_DEG = 40.0        # heading change since the last announced one that makes a turn
-LOCAL_DEG = 40.0       # ... or between two pieces of at least LOCAL_M in a row, however the bends net out
+LOCAL_DEG = 45.0       # ... or between two pieces of at least LOCAL_M in a row, however the bends net out
 LOCAL_M = 5.0
 AHEAD_DEG = 30.0       # a destination within this angle of the walking direction is ahead
 TOWARDS_DEG = 30.0     # "towards X": X within this angle of the way out

@@ -398,7 +398,7 @@ def code_version() -> str:
     """The source of what prompts, renders and verifies: a change to any regenerates."""
     src = "".join(inspect.getsource(m) for m in (verify, wording)) + "".join(
         inspect.getsource(f) for f in (Model, _shape, shots_for, _sample, render_batch, summary_batch)) \
-        + SYSTEM + json.dumps([SHOTS, SUMMARY_VALUES])
+        + SYSTEM + json.dumps([SHOTS, SUMMARY_VALUES, phrasing.load_phrases("en")["avoid"], inspect.getsource(_check)])
     return hashlib.sha256(src.encode()).hexdigest()[:16]
 
 

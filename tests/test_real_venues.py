@@ -110,7 +110,9 @@ def test_instructions_a_visitor_can_trust(built, venue, cell_m, targets):
     """Every route of both real venues: the steps tile the drawn route, no polyline crosses a
     wall, the arrival side agrees with the cross product; and the issue's targets: median
     steps, slight turns, walking steps under min_segment_m at most 1 %, every walk over 30 m
-    names a POI it passes when one is in sight of the walk's drawn corners."""
+    names a POI it passes when one is in sight of the walk's drawn corners; no walking
+    step holds two drawn pieces of 5 m or more whose headings differ by 45 degrees or more
+    (a right bend and a left one that net out into "walk about 60 m")."""
     from g2g_build._sight import line_of_sight
     from tests.test_commands import exact_segment_clear
     out, _ = built
@@ -126,6 +128,7 @@ def test_instructions_a_visitor_can_trust(built, venue, cell_m, targets):
                 assert exact_segment_clear(free[leg["floor"]], a, b)
         p = pois[target]
         short += check_route(r, (p["anchor_row"], p["anchor_col"]), cell_m, 2.0)
+        assert hidden_turn(r, cell_m) < 45, (origin, target, hidden_turn(r, cell_m))
         n_steps.append(len(r["steps"]))
         pts = [tuple(q) for leg in r["legs"] for q in leg["polyline"]]
         floors = [leg["floor"] for leg in r["legs"] for _ in leg["polyline"]]
@@ -155,25 +158,23 @@ def test_instructions_a_visitor_can_trust(built, venue, cell_m, targets):
 
 
 @pytest.mark.parametrize("venue", ["orio", "hospital", "vegalsa"])
-def test_no_turn_hides_inside_a_walk(built, venue):
-    """Every route of both profiles: no walking step holds two drawn pieces of 5 m or more
-    whose headings differ by 45 degrees or more (a right bend and a left one that net out
-    into "walk about 60 m"), the median step count stays at most 5, and every line, in
-    every language, passes the language check."""
+def test_every_line_passes_the_language_check(built, venue):
+    """Every line and summary the build publishes, in every language, passes the
+    language check (the phrase files' ``avoid`` lists)."""
     from g2g_build import export, phrasing
     out, _ = built
-    worst, n_steps = [], []
     with export.Routes(out / venue) as routes:
-        cell_m = routes.cell_size_m
         names = [*routes.floor_names] + [n for lang in routes.languages for n in routes.poi_names[lang].values()]
         for lang in routes.languages:
             for text in [*routes.text[lang], *routes.summaries[lang]]:
                 assert not text or phrasing.awkward(text, lang, names) is None, (lang, text)
-    for _, origin, target, r in routes_of(out / venue):
-        worst.append((hidden_turn(r, cell_m), origin, target))
-        n_steps.append(len(r["steps"]))
-    assert max(worst)[0] < 45, max(worst)
-    assert np.median(n_steps) <= 5
+
+
+def test_no_turn_hides_inside_a_walk_on_orio(built):
+    """(hospital and vegalsa: ``test_instructions_a_visitor_can_trust``)"""
+    out, _ = built
+    worst = max((hidden_turn(r, 0.5), o, t) for _, o, t, r in routes_of(out / "orio"))
+    assert worst[0] < 45, worst
 
 
 ITALIAN = ROOT / "tests" / "fixtures" / "italian_lines.txt"
