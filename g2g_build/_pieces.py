@@ -69,6 +69,7 @@ AHEAD_DEG = 30.0       # a destination within this angle of the walking directio
 TOWARDS_DEG = 30.0     # "towards X": X within this angle of the way out
 PAST_M = 30.0          # walks at least this long name a POI they pass
 SIMPLIFY = 0.75        # the steps read a copy of each leg simplified to SIMPLIFY x min_segment_m
+FORK = 4.0            # a slight bend is announced where the way straight on is open for FORK x min_segment_m
 END_FOLD = 2.0         # the first and last stretches fold into departure / arrival under END_FOLD x min_segment_m
 
 
@@ -395,7 +396,7 @@ def walk(grid, pois, poly, leg, params):
             _name_past(steps, cur, grid, pois, poly, leg, params)
             at = pend_at if pend_at >= 0 else i0
             return steps[:nst], _turn(d) if abs(d) >= BEND_DEG else -1, pending + length, at
-        slight = abs(d) < 45 and not _fork(grid, poly[i0, 0], poly[i0, 1], ref, 2 * min_seg / cell_m, params)
+        slight = abs(d) < 45 and not _fork(grid, poly[i0, 0], poly[i0, 1], ref, FORK * min_seg / cell_m, params)
         first_h, last_h = _first_last(long_h, i0, i1)
         local = not np.isnan(run_h) and not np.isnan(first_h) and abs(_delta(run_h, first_h)) >= LOCAL_DEG
         if local:

@@ -159,6 +159,19 @@ def _ids(text: str) -> tuple[str, ...]:
     return tuple(x.strip() for x in text.split(",") if x.strip())
 
 
+@cli.command()
+@click.argument("build_dir", type=click.Path(path_type=Path))
+@click.option("--venue", "venue_dir", type=click.Path(path_type=Path), default=None,
+              help="The venue folder whose wording.toml holds the decisions (default: venues/<name>).")
+def review(build_dir, venue_dir):
+    """Write check/wording.html: every model pattern beside its template, with an example
+    and its key for venues/<name>/wording.toml."""
+    from g2g_build import review as review_mod
+    got = review_mod.write(build_dir, venue_dir)
+    click.echo(f"{got['html']}: {got['patterns']} model patterns ({got['approved']} approved, {got['rejected']} "
+               f"rejected, {got['not reviewed']} not reviewed; mode {got['mode']})")
+
+
 def summary(r: dict) -> str:
     ran = [s for s, v in r["stages"].items() if v == "run"]
     reused = [s for s, v in r["stages"].items() if v == "reused"]
@@ -173,7 +186,11 @@ def summary(r: dict) -> str:
             f"  lines: {ln['requested']} unique ({ln['patterns']} patterns: {ln['cached']} cached, "
             f"{ln['rendered']} rendered; model: {r['model']})"
             + "".join(f"\n    {lang}: " + ", ".join(f"{n} {src.replace('_', ' ')}" for src, n in c.items())
-                      for lang, c in ln.items() if isinstance(c, dict)))
+                      for lang, c in ln.items() if isinstance(c, dict))
+            + (f"\n  summaries: {sm['requested']} (en: " + ", ".join(f"{n} {src.replace('_', ' ')}" for src, n in
+                                                                  sm["en"].items()) + ")"
+               + ("; review: " + ", ".join(f"{n} {k}" for k, n in sm["review"].items()) if "review" in sm else "")
+               if (sm := r.get("summaries")) and "en" in sm else ""))
 
 
 def main():

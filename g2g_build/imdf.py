@@ -5,7 +5,11 @@ equirectangular projection around the venue's centre: the level outline (or, wit
 the union of its units) is walkable; structure, non-public and open-to-below units are
 blocked; room outlines are walls except where an opening (a door) crosses them. POIs come
 from named amenities and occupants, and from rooms (unnamed ones are called
-"<category> <n>", with a warning). Escalator, elevator and stairs units whose footprints stack
+"<category> <n>", with a warning). A room is reached at its door: of the `opening` features
+on its boundary, the one nearest its centre whose doorway has a concourse cell no other POI
+holds; that cell is where routes arrive and where the room is seen from ("at X", "past X"),
+and the door's middle is where the arrival side points. A room without such a door keeps
+the walkable cell nearest its centre. Escalator, elevator and stairs units whose footprints stack
 on consecutive ordinals become portals.
 """
 
@@ -212,6 +216,43 @@ def _nearest_free(free, unit_mask, cell):
     return int(rr[k]), int(cc[k])
 
 
+def _doors(frame, level_features, free, comp, main, rooms):
+    """The level's openings as (cells of the doorway outside any room, in the concourse,
+    nearest the opening's middle first; the middle (row, col))."""
+    out = []
+    for f in level_features:
+        if f["feature_type"] != "opening":
+            continue
+        rings = _rings(f["geometry"])
+        if not rings or not len(rings[0]):
+            continue
+        m = _mask(frame, rings, thickness=3) & free & ~rooms & (comp == main)
+        rr, cc = np.nonzero(m)
+        if not rr.size:
+            continue
+        mid = frame.centre(np.concatenate(rings).mean(axis=0).tolist())
+        order = np.argsort((rr + 0.5 - mid[0]) ** 2 + (cc + 0.5 - mid[1]) ** 2)
+        out.append((rr[order], cc[order], mid))
+    return out
+
+
+def _door_of(doors, unit_mask, centre, taken):
+    """A unit's door, the opening on its boundary nearest its centre with a doorway cell in
+    the concourse that no other POI has (``taken``): (that cell, the opening's middle as
+    (row, col) cells), or None."""
+    ring = cv2.dilate(unit_mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    best = None
+    for rr, cc, mid in doors:
+        r, c = int(mid[0]), int(mid[1])
+        if not (0 <= r < ring.shape[0] and 0 <= c < ring.shape[1] and ring[r, c]):
+            continue
+        cell = next(((int(a), int(b)) for a, b in zip(rr, cc) if (int(a), int(b)) not in taken), None)
+        d = (mid[0] - centre[0]) ** 2 + (mid[1] - centre[1]) ** 2
+        if cell and (best is None or d < best[0]):
+            best = (d, cell, mid)
+    return best and best[1:]
+
+
 def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
     """Floors, POIs and portals of an IMDF venue (``source = "imdf"`` in venue.toml)."""
     cell_m = tuple(common["cell_size_m"] * k for k in common["cell_shape"])
@@ -235,6 +276,10 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
         sizes = np.bincount(comp.ravel(), minlength=n)
         sizes[0] = 0
         main = int(np.argmax(sizes)) if n > 1 else -1
+        rooms = _mask(frame, [r for u in by_level[lv["id"]] if u["feature_type"] == "unit" and
+                              (u["properties"].get("category") or "unspecified").lower() not in
+                              BLOCKED | WALKWAYS | set(PORTALS) for r in _rings(u["geometry"])])
+        doors, taken = _doors(frame, by_level[lv["id"]], free, comp, main, rooms), set()
         for f in by_level[lv["id"]]:
             props, cat = f["properties"], (f["properties"].get("category") or "unspecified").lower()
             if f["feature_type"] == "unit" and cat in PORTALS:
@@ -256,12 +301,16 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
                 name = f"{cat.replace('_', ' ').capitalize()} {counters[cat]}"
                 log.debug("%s: unnamed %s %s on level %s named %r", path, f["feature_type"], f.get("id"), fid, name)
             mask = _mask(frame, _rings(f["geometry"])) if f["feature_type"] == "unit" else np.zeros_like(free)
-            cell = _nearest_free(free, mask, frame.cell(where))
+            # a room is reached, and seen, at its door: the concourse cell of its doorway, the
+            # door's middle where it is (so the arrival side is the door's)
+            door = _door_of(doors, mask, frame.centre(where), taken) if f["feature_type"] == "unit" else None
+            cell = door[0] if door else _nearest_free(free, mask, frame.cell(where))
             if comp[cell] != main:
                 closed.append(f"{name} ({fid})")
                 continue
             pid = f"{fid}-{len(pois)}"
-            r, c = frame.centre(where)              # the kernels put cell centres on integers
+            taken.add(cell)
+            r, c = door[1] if door else frame.centre(where)   # the kernels put cell centres on integers
             pois.append(PoiSpec(id=pid, name=name, names=_names(props.get("name")), category=cat, floor=fid,
                                 cell=cell, anchor=(r - 0.5, c - 0.5)))
     for cat, n in counters.items():

@@ -117,6 +117,9 @@ class VenueSpec:
     theme_accent: str = ""           # [theme] accent: the page's accent colour ("#0b5cad")
     cell_shape: tuple[float, float] = (1.0, 1.0)   # cell_size_m = [y, x]: (y, x) / the shorter
     help: str = ""                   # where to get help (a desk, a phone number): shown when no route is left
+    wording_mode: str = "verified"   # [wording] mode: "approved" publishes only approved model patterns
+    wording_approve: frozenset = frozenset()   # wording.toml: pattern keys (wording.key) approved
+    wording_reject: frozenset = frozenset()    # and rejected
 
     @property
     def cell_m(self) -> tuple[float, float]:

@@ -243,7 +243,8 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
             summaries, summary_sources, summary_counts, summary_job = _summaries(spec, sbook, render, model, cache)
             _write_english(line_job, summary_job, lines, summaries, summary_sources, model, timer, runner)
         with timer("write"):
-            store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"], lines["digest"])
+            store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"], lines["pattern"],
+                                     lines["digest"])
             store.fill_summaries_h5(h5.f, sbook, summaries, summary_sources)
     finally:
         with timer("write"):
@@ -323,6 +324,7 @@ def _bundle_key(toml_path: Path, spec, hashes, render: str, model: str | None) -
         inputs.append(hashes(spec.theme_logo))
     if spec.imdf is not None:
         inputs.append(hashes(spec.imdf))
+    inputs.append(sorted(spec.wording_approve) + ["|"] + sorted(spec.wording_reject))   # the operator's review
     if render == "slm":
         from g2g_build import slm
         src = Path(model) if model else slm.bundled_gguf()
@@ -435,7 +437,7 @@ def _summaries(spec, sbook, render, model, cache):
     counts["en"]["template"] = 0
     job = slm.summary_job(texts["en"], sbook.keys, {p.id: p.name_in("en") for p in spec.pois},
                           {f.id: f.name_in("en") for f in spec.floors}, [f.id for f in spec.floors], model, cache,
-                          counts)
+                          counts, _decisions(spec))
     return texts, sources, counts, job
 
 
@@ -456,14 +458,19 @@ def _phrase(spec, book, render, model, cache, before):
     used = np.flatnonzero(book.used).tolist()
     counts = {"requested": len(used), "patterns": 0, "cached": 0, "rendered": 0,
               **{lang: {s: len(used) if s == "template" else 0 for s in LINE_SOURCES} for lang in spec.languages}}
-    out = {"text": text, "template": template, "source": ["template"] * len(book), "counts": counts,
-           "model": "template", "used": used, "digest": digest}
+    out = {"text": text, "template": template, "source": ["template"] * len(book), "pattern": [""] * len(book),
+           "counts": counts, "model": "template", "used": used, "digest": digest}
     if render == "template" or "en" not in spec.languages:      # the model writes English only
         return out, None
     from g2g_build import slm
     counts["en"]["template"] = 0
     return out, slm.line_job([text["en"][i] for i in used], [book.step(i, names) for i in used], poi_names["en"],
-                             floor_names["en"], model, cache, counts)
+                             floor_names["en"], model, cache, counts, _decisions(spec))
+
+
+def _decisions(spec):
+    from g2g_build.wording import Decisions
+    return Decisions(spec.wording_mode, spec.wording_approve, spec.wording_reject)
 
 
 def _write_english(line_job, summary_job, lines, summaries, summary_sources, model, timer, runner):
@@ -479,8 +486,8 @@ def _write_english(line_job, summary_job, lines, summaries, summary_sources, mod
         with timer("slm"):
             slm.write(todo, model, runner)
     if line_job is not None:
-        texts, sources, lines["model"] = line_job.result()
-        for i, line, src in zip(lines["used"], texts, sources):
-            lines["text"]["en"][i], lines["source"][i] = line, src
+        texts, sources, patterns, lines["model"] = line_job.result()
+        for i, line, src, pattern in zip(lines["used"], texts, sources, patterns):
+            lines["text"]["en"][i], lines["source"][i], lines["pattern"][i] = line, src, pattern
     if summary_job is not None:
         summaries["en"], summary_sources[:] = summary_job.result()

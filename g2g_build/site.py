@@ -153,7 +153,7 @@ def summaries_file(spec: VenueSpec, texts: dict[str, list[str]], book) -> bytes:
 
 
 TEMPLATE_FILES = ("index.html.j2", "app.js", "routes.js", "style.css", "vendor/qrcode.js", "vendor/qrcode.LICENSE",
-                  "check.html.j2")
+                  "check.html.j2", "wording.html.j2")
 # the values each page template is rendered with, and a sample of each (``check_templates``
 # renders a venue's overrides with them before any routing)
 TEMPLATE_VALUES = {
@@ -165,6 +165,9 @@ TEMPLATE_VALUES = {
                       "warnings": [{"text": "a warning", "floor": "L0"}, {"text": "another", "floor": None}],
                       "stuck": [{"poi": "p", "name": "P", "floor": "L0", "region": 1, "cells": 3, "m2": 1,
                                  "colour": "#ff8800"}]},
+    "wording.html.j2": {"venue": "venue", "mode": "verified", "counts": {"approved": 1, "rejected": 0, "not reviewed": 1},
+                        "rows": [{"key": "0123456789", "kind": "line", "model": "Go {distance} m.", "template": "Walk.",
+                                  "example": "Go 5 m.", "uses": 2, "decision": "not reviewed"}]},
 }
 
 

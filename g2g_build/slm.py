@@ -448,13 +448,16 @@ def write(jobs: list[Job], model_path, runner) -> None:
         job.save()
 
 
-def line_job(lines, steps, names, floor_names, model_path, cache, counts) -> Job:
+def line_job(lines, steps, names, floor_names, model_path, cache, counts,
+             decisions: wording.Decisions = wording.Decisions()) -> Job:
     """The English lines' model work; its ``result()``, once ``write`` ran: the lines as the
-    model words them where they verify, their sources and the model id.
+    model words them where they verify and the operator's ``decisions`` allow, their
+    sources, the model pattern of each ("" where none) and the model id.
 
     ``lines`` are the template lines in id order and ``steps`` the Step each states;
     ``counts`` gets ``patterns``, ``cached`` and ``rendered`` (patterns), and, from
-    ``result``, the English counts by source.
+    ``result``, the English counts by source and ``review``: model lines approved, verified
+    only, and lines whose first verified variant the operator's decisions kept out.
     """
     words = phrasing.load_phrases("en")["words"]
     values = [wording.facts(step, names, floor_names) for step in steps]
@@ -476,25 +479,30 @@ def line_job(lines, steps, names, floor_names, model_path, cache, counts) -> Job
         cache.put_json("patterns", model_key, known)
 
     def result():
-        texts, sources = [], []
+        texts, sources, chosen = [], [], []
+        review = counts["review"] = {"approved": 0, "verified": 0, "rejected": 0}
         for template, pat, step, v in zip(lines, pats, steps, values):
-            if not _for_model(step):
-                texts.append(template)
-                sources.append("template")
-                counts["en"]["template"] += 1
-                continue
-            got = known[pat]
-            text, source = template, "slm_copied" if got["copied"] else "fallback"
-            for variant in wording.ordered(got["variants"], template):
-                filled = wording.fill(variant, v)
-                if _check(filled, step, names, floor_names) is None:
-                    text, source = filled, "slm_rephrased" if filled != template else "slm_copied"
+            text, source, used = template, "template", ""
+            if _for_model(step):
+                got = known[pat]
+                source = "slm_copied" if got["copied"] else "fallback"
+                for variant in wording.ordered(got["variants"], template):
+                    filled = wording.fill(variant, v)
+                    if _check(filled, step, names, floor_names) is not None:
+                        continue
+                    if not decisions.allows(variant):
+                        review["rejected"] += not used
+                        used = used or "-"
+                        continue
+                    text, source, used = filled, "slm_rephrased" if filled != template else "slm_copied", variant
+                    review[decisions.said(variant)] += 1
                     break
             texts.append(text)
             sources.append(source)
+            chosen.append(used if used != "-" else "")
             counts["en"][source] += 1
         model_id = job.model_id or known.get("__model__", {}).get("id", "")
-        return texts, sources, model_id or str(model_path or DEFAULT_GGUF)
+        return texts, sources, chosen, model_id or str(model_path or DEFAULT_GGUF)
     job = Job(render_batch, [(p, *requests[p]) for p in todo], known, (names, floor_names), DECODING["task"], save,
               result)
     return job
@@ -606,11 +614,12 @@ def summary_batch(model, context, batch) -> tuple[dict, int]:
     return got, _sample(model, [("summary", item[1], item) for item in batch], keep, 2 * DECODING["max_new_tokens"])
 
 
-def summary_job(entries, keys, names, floor_names, floors, model_path, cache, counts) -> Job:
+def summary_job(entries, keys, names, floor_names, floors, model_path, cache, counts,
+                decisions: wording.Decisions = wording.Decisions()) -> Job:
     """The English summary entries' model work; its ``result()``, once ``write`` ran: the
-    entries as the model words them where they verify, and their sources (filling
-    ``counts["en"]``). ``entries`` are the template entries by id ("" where unused), ``keys``
-    the summary keys."""
+    entries as the model words them where they verify and the operator's ``decisions``
+    allow, and their sources (filling ``counts["en"]`` and ``counts["review"]``).
+    ``entries`` are the template entries by id ("" where unused), ``keys`` the summary keys."""
     from g2g_build.model import STEP_ENUMS
     words = phrasing.load_phrases("en")["words"]
     where = {"left": "on your left", "right": "on your right", "ahead": "straight ahead"}
@@ -633,9 +642,15 @@ def summary_job(entries, keys, names, floor_names, floors, model_path, cache, co
 
     def result():
         out, sources = list(entries), ["template"] * len(entries)
+        review = counts["review"] = {"approved": 0, "verified": 0, "rejected": 0}
         for i, entry in enumerate(entries):
             if entry:
                 out[i], sources[i] = known[entry]["text"], known[entry]["source"]
+                if sources[i] == "slm_rephrased" and not decisions.allows(out[i]):
+                    review["rejected"] += 1
+                    out[i], sources[i] = entry, "fallback"
+                elif sources[i] == "slm_rephrased":
+                    review[decisions.said(out[i])] += 1
                 counts["en"][sources[i]] += 1
         return out, sources
     return Job(summary_batch, todo, known, (names, floor_names), DECODING["summary_task"],

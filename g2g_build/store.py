@@ -444,10 +444,13 @@ def fill_summaries_h5(f: h5py.File, book, text: dict, source: list) -> None:
         f.create_dataset(f"summaries/text/{lang}", data=np.array(entries, dtype=object), dtype=strings)
 
 
-def fill_phrasebook_h5(f: h5py.File, book, text: dict, template: dict, source: list, digest: str) -> None:
+def fill_phrasebook_h5(f: h5py.File, book, text: dict, template: dict, source: list, pattern: list,
+                       digest: str) -> None:
     """``/phrasebook/keys`` (L x len(TEXT_COLUMNS) int32, what each line states), ``/phrasebook/used``
     (L bool, used by a route of this build), ``/phrasebook/text/<lang>`` (its text in each
-    language, "" where unused), ``/phrasebook/source`` (of the English line) and
+    language, "" where unused), ``/phrasebook/source`` (of the English line),
+    ``/phrasebook/pattern`` (the model pattern the English line fills, "" for none: what
+    ``review`` shows) and
     ``/phrasebook/template/<lang>`` (the template wording, for comparison; the digest of
     what it was made from in an attribute, so the next build reuses it)."""
     width = len(book.keys[0]) if len(book) else len(TEXT_COLUMNS)
@@ -458,4 +461,5 @@ def fill_phrasebook_h5(f: h5py.File, book, text: dict, template: dict, source: l
         f.create_dataset(f"phrasebook/text/{lang}", data=np.array(text[lang], dtype=strings).reshape(-1))
         f.create_dataset(f"phrasebook/template/{lang}", data=np.array(template[lang], dtype=strings).reshape(-1))
     f.create_dataset("phrasebook/source", data=np.array(source, dtype=strings).reshape(-1))
+    f.create_dataset("phrasebook/pattern", data=np.array(pattern, dtype=strings).reshape(-1))
     f["phrasebook"].attrs["template_digest"] = digest      # what the templates were made from

@@ -33,7 +33,7 @@ _ID = re.compile(rf"^[A-Za-z0-9][A-Za-z0-9_.:-]{{0,{limits.MAX_ID - 1}}}$")
 
 TOP_KEYS = {"name", "title", "cell_size_m", "public_url", "walking_speed_mps", "step_free_speed_mps",
             "min_segment_m", "landmark_radius_m", "languages", "source", "imdf", "floors",
-            "pois", "portals", "theme", "help"}
+            "pois", "portals", "theme", "help", "wording"}
 THEME_KEYS = {"logo", "accent"}
 LOGO_TYPES = (".png", ".jpg", ".jpeg", ".webp", ".svg")
 _COLOUR = re.compile(r"^#[0-9a-fA-F]{3}([0-9a-fA-F]{3})?$")
@@ -210,7 +210,8 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
                   public_url=field(lambda: _public_url(ck, ck.get(doc, "public_url", "", str, "",
                                                                   limit=limits.MAX_URL)), ""),
                   title=field(lambda: ck.get(doc, "title", "", str, name), name), languages=tuple(langs),
-                  help=field(lambda: ck.get(doc, "help", "", str, ""), ""), **speeds)
+                  help=field(lambda: ck.get(doc, "help", "", str, ""), ""), **speeds,
+                  **field(lambda: _wording(ck, doc, root), {}))
     if source == "imdf":
         rel = field(lambda: ck.get(doc, "imdf", "", str, required=True))
         ck.done()
@@ -228,6 +229,42 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
     partial = any(x is None for x in pois + portals)
     return check_venue(VenueSpec(floors=floors, pois=tuple(p for p in pois if p is not None),
                                  portals=tuple(p for p in portals if p is not None), **common), ck, partial)
+
+
+WORDING_MODES = ("verified", "approved")
+_PATTERN_KEY = re.compile(r"^[0-9a-f]{10}$")
+
+
+def _wording(ck: _Checker, doc: dict, root: Path) -> dict:
+    """``[wording] mode`` and the operator's decisions in ``wording.toml`` beside venue.toml
+    (``approve = [key, …]``, ``reject = [key, …]``, keys as ``review`` shows them)."""
+    table = ck.get(doc, "wording", "", dict, {})
+    ck.keys(table, {"mode"}, "wording")
+    mode = ck.get(table, "mode", "wording", str, "verified")
+    if mode not in WORDING_MODES:
+        ck.fail("wording.mode", mode, f"expected one of {', '.join(WORDING_MODES)}")
+    path, wck = root / "wording.toml", _Checker(ck.path.with_name("wording.toml"))
+    if path.is_symlink():
+        wck.fail("file", str(path), "is a symlink: the venue's own files only")
+    if not path.exists():
+        return {"wording_mode": mode}
+    try:
+        decisions = tomllib.loads(path.read_text("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise VenueError(f"{wck.path}: not readable TOML: {exc}") from None
+    wck.keys(decisions, {"approve", "reject"}, "")
+    out = {}
+    for field in ("approve", "reject"):
+        keys = wck.get(decisions, field, "", list, [])
+        for i, key in enumerate(keys):
+            if not isinstance(key, str) or not _PATTERN_KEY.match(key):
+                wck.fail(f"{field}[{i}]", key, "expected a pattern key of 10 hex digits, as `review` shows it")
+        out[field] = frozenset(keys)
+    both = sorted(out["approve"] & out["reject"])
+    if both:
+        wck.fail("reject", both[0], "is approved too: give each pattern one decision")
+    wck.done()
+    return {"wording_mode": mode, "wording_approve": out["approve"], "wording_reject": out["reject"]}
 
 
 def _theme(ck: _Checker, doc: dict, root: Path) -> tuple[Path | None, str]:

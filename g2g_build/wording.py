@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import re
+from typing import NamedTuple
 
 from g2g_build.model import Step
 
@@ -125,3 +126,26 @@ def describe(step: Step, values: dict[str, str], words: dict) -> str:
         rows += [("distance", f"about {v['distance']} m")]
     rows += [("passing", v.get("past"))]
     return "\n".join(f"{k}: {val}" for k, val in rows if val)
+
+
+def key(pattern: str) -> str:
+    """A pattern's key in the operator's review (``wording.toml``): 10 hex digits of its hash,
+    the same in every build that has the pattern."""
+    return hashlib.sha256(pattern.encode()).hexdigest()[:10]
+
+
+class Decisions(NamedTuple):
+    """The operator's review: ``mode`` "verified" publishes every model pattern that passes
+    the checks and is not rejected; "approved" only the approved ones."""
+
+    mode: str = "verified"
+    approve: frozenset = frozenset()
+    reject: frozenset = frozenset()
+
+    def allows(self, pattern: str) -> bool:
+        k = key(pattern)
+        return k not in self.reject and (self.mode != "approved" or k in self.approve)
+
+    def said(self, pattern: str) -> str:
+        """How a published model pattern stands: "approved" or "verified" (checked only)."""
+        return "approved" if key(pattern) in self.approve else "verified"
