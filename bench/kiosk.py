@@ -33,6 +33,50 @@ def read_js(path, name):
     return json.loads(text[text.index("=", text.index(name)) + 1:].rstrip().rstrip(";"))
 
 
+KIND_TAPS_JS = """async (kinds) => {
+    const out = [];
+    for (let n = 0; n < 5; n++) for (const k of kinds) {
+        const t0 = performance.now();
+        await window.G2G.nearest(k);
+        await new Promise(r => requestAnimationFrame(() => setTimeout(r, 0)));
+        out.push(performance.now() - t0);
+    }
+    return out;
+}"""
+
+
+def kind_taps(site, kiosk):
+    """Milliseconds from a tap on a "nearest" button to the frame that paints the route, five
+    rounds of every kind the venue has (the first round reads the origin's file)."""
+    from playwright.sync_api import sync_playwright
+    kinds = read_js(site / "data" / "venue.js", "G2G_VENUE")["kinds"]
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1280, "height": 900})
+        page.goto(f"file://{site}/index.html?kiosk={kiosk}")
+        page.wait_for_selector("#dest")
+        times = page.evaluate(KIND_TAPS_JS, kinds) if kinds else []
+        browser.close()
+    return times[len(kinds):]
+
+
+def modes_screenshots(vout):
+    """docs/kiosk-nearest.png (the one-tap buttons, the nearest restroom chosen) and
+    docs/kiosk-large-contrast.png (large text with high contrast), orio's information desk."""
+    from playwright.sync_api import sync_playwright
+    site = (vout / "site").resolve()
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
+        for query, name in (("to=nearest:restroom", "kiosk-nearest.png"),
+                            ("to=f-09&view=large,contrast", "kiosk-large-contrast.png")):
+            page = browser.new_page(viewport={"width": 1280, "height": 900})
+            page.goto(f"file://{site}/index.html?kiosk=info&{query}")
+            page.wait_for_selector("body[data-route-shown]")
+            page.screenshot(path=str(ROOT / "docs" / name))
+            page.close()
+        browser.close()
+
+
 def tap_times(site, kiosk, targets, screenshot=None):
     """Milliseconds from choosing each target to the frame that paints its route."""
     from playwright.sync_api import sync_playwright
@@ -98,10 +142,14 @@ def run(quick=False):
         times = tap_times(site, kiosk, [t for t in pois if t != kiosk][:40], shot)
         if name == "orio":
             closures_screenshot(out / name, ROOT / "docs" / "closures.png")
+            modes_screenshots(out / name)
+        kinds = kind_taps(site, kiosk)
         rows.append([name, len(times), f"{times[0]:.1f} ms", f"{statistics.median(times[1:]):.1f} ms",
                      f"{sorted(times)[int(len(times) * 0.95) - 1]:.1f} ms", f"{max(times[1:]):.1f} ms",
-                     f"{sum(t < 50 for t in times[1:])} / {len(times) - 1}"])
+                     f"{sum(t < 50 for t in times[1:])} / {len(times) - 1}",
+                     f"{statistics.median(kinds):.1f} ms ({len(kinds)})" if kinds else "none"])
     return [table("Kiosk: destination chosen -> instructions and route painted (headless Chromium, file://)",
-                  ["venue", "taps", "first (loads the origin's data)", "median", "p95", "max", "under 50 ms"], rows),
+                  ["venue", "taps", "first (loads the origin's data)", "median", "p95", "max", "under 50 ms",
+                   "a 'nearest' button: median (taps)"], rows),
             table("Bundle size", ["venue", "POIs", "site", "per route (both profiles, all languages)",
                                   "per POI's piece file (median)"], size_rows)]

@@ -4,6 +4,7 @@ elevators, 8 escalators and 4 stairs, built with --render template at 125, 250, 
 
 import json
 import os
+import statistics
 import subprocess
 import sys
 import time
@@ -82,7 +83,8 @@ def make_venue(root, n_pois=1000, size=1024, seed=7):
             taken.add(cell)
             pois.append(cell)
     for i, (k, r, c) in enumerate(pois[:n_pois]):
-        lines += ["[[pois]]", f'id = "p{i}"', f'name = "Place {i}"', 'category = "shop"', f'floor = "F{k}"',
+        lines += ["[[pois]]", f'id = "p{i}"', f'name = "Place {i}"',      # a restroom every 50 places
+                  f'category = "{"restroom" if i % 50 == 25 else "shop"}"', f'floor = "F{k}"',
                   f"cell = [{r}, {c}]"] + (["kiosk = true"] if i < 4 else []) + [""]
     (root / "venue.toml").write_text("\n".join(lines))
 
@@ -125,10 +127,14 @@ def run(quick=False):
         pairs = n * (n - 1)
         routes = 2 * pairs - sum(rep["unreachable"].values())
         first, med = kiosk_taps(vout)
+        from bench.kiosk import kind_taps
+        kinds = kind_taps((vout / "site").resolve(), "p0")
         stages = ", ".join(f"{k} {v:.0f} s" for k, v in rep["seconds"].items() if v >= 1 and k != "total")
         rows.append([n, routes, f"{secs:.0f} s", f"{peak:.0f} MB", f"{site / 1e6:.1f} MB",
-                     f"{site / routes:.0f}", f"{site / pairs:.0f}", f"{first:.0f} ms", f"{med:.1f} ms", stages])
+                     f"{site / routes:.0f}", f"{site / pairs:.0f}", f"{first:.0f} ms", f"{med:.1f} ms",
+                     f"{statistics.median(kinds):.1f} ms", stages])
     return [table(f"Scale: generated {FLOORS} floors of 1024 x 1024 cells, 8 elevators, 8 escalators, 4 stairs, "
                   "--render template",
                   ["POIs", "routes (both profiles)", "wall time", "peak RSS", "site", "bytes / route",
-                   "bytes / pair (both profiles)", "first tap", "tap-to-route (median)", "stages"], rows)]
+                   "bytes / pair (both profiles)", "first tap", "tap-to-route (median)",
+                   "nearest restroom tap (median, target 16.7 ms)", "stages"], rows)]

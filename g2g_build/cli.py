@@ -68,9 +68,19 @@ def build(venue_dirs, out, render, model, scheduler, workers):
 @click.option("--json", "as_json", is_flag=True, help="Print the full route object.")
 @click.option("--closed", default="", metavar="ID[,ID…]", help="Portals out of service: the route avoids them.")
 def route(build_dir, origin, target, profile, lang, as_json, closed):
-    """Print one route of a built venue (build/<venue>)."""
+    """Print one route of a built venue (build/<venue>); TARGET may be nearest:<kind>
+    (restroom, exit, information, elevator, atm, food, first_aid, parking): the nearest of
+    that kind, said on stderr."""
     from g2g_build import export
     with export.Routes(build_dir) as routes:
+        if target.startswith("nearest:"):
+            kind = target.split(":", 1)[1]
+            got = routes.nearest(profile, origin, kind, _ids(closed))
+            if got is None:
+                raise BuildError(f"no {profile} route from {origin!r} to any {kind}")
+            target, metres, after = got
+            click.echo(f"nearest {kind}: {target} ({routes.poi_names[routes.languages[0]][target]}), {metres:g} m"
+                       + (f"; the next is {after:g} m" if after is not None else "; the only one"), err=True)
         r = routes.route(profile, origin, target, _ids(closed), as_json=as_json)
         lang = lang or routes.languages[0]
         if lang not in routes.languages:

@@ -69,6 +69,7 @@ class Routes:
         self.summary_parts = {lang: summary.parts(lang, dict(zip(self.floors, self.floor_names_in(lang))),
                                                   self.floors) for lang in self.languages}
         self.poi_names = {lang: dict(zip(self.ids, json.loads(f.attrs["poi_names"])[lang])) for lang in self.languages}
+        self.kinds = json.loads(f.attrs["poi_kinds"])             # each POI's kind (model.CATEGORIES) or ""
         grammar = json.loads(f.attrs["poi_grammar"])
         # a destination with grammar: (its subject form, its number) per language (summary.subject)
         self.subjects = {lang: [summary.subject(lang, self.poi_names[lang][pid], g) for pid, g in
@@ -132,6 +133,22 @@ class Routes:
         for j in range(len(self.ids)):
             if j != i and np.isfinite(r.dist[j]):
                 yield self.ids[j], self._route(profile, i, j, r)
+
+    def nearest(self, profile: str, origin: str, kind: str, closed=()) -> tuple[str, float, float | None] | None:
+        """The POI of ``kind`` nearest ``origin`` on the open routes of ``profile``: (its id,
+        its distance in metres, the next one's or None), or None when none can be reached.
+        Ties go to the first in POI order (the kiosk chooses so too)."""
+        from g2g_build.model import CATEGORIES
+        if kind not in CATEGORIES:
+            raise VenueError(f"nearest:{kind}: no such kind (have {', '.join(CATEGORIES)})")
+        i = self.index(origin)
+        r = overlay.origin_routes(self.overlay, self._open(profile, closed), i)
+        metres = np.round(r.dist * self.cell_size_m, 1)
+        found = sorted((float(metres[j]), j) for j, k in enumerate(self.kinds)
+                       if k == kind and j != i and np.isfinite(r.dist[j]))
+        if not found:
+            return None
+        return self.ids[found[0][1]], found[0][0], found[1][0] if len(found) > 1 else None
 
     def route(self, profile: str, origin: str, target: str, closed=(), as_json: bool = False):
         """The full route (as JSON text with ``as_json``), or None where the target cannot be

@@ -14,6 +14,11 @@ PROFILES = {"default": PORTAL_KINDS, "step_free": ("elevator", "ramp")}
 LINE_SOURCES = ("template", "slm_rephrased", "slm_copied", "fallback")
 
 
+# the kinds a kiosk offers one tap for ("nearest restroom"); venue.toml [categories] maps a
+# venue's own category names to them, and these names (and "entrance" for "exit") map themselves
+CATEGORIES = ("restroom", "exit", "information", "elevator", "atm", "food", "first_aid", "parking")
+CATEGORY_ALIASES = {"entrance": "exit", "toilet": "restroom", "toilets": "restroom", "restrooms": "restroom",
+                    "info": "information", "lift": "elevator", "first-aid": "first_aid", "firstaid": "first_aid"}
 GRAMMAR = {"en": ("sg", "pl"), "it": ("m.sg", "m.pl", "f.sg", "f.pl")}   # what ``grammar`` may say per language
 
 
@@ -117,6 +122,7 @@ class VenueSpec:
     theme_accent: str = ""           # [theme] accent: the page's accent colour ("#0b5cad")
     cell_shape: tuple[float, float] = (1.0, 1.0)   # cell_size_m = [y, x]: (y, x) / the shorter
     help: str = ""                   # where to get help (a desk, a phone number): shown when no route is left
+    categories: tuple[tuple[str, str], ...] = ()   # [categories]: (venue category, one of CATEGORIES)
     wording_mode: str = "verified"   # [wording] mode: "approved" publishes only approved model patterns
     wording_approve: frozenset = frozenset()   # wording.toml: pattern keys (wording.key) approved
     wording_reject: frozenset = frozenset()    # and rejected
@@ -129,6 +135,11 @@ class VenueSpec:
 
     def floor(self, floor_id: str) -> FloorSpec:
         return next(f for f in self.floors if f.id == floor_id)
+
+    def kind(self, poi: PoiSpec) -> str:
+        """The POI's kind among ``CATEGORIES`` ("" for none), by [categories] or its own name."""
+        cat = poi.category.lower()
+        return dict(self.categories).get(cat) or CATEGORY_ALIASES.get(cat, cat if cat in CATEGORIES else "")
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -19,9 +19,9 @@ import jinja2.nodes
 import numpy as np
 from jinja2.sandbox import SandboxedEnvironment
 
-from g2g_build import _encode, summary
+from g2g_build import _encode, phrasing, summary
 from g2g_build.errors import VenueError
-from g2g_build.model import PROFILES, VenueSpec
+from g2g_build.model import CATEGORIES, PROFILES, VenueSpec
 
 MAX_IMAGE_PX = 2000
 
@@ -59,11 +59,17 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> 
         "profile_kinds": {p: list(PROFILES[p]) for p in profiles},
         "cell_size_m": spec.cell_size_m,
         "cell_shape": list(spec.cell_shape),          # a cell's height and width (the map's units)
+        # the one-tap kinds the venue has, in model.CATEGORIES order, and their words per language
+        "kinds": [k for k in CATEGORIES if any(spec.kind(p) == k for p in spec.pois)],
+        "kind_words": {lang: {**phrasing.load_phrases(lang)["kinds"], "portal": phrasing.load_phrases(lang)["words"]["portal"],
+                              "updown": phrasing.load_phrases(lang)["words"]["updown"]} for lang in spec.languages},
         "floors": [{"id": f.id, "name": f.name, "names": _names(spec, f), "short_name": f.short_name,
+                    "to": {lang: _to_floor(lang, f.name_in(lang)) for lang in spec.languages},
                     "image": f"floors/{f.id}.png", "ordinal": f.ordinal,
                     "rows": int(grids[f.id].free.shape[0]), "cols": int(grids[f.id].free.shape[1])}
                    for f in spec.floors],
-        "pois": [{"id": p.id, "name": p.name, "names": _names(spec, p), "category": p.category, "floor": p.floor,
+        "pois": [{"id": p.id, "name": p.name, "names": _names(spec, p), "category": p.category, "kind": spec.kind(p),
+                  "floor": p.floor,
                   "cell": list(p.cell), "aliases": list(p.aliases), "kiosk": p.kiosk, "facing": p.facing,
                   "said": {lang: summary.subject(lang, p.name_in(lang), p.name_in(lang).grammar)
                            for lang in spec.languages if p.name_in(lang).grammar}}
@@ -86,6 +92,13 @@ def overlay_json(ov, rides) -> dict:
             "floor_exits": [x.tolist() for x in lay.floor_exits],
             "moves": [float(ov.dcost[0]), float(ov.dcost[2]), float(ov.dcost[1])],
             "rides": [[int(p), int(a), int(b), int(line)] for p, a, b, line in rides]}
+
+
+def _to_floor(lang: str, name: str) -> str:
+    """"to First Floor", "al Primo piano": where a floor change on the map goes."""
+    phrases = phrasing.load_phrases(lang)
+    to = phrases["kinds"].get("to")
+    return to.format(name=name) if to else phrasing.with_article(phrases, "a", name)
 
 
 def _names(spec: VenueSpec, item) -> dict:

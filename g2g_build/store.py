@@ -428,6 +428,7 @@ def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
                     "poi_names": json.dumps({lang: [p.name_in(lang) for p in spec.pois] for lang in spec.languages}),
                     "poi_grammar": json.dumps({lang: [p.name_in(lang).grammar for p in spec.pois]
                                                for lang in spec.languages}),
+                    "poi_kinds": json.dumps([spec.kind(p) for p in spec.pois]),
                     "floor_names": json.dumps({lang: [f.name_in(lang) for f in spec.floors] for lang in spec.languages})})
 
 

@@ -33,7 +33,7 @@ _ID = re.compile(rf"^[A-Za-z0-9][A-Za-z0-9_.:-]{{0,{limits.MAX_ID - 1}}}$")
 
 TOP_KEYS = {"name", "title", "cell_size_m", "public_url", "walking_speed_mps", "step_free_speed_mps",
             "min_segment_m", "landmark_radius_m", "languages", "source", "imdf", "floors",
-            "pois", "portals", "theme", "help", "wording"}
+            "pois", "portals", "theme", "help", "wording", "categories"}
 THEME_KEYS = {"logo", "accent"}
 LOGO_TYPES = (".png", ".jpg", ".jpeg", ".webp", ".svg")
 _COLOUR = re.compile(r"^#[0-9a-fA-F]{3}([0-9a-fA-F]{3})?$")
@@ -211,7 +211,7 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
                                                                   limit=limits.MAX_URL)), ""),
                   title=field(lambda: ck.get(doc, "title", "", str, name), name), languages=tuple(langs),
                   help=field(lambda: ck.get(doc, "help", "", str, ""), ""), **speeds,
-                  **field(lambda: _wording(ck, doc, root), {}))
+                  **field(lambda: _wording(ck, doc, root), {}), **field(lambda: _categories(ck, doc), {}))
     if source == "imdf":
         rel = field(lambda: ck.get(doc, "imdf", "", str, required=True))
         ck.done()
@@ -229,6 +229,17 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
     partial = any(x is None for x in pois + portals)
     return check_venue(VenueSpec(floors=floors, pois=tuple(p for p in pois if p is not None),
                                  portals=tuple(p for p in portals if p is not None), **common), ck, partial)
+
+
+def _categories(ck: _Checker, doc: dict) -> dict:
+    """``[categories] wc = "restroom"``: the venue's own category names as the kiosk's kinds
+    (``model.CATEGORIES``), for its one-tap "nearest" buttons."""
+    from g2g_build.model import CATEGORIES
+    table = ck.get(doc, "categories", "", dict, {})
+    for own, kind in table.items():
+        if kind not in CATEGORIES:
+            ck.fail(f"categories.{own}", kind, f"expected one of {', '.join(CATEGORIES)}")
+    return {"categories": tuple(sorted((own.lower(), kind) for own, kind in table.items()))}
 
 
 WORDING_MODES = ("verified", "approved")

@@ -6,7 +6,18 @@
   var params = new URLSearchParams(location.search);
   var kiosk = params.get("kiosk");
   var state = { origin: null, dest: null, profile: params.get("profile") === "step_free" ? "step_free" : "default",
-                lang: V.languages[0], floor: null, route: null, closedShown: null };
+                lang: V.languages[0], floor: null, route: null, closedShown: null, nearest: null,
+                views: viewsOf(params), reach: params.get("reach") === "low" ? "low" : "" };
+  var INITIAL_VIEWS = state.views.slice(), INITIAL_REACH = state.reach;
+
+  function viewsOf(p) {
+    /* &view=large, &view=contrast, combinable (&view=large,contrast or twice). */
+    var out = [];
+    p.getAll("view").join(",").split(",").forEach(function (v) {
+      if ((v === "large" || v === "contrast") && out.indexOf(v) < 0) out.push(v);
+    });
+    return out.sort();
+  }
   var STATUS_EVERY_MS = 60000, QR_AFTER_MS = 250, qrTimer = null;
   var P = window.G2G_PHRASES, S = window.G2G_SUMMARIES, R = window.G2GRoutes;
   var byId = new Map(), floorById = new Map();
@@ -86,6 +97,107 @@
         return route;
       });
     });
+  }
+
+  // --- one tap: the nearest of a kind (model.CATEGORIES), by walking distance on the open routes
+  var ICONS = {            // 24 x 24 pictograms drawn for this page
+    restroom: "M7 3a2 2 0 1 1 0 4 2 2 0 0 1 0-4zm10 0a2 2 0 1 1 0 4 2 2 0 0 1 0-4zM5 8h4l1 7H8v6H6v-6H4zm9 0h6l-1.5 6H18v7h-2v-7h-1.5z",
+    exit: "M4 3h9v4h-2V5H6v14h5v-2h2v4H4zm11 4l5 5-5 5v-3h-6v-4h6z",
+    information: "M12 2a10 10 0 1 1 0 20 10 10 0 0 1 0-20zm-1.3 8v8h2.6v-8zm1.3-5a1.6 1.6 0 1 0 0 3.2A1.6 1.6 0 0 0 12 5z",
+    elevator: "M4 2h16v20H4zm2 2v16h12V4zm6 2l3 4H9zm-3 8h6l-3 4z",
+    atm: "M2 6h20v12H2zm2 2v8h16V8zm8 1.5a2.5 2.5 0 1 1 0 5 2.5 2.5 0 0 1 0-5z",
+    food: "M6 2h1.5v6H9V2h1.5v6H12V2h1v7a3 3 0 0 1-2.5 3v10h-2V12A3 3 0 0 1 6 9zm10 0c2 0 3 2.5 3 6v4h-1.5v10h-2V2z",
+    first_aid: "M9 3h6v6h6v6h-6v6H9v-6H3V9h6z",
+    parking: "M5 2h8a6 6 0 0 1 0 12H9v8H5zm4 4v4h4a2 2 0 0 0 0-4z"
+  };
+
+  function kindWords(lang) { return V.kind_words[lang] || V.kind_words[V.languages[0]]; }
+
+  function buildKinds() {
+    var box = $("kinds");
+    box.hidden = !V.kinds.length;
+    V.kinds.forEach(function (k) {
+      var b = el("button", { type: "button", "class": "kind", id: "kind-" + k, "data-kind": k });
+      var svg = el("svg", { viewBox: "0 0 24 24", "aria-hidden": "true", focusable: "false" }, true);
+      svg.appendChild(el("path", { d: ICONS[k], fill: "currentColor" }, true));
+      b.appendChild(svg);
+      b.appendChild(el("span", { "class": "kind-label" }));
+      b.addEventListener("click", function () { nearest(k); });
+      box.appendChild(b);
+    });
+  }
+
+  function nearestOf(origin, kind, profile, closed) {
+    /* [[POI, metres], ...] of ``kind`` reachable from ``origin``, nearest first, ties in POI
+       order (export.Routes.nearest chooses so too). */
+    var i = R.poiIndex[origin.id];
+    return load(R.poiKey(i), R.poiSrc(i)).then(function () {
+      var st = R.search(i, R.openHops(profile, closed)), found = [];
+      V.pois.forEach(function (p, j) {
+        if (p.kind !== kind || j === i) return;
+        var way = R.choose(st, j);
+        if (way) found.push([p, R.metres(way), j]);
+      });
+      return found.sort(function (a, b) { return a[1] - b[1] || a[2] - b[2]; });
+    });
+  }
+
+  function nearest(kind) {
+    var say = $("nearest");
+    if (!state.origin) { say.hidden = false; say.textContent = $("origin").placeholder; $("origin").focus(); return Promise.resolve(); }
+    var origin = state.origin, profile = state.profile;
+    return nearestOf(origin, kind, profile, closedSet()).then(function (found) {
+      if (state.origin !== origin || state.profile !== profile) return;
+      state.nearest = { kind: kind, found: found };
+      if (!found.length) {
+        state.dest = null; $("dest").value = ""; updateUrl(); showRoute();
+        say.hidden = false; say.textContent = (profile === "step_free" ? "No step-free route to " : "No route to ") +
+          kindWords(state.lang).labels[kind] + "." + (V.help ? " " + V.help : "");
+        return;
+      }
+      $("dest").value = nm(found[0][0]);
+      return setDest(found[0][0], kind);
+    });
+  }
+
+  function sayNearest() {
+    /* "Nearest: Restrooms (First), 40 m; the next is 65 m." for a route chosen by a kind. */
+    var say = $("nearest"), n = state.nearest;
+    if (!n || !n.found.length || !state.dest || n.found[0][0] !== state.dest) { say.hidden = true; return; }
+    var w = kindWords(state.lang);
+    say.hidden = false;
+    say.textContent = (n.found.length > 1 ? w.nearest : w.only).replace("{name}", nm(n.found[0][0]))
+      .replace("{distance}", Math.round(n.found[0][1])).replace("{next}", n.found.length > 1 ? Math.round(n.found[1][1]) : "");
+  }
+
+  // --- the page's modes: large text, high contrast, low reach (deep links, kept until the idle reset)
+  var homes = [];
+  function applyModes() {
+    var root = document.documentElement;
+    root.classList.toggle("view-large", state.views.indexOf("large") >= 0);
+    root.classList.toggle("view-contrast", state.views.indexOf("contrast") >= 0);
+    root.classList.toggle("reach-low", state.reach === "low");
+    $("view-large").setAttribute("aria-pressed", String(state.views.indexOf("large") >= 0));
+    $("view-contrast").setAttribute("aria-pressed", String(state.views.indexOf("contrast") >= 0));
+    $("reach-low").setAttribute("aria-pressed", String(state.reach === "low"));
+    // low reach: every control in a panel along the bottom of the screen, back home otherwise
+    var low = $("low-reach");
+    if (!homes.length) {
+      ["tools", "origin-box", "dest-box", "kinds", "actions"].forEach(function (id) {
+        var n = $(id); homes.push([n, n.parentNode, n.nextSibling]);
+      });
+    }
+    homes.forEach(function (h) {
+      if (state.reach === "low") low.appendChild(h[0]);
+      else if (h[0].parentNode !== h[1]) h[1].insertBefore(h[0], h[2]);
+    });
+    low.hidden = state.reach !== "low";
+  }
+
+  function toggleView(v) {
+    var i = state.views.indexOf(v);
+    if (i >= 0) state.views.splice(i, 1); else { state.views.push(v); state.views.sort(); }
+    applyModes(); updateUrl();
   }
 
   // --- closures: data/status.js, read on load and every 60 s (a script tag, as file:// has no fetch)
@@ -274,6 +386,8 @@
       $("title-" + f.id).textContent = nm(f);
       $("map-" + f.id).setAttribute("aria-label", "Map of " + nm(f) + (forwardUp() !== null ? ", turned so that up is the way you face" : ""));
     });
+    V.kinds.forEach(function (k) { $("kind-" + k).lastChild.textContent = kindWords(state.lang).labels[k]; });
+    sayNearest();
     if (state.origin) { $("origin").value = nm(state.origin); $("here").textContent = "You are here: " + nm(state.origin); }
     if (state.dest) $("dest").value = nm(state.dest);
   }
@@ -295,7 +409,10 @@
     V.floors.forEach(function (f) {
       var g = overlays[f.id];
       g.textContent = "";
-      $("tab-" + f.id).textContent = tabLabel(f) + (legsByFloor.has(f.id) ? " •" : "");
+      var order = route ? floorsInOrder(route).indexOf(f.id) : -1, tab = $("tab-" + f.id);
+      tab.textContent = (order >= 0 ? (order + 1) + " · " : "") + tabLabel(f);
+      tab.classList.toggle("on-route", order >= 0);
+      tab.setAttribute("aria-label", nm(f) + (order >= 0 ? ", part " + (order + 1) + " of the route" : ""));
       var sw = Math.max(f.cols * KX, f.rows * KY) / 160;
       (legsByFloor.get(f.id) || []).forEach(function (poly) {
         var pts = poly.map(function (rc) { return at(rc).join(","); }).join(" ");
@@ -306,18 +423,48 @@
         route.legs.forEach(function (leg, i) {
           if (leg.floor !== f.id) return;
           var first = leg.polyline[0], last = leg.polyline[leg.polyline.length - 1];
-          if (i > 0) marker(g, first, "#6a1b9a", sw * 2.2, "portal-marker");
-          if (i < route.legs.length - 1) marker(g, last, "#6a1b9a", sw * 2.2, "portal-marker");
+          if (i > 0 && route.legs[i - 1].floor !== f.id) marker(g, first, sw * 2.2, "portal-marker");
+          var next = route.legs[i + 1];
+          if (next && next.floor !== f.id) {           // where the route changes floor: which way, and to where
+            marker(g, last, sw * 2.2, "portal-marker");
+            portalLabel(g, last, f, floorById.get(next.floor), sw);
+          }
         });
-        if (a.floor === f.id && forwardUp() === null) marker(g, [a.cell[0], a.cell[1]], "#1b7f3b", sw * 2.6, "start-marker");
-        if (b.floor === f.id) marker(g, [b.cell[0], b.cell[1]], "#d1341f", sw * 2.6, "end-marker");
+        if (a.floor === f.id && forwardUp() === null) marker(g, [a.cell[0], a.cell[1]], sw * 2.6, "start-marker");
+        if (b.floor === f.id) {                        // a diamond: not by colour alone
+          var c = at(b.cell), r = sw * 3.2;
+          g.appendChild(el("polygon", { "class": "end-marker", stroke: "#fff", "stroke-width": r / 4,
+                                        points: [c[0], c[1] - r, c[0] + r, c[1], c[0], c[1] + r, c[0] - r, c[1]].join(" ") }, true));
+        }
       }
       if (forwardUp() !== null && byId.get(kiosk).floor === f.id) youAreHere(g, byId.get(kiosk), sw * 2.6);
     });
   }
 
-  function marker(svg, rc, color, r, cls) {
-    svg.appendChild(el("circle", { cx: at(rc)[0], cy: at(rc)[1], r: r, fill: color, stroke: "#fff", "stroke-width": r / 3, "class": cls }, true));
+  function floorsInOrder(route) {
+    var out = [];
+    route.legs.forEach(function (leg) { if (out.indexOf(leg.floor) < 0) out.push(leg.floor); });
+    return out;
+  }
+
+  var portalAt = new Map();
+  V.portals.forEach(function (p) { p.cells.forEach(function (c) { portalAt.set(c.join(","), p); }); });
+
+  function portalLabel(g, rc, from, to, sw) {
+    /* "escalator up to First Floor" beside the portal the route takes. */
+    var p = portalAt.get([from.id, rc[0], rc[1]].join(","));
+    if (!p) return;
+    var w = kindWords(state.lang), pt = at(rc), width = from.cols * KX;
+    var x = Math.min(Math.max(pt[0], width * 0.25), width * 0.75);     // centred above it, kept inside the plan
+    var text = el("text", { x: x, y: pt[1] - sw * 3.5, "class": "portal-label", "text-anchor": "middle",
+                            "font-size": sw * 4.5, "stroke-width": sw * 1.4 }, true);
+    text.textContent = w.mark.replace("{portal}", w.portal[p.kind]).replace("{updown}", w.updown[to.ordinal > from.ordinal ? "up" : "down"])
+      .replace("{floor}", to.to[state.lang] || to.to[V.languages[0]]);
+    g.appendChild(text);
+  }
+
+  function marker(svg, rc, r, cls) {
+    svg.appendChild(el("circle", { cx: at(rc)[0], cy: at(rc)[1], r: r, stroke: "#fff", "stroke-width": r / 3, "class": cls }, true));
   }
 
   function showFloor(id) {
@@ -365,6 +512,7 @@
           encodeURIComponent(dest.id);
         qrTimer = setTimeout(function () { if (state.route === route) showQr(link); }, QR_AFTER_MS);
       }
+      sayNearest();
       window.G2G_LAST_RENDER_MS = performance.now() - t0;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
     }).catch(function (err) { summary.textContent = "Route data missing: " + err.message; });
@@ -418,29 +566,45 @@
   function updateUrl() {
     var p = new URLSearchParams();
     if (kiosk) p.set("kiosk", kiosk); else if (state.origin) p.set("from", state.origin.id);
-    if (state.dest) p.set("to", state.dest.id);
+    if (state.dest) p.set("to", state.nearest && state.nearest.found.length && state.nearest.found[0][0] === state.dest
+      ? "nearest:" + state.nearest.kind : state.dest.id);
     if (state.profile === "step_free") p.set("profile", "step_free");
+    if (state.views.length) p.set("view", state.views.join(","));
+    if (state.reach) p.set("reach", state.reach);
     try { history.replaceState(null, "", "?" + p.toString()); } catch (e) { /* file:// in some browsers */ }
   }
 
-  function setDest(p) { state.dest = p; updateUrl(); return showRoute(); }
-  function setOrigin(p) { state.origin = p; updateUrl(); return showRoute(); }
+  function setDest(p, kind) {
+    if (!kind) state.nearest = null;
+    state.dest = p; updateUrl(); return showRoute();
+  }
+  function reroute() {
+    /* A route chosen by its kind is chosen again (another profile, a closure): the nearest may change. */
+    return state.nearest ? nearest(state.nearest.kind) : showRoute();
+  }
+  function setOrigin(p) { state.origin = p; state.nearest = null; updateUrl(); return showRoute(); }
 
   function reset() {
-    state.dest = null; $("dest").value = "";
+    state.dest = null; state.nearest = null; $("dest").value = "";
     if (!kiosk) { state.origin = null; $("origin").value = ""; }
+    state.views = INITIAL_VIEWS.slice(); state.reach = INITIAL_REACH; applyModes();
     updateUrl(); showRoute();
   }
 
   function init() {
     document.title = V.title + " — wayfinding";
+    buildKinds();
     buildPanels();
     var langSel = $("lang");
     langSel.addEventListener("change", function () { state.lang = langSel.value; relabel(); showRoute(); });
     var sf = $("stepfree");
     sf.checked = state.profile === "step_free";
-    sf.addEventListener("change", function () { state.profile = sf.checked ? "step_free" : "default"; updateUrl(); showRoute(); });
-    combobox($("dest"), $("dest-list"), setDest, function () { return state.origin && state.origin.id; });
+    sf.addEventListener("change", function () { state.profile = sf.checked ? "step_free" : "default"; updateUrl(); reroute(); });
+    combobox($("dest"), $("dest-list"), function (p) { return setDest(p); }, function () { return state.origin && state.origin.id; });
+    $("view-large").addEventListener("click", function () { toggleView("large"); });
+    $("view-contrast").addEventListener("click", function () { toggleView("contrast"); });
+    $("reach-low").addEventListener("click", function () { state.reach = state.reach ? "" : "low"; applyModes(); updateUrl(); });
+    applyModes();
     combobox($("origin"), $("origin-list"), setOrigin, function () { return state.dest && state.dest.id; });
     $("reset").addEventListener("click", reset);
     $("print").addEventListener("click", function () { window.print(); });
@@ -465,10 +629,12 @@
     } else if (byId.has(params.get("from"))) {
       state.origin = byId.get(params.get("from"));
     }
-    var to = params.get("to");
+    var to = params.get("to") || "", kind = to.indexOf("nearest:") === 0 ? to.slice(8) : null;
     if (byId.has(to)) state.dest = byId.get(to);
     relabel();
-    refreshStatus().then(function () { if (kiosk && state.origin) preload(); });
+    refreshStatus().then(function () {
+      if (kind && V.kinds.indexOf(kind) >= 0) return nearest(kind);
+    }).then(function () { if (kiosk && state.origin) preload(); });
     setInterval(refreshStatus, STATUS_EVERY_MS);
   }
 
@@ -486,7 +652,7 @@
        shows (a closure's `until` passing counts). */
     return loadStatus().then(function () {
       var now = Object.keys(closedSet()).sort().join(",");
-      if (state.closedShown === null || now !== state.closedShown) return showRoute();
+      if (state.closedShown === null || now !== state.closedShown) return reroute();
     });
   }
 
@@ -495,6 +661,7 @@
                       text: routeText(route, state.lang), summary: routeSummary(route, state.lang) };
   }
   window.G2G = { setDest: function (id) { $("dest").value = nm(byId.get(id)); return setDest(byId.get(id)); },
+                 nearest: nearest,
                  setOrigin: function (id) { return setOrigin(byId.get(id)); },
                  route: function () { return shown(state.route); },
                  refreshStatus: refreshStatus,

@@ -190,6 +190,11 @@
     return (Math.abs(y % 1) === 0.5 && r % 2 !== 0) ? r - 1 : r;
   }
 
+  function metres(way) {
+    /* A way's length as route --json gives it (metres, one decimal). */
+    return roundHalfEven(way.len * V.cell_size_m * 10) / 10;
+  }
+
   function compose(st, j, way, items, profile) {
     /* The route as _overlay.assemble makes it: legs (a hop right after a hop leaves a
        one-point leg), a line and a floor per step, a portal step per ride (one lift ride over
@@ -225,7 +230,7 @@
       piece.lines.forEach(function (id) { lines.push(id); floors.push(V.floors[f].id); });
       if (piece.lines.length) side = piece.side;
     });
-    var distance = roundHalfEven(way.len * V.cell_size_m * 10) / 10;
+    var distance = metres(way);
     return { origin: V.pois[st.origin].id, target: V.pois[j].id, distance_m: distance, profile: profile,
              time_s: Number((distance / V.speed_mps[profile]).toFixed(1)), legs: legs, lines: lines, floors: floors,
              summaryKey: keyRides.join(",") + "|" + side };
@@ -236,5 +241,6 @@
   }
 
   window.G2GRoutes = { poiIndex: poiIndex, poiKey: poiKey, poiSrc: poiSrc, openHops: openHops, search: search,
-                       choose: choose, chain: chain, needs: needs, compose: compose, exitFiles: exitFiles };
+                       choose: choose, chain: chain, needs: needs, compose: compose, exitFiles: exitFiles,
+                       metres: metres };
 })();

@@ -292,6 +292,7 @@ def test_oblong_cells_keep_the_plans_shape(tmp_path, browser):
     full = route_json(vout, "desk", "cafe")
     pts = pg.locator("#panel-A polyline.route").first.get_attribute("points")
     assert pts == " ".join(f"{(c + 0.5) * 2:g},{r + 0.5:g}" for r, c in full["legs"][0]["polyline"])
-    end = pg.locator("#panel-A circle.end-marker")
-    assert (end.get_attribute("cx"), end.get_attribute("cy")) == ("3", "16.5")     # cafe, cell (16, 1)
+    end = pg.locator("#panel-A .end-marker")
+    nums = list(map(float, end.get_attribute("points").split()))                   # a diamond round the cafe
+    assert (sum(nums[0::2]) / 4, sum(nums[1::2]) / 4) == pytest.approx((3, 16.5))  # cafe, cell (16, 1)
     pg.close()
