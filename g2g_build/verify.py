@@ -53,11 +53,13 @@ def _vocabulary() -> frozenset:
 
     def walk(node):
         if isinstance(node, dict):
-            for v in node.values():
-                walk(v)
+            for k, v in node.items():
+                if not k.startswith("_"):
+                    walk(v)
         elif isinstance(node, str):
             words.update(re.findall(r"[a-z']+", re.sub(r"\{\w+\}", " ", node.lower())))
-    walk({k: v for k, v in load_phrases("en").items() if not k.startswith("_")})
+    # the words of the lines: not the language check's reasons, not the kiosk's buttons
+    walk({k: v for k, v in load_phrases("en").items() if k not in ("avoid", "kinds")})
     return frozenset(words)
 
 

@@ -1,5 +1,6 @@
 import json
 import shutil
+import time
 from pathlib import Path
 
 import pytest
@@ -148,3 +149,12 @@ def site_pieces(vout: Path) -> dict:
             lengths[x, node] = None if not h1 else ([h1 - 1, next(it), next(it)], next(it))
             node += 1
     return out, lengths
+
+
+def poll(pg, predicate, arg=None, timeout=15):
+    """Poll ``predicate`` (a JS function) from here: the page's Content-Security-Policy
+    refuses the eval that wait_for_function polls with."""
+    end = time.time() + timeout
+    while not pg.evaluate(predicate, arg):
+        assert time.time() < end, predicate
+        time.sleep(0.05)

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from g2g_build import export, pipeline
-from tests.conftest import CHROMIUM, ROOT
-from tests.test_live import open_page, poll, status
+from tests.conftest import CHROMIUM, ROOT, poll
+from tests.test_live import open_page, status
 from tests.test_site import url
 
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian chromium is not installed (make browser)")
@@ -91,12 +91,13 @@ def axe(pg, aaa=False):
                        ".map(v => v.id + ': ' + v.nodes.map(n => n.target.join(' ')).slice(0, 3).join(', '))", tags)
 
 
+@pytest.mark.parametrize("venue, kiosk, to", [("orio", "info", "f-09"), ("vegalsa", "kiosk-concourse", "L3-118")])
 @pytest.mark.parametrize("view", ["", "large", "contrast", "large,contrast"])
-def test_views_have_no_axe_violations(browser, sites, view):
+def test_views_have_no_axe_violations(browser, sites, view, venue, kiosk, to):
     ctx = browser.new_context(bypass_csp=True, viewport={"width": 1280, "height": 900})
     pg = ctx.new_page()
-    pg.goto(f"{url(sites / 'orio')}/index.html?kiosk=info&to=f-09" + (f"&view={view}" if view else ""))
-    pg.wait_for_selector("body[data-route-shown='info>f-09']")
+    pg.goto(f"{url(sites / venue)}/index.html?kiosk={kiosk}&to={to}" + (f"&view={view}" if view else ""))
+    pg.wait_for_selector(f"body[data-route-shown='{kiosk}>{to}']")
     assert axe(pg, aaa="contrast" in view) == []
     classes = pg.evaluate("() => document.documentElement.className")
     assert all(f"view-{v}" in classes for v in view.split(",") if v)
@@ -148,15 +149,18 @@ def test_low_reach_puts_every_control_in_the_lower_half(browser, sites, venue, k
     ctx.close()
 
 
-def test_the_floor_change_is_marked_on_both_floors_and_the_tabs_in_route_order(browser, sites):
-    pg = open_page(browser, sites / "orio", "?kiosk=info&to=f-09")
-    poll(pg, "() => document.body.dataset.routeShown === 'info>f-09'")
-    for f in ("L0", "L1"):
+@pytest.mark.parametrize("venue, kiosk, to, floors", [("orio", "info", "f-09", ("L0", "L1")),
+                                                     ("vegalsa", "kiosk-concourse", "L3-118", ("L1", "L3"))])
+def test_the_floor_change_is_marked_on_both_floors_and_the_tabs_in_route_order(browser, sites, venue, kiosk, to, floors):
+    pg = open_page(browser, sites / venue, f"?kiosk={kiosk}&to={to}")
+    poll(pg, "(t) => document.body.dataset.routeShown === t", f"{kiosk}>{to}")
+    for f in floors:
         assert pg.locator(f"#panel-{f} .portal-marker").count() >= 1
-    label = pg.locator("#panel-L0 .portal-label").first.text_content()
+    label = pg.locator(f"#panel-{floors[0]} .portal-label").first.text_content()
     assert "up to First Floor" in label, label
-    assert pg.locator("#tab-L0").inner_text().startswith("1 · ") and pg.locator("#tab-L1").inner_text().startswith("2 · ")
+    assert pg.locator(f"#tab-{floors[0]}").inner_text().startswith("1 · ")
+    assert pg.locator(f"#tab-{floors[1]}").inner_text().startswith("2 · ")
     assert pg.locator(".legend li").count() == 4
     pg.select_option("#lang", "it")
-    assert "al Primo piano" in pg.locator("#panel-L0 .portal-label").first.text_content()
+    assert "al Primo piano" in pg.locator(f"#panel-{floors[0]} .portal-label").first.text_content()
     pg.close()

@@ -15,7 +15,7 @@ import pytest
 
 from bench.common import tree_digest
 from g2g_build import export, pipeline
-from tests.conftest import CHROMIUM, MINI, ROOT
+from tests.conftest import CHROMIUM, MINI, ROOT, poll
 from tests.test_site import url
 
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian chromium is not installed (make browser)")
@@ -24,15 +24,6 @@ pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian chro
 def status(vout, *args):
     return subprocess.run([sys.executable, "-m", "g2g_build", "status", str(vout), *args], capture_output=True,
                           text=True, cwd=ROOT)
-
-
-def poll(pg, predicate, arg=None, timeout=15):
-    """Poll ``predicate`` (a JS function) from here: the page's Content-Security-Policy
-    refuses the eval that wait_for_function polls with."""
-    end = time.time() + timeout
-    while not pg.evaluate(predicate, arg):
-        assert time.time() < end, predicate
-        time.sleep(0.05)
 
 
 def open_page(browser, vout, query="", clock=False):

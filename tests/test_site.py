@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from g2g_build import pipeline
-from tests.conftest import CHROMIUM, MINI, ROOT
+from tests.conftest import CHROMIUM, MINI, ROOT, poll
 
 HOSTILE = "<img src=x onerror=alert(1)>"
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian chromium is not installed (make browser)")
@@ -106,10 +106,10 @@ def test_search_pick_and_step_free_over_http(page, server, hostile_site):
     page.keyboard.press("Enter")
     assert_route_shown(page, hostile_site, "desk", "wc")
     page.check("#stepfree")
-    page.wait_for_function("document.querySelector('#steps').innerText.includes('elevator')")
+    poll(page, "() => document.querySelector('#steps').innerText.includes('elevator')")
     assert_route_shown(page, hostile_site, "desk", "wc", "step_free")
     page.select_option("#lang", "it")
-    page.wait_for_function("document.querySelector('#steps').innerText.includes('ascensore')")
+    poll(page, "() => document.querySelector('#steps').innerText.includes('ascensore')")
     assert_route_shown(page, hostile_site, "desk", "wc", "step_free", "it")
     assert all(u.startswith(server) for u in page.requests), page.requests
     assert not page.errors
@@ -168,7 +168,7 @@ def test_orio_page_decodes_what_route_json_says(browser, orio_site):
     distance and time equal the full route of ``route --json``."""
     pg = browser.new_page()
     pg.goto(f"{url(orio_site)}/index.html?kiosk=info")
-    pg.wait_for_function("window.G2G !== undefined")
+    poll(pg, "() => window.G2G !== undefined")
     ids = pg.evaluate("G2G_VENUE.pois.map(p => p.id)")
     for target in ids[1::7]:
         if target == "info":
@@ -267,7 +267,7 @@ def test_kiosk_with_facing_turns_the_map_forward_up(browser, orio_site):
     assert pg.locator("#panel-L0 polygon.you-are-here").count() == 0
     assert not pg.locator("#steps li").first.inner_text().startswith("1. With the screen")
     pg.select_option("#lang", "it")
-    pg.wait_for_function("document.querySelector('#steps li') && document.querySelector('#steps li').textContent.startsWith('1. ')")
+    poll(pg, "() => document.querySelector('#steps li') && document.querySelector('#steps li').textContent.startsWith('1. ')")
     assert pg.locator("#title-L1").inner_text() == "Primo piano"
     assert pg.locator("#here").inner_text() == "You are here: Punto informazioni"
     pg.close()
