@@ -35,7 +35,7 @@ def read_js(path, name):
 
 KIND_TAPS_JS = """async (kinds) => {
     const out = [];
-    for (let n = 0; n < 5; n++) for (const k of kinds) {
+    for (let n = 0; n < 11; n++) for (const k of kinds) {
         const t0 = performance.now();
         await window.G2G.nearest(k);
         await new Promise(r => requestAnimationFrame(() => setTimeout(r, 0)));
@@ -46,7 +46,7 @@ KIND_TAPS_JS = """async (kinds) => {
 
 
 def kind_taps(site, kiosk):
-    """Milliseconds from a tap on a "nearest" button to the frame that paints the route, five
+    """Milliseconds from a tap on a "nearest" button to the frame that paints the route, eleven
     rounds of every kind the venue has (the first round reads the origin's file)."""
     from playwright.sync_api import sync_playwright
     kinds = read_js(site / "data" / "venue.js", "G2G_VENUE")["kinds"]

@@ -18,7 +18,7 @@ read off a simplified copy of the drawn leg (Douglas-Peucker, tolerance ``SIMPLI
   ("turn right: X is there");
 - a turn names the nearest POI in sight of the bend, a departure or the walk out of a
   portal the nearest POI in sight ahead (``TOWARDS_DEG``), and a walk over ``PAST_M`` the
-  POI in sight closest to it ("past X");
+  POI in sight closest to it ("past X"), unless the next turn is at that POI;
 - the arrival side is where the POI (its anchor: the cell, or an IMDF unit's centre) lies
   from the end of the last straight stretch of at least ``min_segment_m``, against its
   direction: ``ahead`` within ``AHEAD_DEG`` (or within a cell), else left or right by the
@@ -423,6 +423,8 @@ def walk(grid, pois, poly, leg, params):
         steps[nst, TURN], steps[nst, HEADING] = _turn(d), _compass(h)
         steps[nst, LANDMARK] = _nearest_in_sight(grid, pois, poly[at, 0], poly[at, 1], 0.0, 180.0, leg,
                                                  params.radius, params)
+        if steps[nst, LANDMARK] >= 0 and steps[cur, PAST] == steps[nst, LANDMARK]:
+            steps[cur, PAST] = -1                      # not "passing X" and then "at X, turn": X is where it turns
         walked, longest, run_h = pending + length, length, last_h
         steps[nst, PT0], steps[nst, PT1] = at, i1
         cur, ref, pending, pend_at = nst, h, 0.0, -1

@@ -148,8 +148,9 @@ def template_lines(steps: tuple[Step, ...], lang: str, names: dict[str, str],
 
 
 def awkward(text: str, lang: str, names=()) -> str | None:
-    """Why ``text`` reads wrong or awkwardly in ``lang``, by the phrase file's ``avoid`` list
-    (a pattern and its reason each), or None. ``names`` (POI and floor names) are masked
+    """Why ``text`` reads wrong or awkwardly in ``lang``, by the phrase file's ``agree`` rules
+    (a verb after a name with grammar must agree with its number) and ``avoid`` list (a
+    pattern and its reason each), or None. ``names`` (POI and floor names) are masked
     first, so a name ("Bora Bora") is never taken for a doubled word.
 
     >>> awkward("Then turn left and walk about 20 m.", "en") is None
@@ -158,7 +159,16 @@ def awkward(text: str, lang: str, names=()) -> str | None:
     'stairs and ramps are walked, not ridden'
     >>> awkward("Bora Bora is on your left.", "en", ["Bora Bora"]) is None
     True
+    >>> from g2g_build.model import Name
+    >>> awkward("Restrooms is here, on your left.", "en", [Name("Restrooms", "pl")])
+    "the verb does not agree with 'Restrooms' (pl)"
     """
+    agree = load_phrases(lang).get("agree", {})
+    for nm in names:                         # a verb that does not agree with a name's number
+        number = getattr(nm, "grammar", "") and ("pl" if nm.plural else "sg")
+        for pattern in agree.get(number, ()) if number else ():
+            if re.search(pattern.replace("{name}", re.escape(nm)), text):
+                return f"the verb does not agree with {str(nm)!r} ({number})"
     for nm in sorted(names, key=len, reverse=True):
         if nm:
             text = text.replace(nm, "Name")

@@ -121,6 +121,12 @@ SHOTS = {
         ("destination: Lumen Books\ntake: the elevator down to Lower Deck\nwhere: on your left at the end\n"
          "distance: about 80 m\ntime: about 2 min",
          "Take the elevator down to Lower Deck; Lumen Books is on your left at the end, about 80 m and 2 min in all."),
+        ("destination: Lumen Books\ntake: the escalator down to Lower Deck\nwhere: straight ahead at the end\n"
+         "distance: about 90 m\ntime: about 2 min",
+         "Ride the escalator down to Lower Deck; Lumen Books is straight ahead at the end, about 90 m and 2 min in all."),
+        ("destination: Kiva Cafe\ntake: the elevator up to Upper Deck\nwhere: straight ahead at the end\n"
+         "distance: about 50 m\ntime: about 1 min",
+         "Go up to Upper Deck by elevator; Kiva Cafe is straight ahead at the end, about 50 m and 1 min in all."),
         ("destination: Kiva Cafe\ntake: the stairs up to Upper Deck\nwhere: straight ahead at the end\n"
          "distance: about 70 m\ntime: about 1 min",
          "Walk up the stairs to Upper Deck; at the end, Kiva Cafe is straight ahead, about 70 m and 1 min in all."),

@@ -82,12 +82,21 @@
     return loading[key];
   }
 
+  var lastSearch = { key: null, st: null };
+  function searchFrom(i, profile, closed) {
+    /* The overlay search from POI i with ``closed`` shut, kept for the next call with the same
+       (a "nearest" tap chooses among its targets, then draws one). */
+    var key = i + "|" + profile + "|" + Object.keys(closed).sort().join(",");
+    if (lastSearch.key !== key) lastSearch = { key: key, st: R.search(i, R.openHops(profile, closed)) };
+    return lastSearch.st;
+  }
+
   function findRoute(origin, dest, profile, closed) {
     /* The route over the open overlay (routes.js), its piece files loaded first; null when
        there is none. */
     var i = R.poiIndex[origin.id], j = R.poiIndex[dest.id];
     return load(R.poiKey(i), R.poiSrc(i)).then(function () {
-      var st = R.search(i, R.openHops(profile, closed)), way = R.choose(st, j);
+      var st = searchFrom(i, profile, closed), way = R.choose(st, j);
       if (!way) return null;
       var items = R.chain(st, j, way);
       return Promise.all(R.needs(items).map(function (n) { return load(n[0], n[1]); })).then(function () {
@@ -132,7 +141,7 @@
        order (export.Routes.nearest chooses so too). */
     var i = R.poiIndex[origin.id];
     return load(R.poiKey(i), R.poiSrc(i)).then(function () {
-      var st = R.search(i, R.openHops(profile, closed)), found = [];
+      var st = searchFrom(i, profile, closed), found = [];
       V.pois.forEach(function (p, j) {
         if (p.kind !== kind || j === i) return;
         var way = R.choose(st, j);

@@ -110,7 +110,8 @@ def test_instructions_a_visitor_can_trust(built, venue, cell_m, targets):
     """Every route of both real venues: the steps tile the drawn route, no polyline crosses a
     wall, the arrival side agrees with the cross product; and the issue's targets: median
     steps, slight turns, walking steps under min_segment_m at most 1 %, every walk over 30 m
-    names a POI it passes when one is in sight of the walk's drawn corners; no walking
+    names a POI it passes when one is in sight of the walk's drawn corners (but the one the
+    next turn is at, named there); no walking
     step holds two drawn pieces of 5 m or more whose headings differ by 45 degrees or more
     (a right bend and a left one that net out into "walk about 60 m")."""
     from g2g_build._sight import line_of_sight
@@ -132,7 +133,7 @@ def test_instructions_a_visitor_can_trust(built, venue, cell_m, targets):
         n_steps.append(len(r["steps"]))
         pts = [tuple(q) for leg in r["legs"] for q in leg["polyline"]]
         floors = [leg["floor"] for leg in r["legs"] for _ in leg["polyline"]]
-        for s in r["steps"]:
+        for k, s in enumerate(r["steps"]):
             turns += s["kind"] == "turn"
             slight += s["kind"] == "turn" and s["turn"].startswith("slight")
             if s["kind"] in ("depart", "continue", "turn"):
@@ -143,7 +144,9 @@ def test_instructions_a_visitor_can_trust(built, venue, cell_m, targets):
                         long_named += 1
                         continue
                     fl, (a, b) = floors[s["span"][0]], s["span"]
-                    skip = {origin, target, s["landmark"]}
+                    after = r["steps"][k + 1] if k + 1 < len(r["steps"]) else {}
+                    # the next turn's landmark is named there ("at X, turn"), not passed
+                    skip = {origin, target, s["landmark"], after.get("landmark") if after.get("kind") == "turn" else None}
                     for pid, q in pois.items():
                         if pid in skip or q["floor"].decode() != fl:
                             continue
