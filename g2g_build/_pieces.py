@@ -18,7 +18,7 @@ read off a simplified copy of the drawn leg (Douglas-Peucker, tolerance ``SIMPLI
   ("turn right: X is there");
 - a turn names the nearest POI in sight of the bend, a departure or the walk out of a
   portal the nearest POI in sight ahead (``TOWARDS_DEG``), and a walk over ``PAST_M`` the
-  POI in sight closest to it ("past X"), unless the next turn is at that POI;
+  POI in sight closest to it ("past X"), but not the one the next turn is at;
 - the arrival side is where the POI (its anchor: the cell, or an IMDF unit's centre) lies
   from the end of the last straight stretch of at least ``min_segment_m``, against its
   direction: ``ahead`` within ``AHEAD_DEG`` (or within a cell), else left or right by the
@@ -165,10 +165,10 @@ def _nearest_in_sight(grid, pois, r, c, h, cone, leg, reach, params):
 
 
 @numba.njit(cache=True)
-def _past(grid, pois, poly, i0, i1, leg, landmark, params):
+def _past(grid, pois, poly, i0, i1, leg, landmark, skip, params):
     """The POI in sight of the walk poly[i0..i1] (padded cells) and closest to it, within
-    the landmark radius, or -1. The walk is sampled at its vertices and every radius / 4
-    units between them."""
+    the landmark radius, or -1; not ``landmark`` (the step's own) nor ``skip`` (the next
+    turn's). The walk is sampled at its vertices and every radius / 4 units between them."""
     ky, kx, radius = params.ky, params.kx, params.radius
     spacing = max(1.0, radius / 4)
     rmin, rmax = poly[i0:i1 + 1, 0].min(), poly[i0:i1 + 1, 0].max()     # every sample lies in this box
@@ -176,7 +176,7 @@ def _past(grid, pois, poly, i0, i1, leg, landmark, params):
     best, best_d = -1, radius
     for q in range(pois.index.size):
         p = pois.index[q]
-        if p == leg.origin or p == leg.target or p == landmark:
+        if p == leg.origin or p == leg.target or p == landmark or p == skip:
             continue
         pr, pc = pois.r[q] + 1, pois.c[q] + 1
         if math.hypot(max(rmin - pr, 0, pr - rmax) * ky, max(cmin - pc, 0, pc - cmax) * kx) >= best_d:
@@ -307,7 +307,7 @@ def _fork(grid, r, c, h, reach, params):
 def _name_past(steps, cur, grid, pois, poly, leg, params):
     """Name the POI a finished walking step passes, when it is long enough to need one."""
     if cur >= 0 and steps[cur, EXACT] >= PAST_M * 100:
-        steps[cur, PAST] = _past(grid, pois, poly, steps[cur, PT0], steps[cur, PT1], leg, steps[cur, LANDMARK],
+        steps[cur, PAST] = _past(grid, pois, poly, steps[cur, PT0], steps[cur, PT1], leg, steps[cur, LANDMARK], -1,
                                  params)
 
 
@@ -424,7 +424,9 @@ def walk(grid, pois, poly, leg, params):
         steps[nst, LANDMARK] = _nearest_in_sight(grid, pois, poly[at, 0], poly[at, 1], 0.0, 180.0, leg,
                                                  params.radius, params)
         if steps[nst, LANDMARK] >= 0 and steps[cur, PAST] == steps[nst, LANDMARK]:
-            steps[cur, PAST] = -1                      # not "passing X" and then "at X, turn": X is where it turns
+            # not "passing X" and then "at X, turn": X is where it turns; the next closest, if any
+            steps[cur, PAST] = _past(grid, pois, poly, steps[cur, PT0], steps[cur, PT1], leg, steps[cur, LANDMARK],
+                                     steps[nst, LANDMARK], params)
         walked, longest, run_h = pending + length, length, last_h
         steps[nst, PT0], steps[nst, PT1] = at, i1
         cur, ref, pending, pend_at = nst, h, 0.0, -1
