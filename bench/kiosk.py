@@ -3,12 +3,25 @@
 import json
 import shutil
 import statistics
+from contextlib import contextmanager
 
 from bench.common import ROOT, table
 from g2g_build import pipeline
 
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic"]
+
+
+@contextmanager
+def chromium():
+    """Debian's headless Chromium, driven by Playwright, closed on leaving."""
+    from playwright.sync_api import sync_playwright
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
+        try:
+            yield browser
+        finally:
+            browser.close()
 
 
 def site_size(site):
@@ -48,25 +61,20 @@ KIND_TAPS_JS = """async (kinds) => {
 def kind_taps(site, kiosk):
     """Milliseconds from a tap on a "nearest" button to the frame that paints the route, eleven
     rounds of every kind the venue has (the first round reads the origin's file)."""
-    from playwright.sync_api import sync_playwright
     kinds = read_js(site / "data" / "venue.js", "G2G_VENUE")["kinds"]
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
+    with chromium() as browser:
         page = browser.new_page(viewport={"width": 1280, "height": 900})
         page.goto(f"file://{site}/index.html?kiosk={kiosk}")
         page.wait_for_selector("#dest")
         times = page.evaluate(KIND_TAPS_JS, kinds) if kinds else []
-        browser.close()
     return times[len(kinds):]
 
 
 def modes_screenshots(vout):
     """docs/kiosk-nearest.png (the one-tap buttons, the nearest restroom chosen) and
     docs/kiosk-large-contrast.png (large text with high contrast), orio's information desk."""
-    from playwright.sync_api import sync_playwright
     site = (vout / "site").resolve()
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
+    with chromium() as browser:
         for query, name in (("to=nearest:restroom", "kiosk-nearest.png"),
                             ("to=f-09&view=large,contrast", "kiosk-large-contrast.png")):
             page = browser.new_page(viewport={"width": 1280, "height": 900})
@@ -74,14 +82,11 @@ def modes_screenshots(vout):
             page.wait_for_selector("body[data-route-shown]")
             page.screenshot(path=str(ROOT / "docs" / name))
             page.close()
-        browser.close()
 
 
 def tap_times(site, kiosk, targets, screenshot=None):
     """Milliseconds from choosing each target to the frame that paints its route."""
-    from playwright.sync_api import sync_playwright
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
+    with chromium() as browser:
         page = browser.new_page(viewport={"width": 1280, "height": 900})
         page.goto(f"file://{site}/index.html?kiosk={kiosk}")
         page.wait_for_selector("#dest")
@@ -91,7 +96,6 @@ def tap_times(site, kiosk, targets, screenshot=None):
             page.evaluate(f"window.G2G.setDest({json.dumps(target)})")
             page.wait_for_selector(f"body[data-route-shown='{kiosk}>{target}']")
             page.screenshot(path=str(path))
-        browser.close()
     return times
 
 
@@ -104,15 +108,12 @@ def closures_screenshot(vout, path):
     until = (datetime.now().astimezone() + timedelta(hours=2)).replace(minute=0, second=0).isoformat()
     subprocess.run([sys.executable, "-m", "g2g_build", "status", str(vout), "--close", "esc-up", "--reason",
                     "Cleaning in progress", "--until", until], cwd=ROOT, check=True, capture_output=True)
-    from playwright.sync_api import sync_playwright
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=CHROMIUM_ARGS)
+    with chromium() as browser:
         page = browser.new_page(viewport={"width": 1280, "height": 900})
         page.goto(f"file://{(vout / 'site').resolve()}/index.html?kiosk=info&to=f-09")
         page.wait_for_selector("body[data-route-shown='info>f-09']")
         page.click("#tab-L1")
         page.screenshot(path=str(path))
-        browser.close()
     subprocess.run([sys.executable, "-m", "g2g_build", "status", str(vout), "--open", "esc-up"], cwd=ROOT, check=True,
                    capture_output=True)
 

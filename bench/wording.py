@@ -11,12 +11,11 @@ import statistics
 import sys
 
 from bench.common import ROOT, table
+from g2g_build.verify import NEAR  # after the last floor, words that place the destination at the portal
 
 sys.path.insert(0, str(ROOT / "tests"))
 from instructions import hidden_turn  # noqa: E402  (the tests' own independent check)
 
-# after the last floor a summary names, words that place the destination near the portal
-_NEAR = re.compile(r"\b(then|there|here|just|right away|immediately|outside)\b", re.I)
 
 
 def _after_last_portal(route) -> list:
@@ -33,7 +32,7 @@ def summary_faults(route, floor_names) -> tuple[bool, bool]:
     after = _after_last_portal(route)
     turns = any(s["kind"] == "turn" or s["turn"] not in (None, "straight") for s in after)
     walks = any(s["exact_m"] > 0 for s in after)
-    near = bool(_NEAR.search(text[tail_at:])) and turns
+    near = bool(NEAR.search(text[tail_at:])) and turns
     no_end = walks and bool(re.search(r"\b(left|right|ahead)\b", text)) and "at the end" not in text
     return near, no_end
 

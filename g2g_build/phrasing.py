@@ -73,8 +73,8 @@ def with_article(phrases: dict, preposition: str, name: str, default: str | None
 def _name_forms(phrases: dict, key: str, name: str) -> dict:
     """The tokens of one name: itself, with each preposition of the language ("da_origin":
     "dai Servizi igienici") and with its article alone ("il_origin"); and, when the name has
-    grammar, "the_<key>" (the article form, which only such a name has) and "be" (the verb
-    that agrees with it)."""
+    grammar, "the_<key>" (the article form, which only such a name has) and "be_<key>" (the
+    verb that agrees with it)."""
     out = {key: name}
     rules = phrases.get("articles")
     for prep in (rules["contract"] if rules else ()):

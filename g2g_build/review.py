@@ -13,8 +13,9 @@ approved patterns are published.
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
+
+import numpy as np
 
 from g2g_build import export, phrasebook, summary, wording
 from g2g_build.errors import VenueError
@@ -52,7 +53,7 @@ def patterns(vout: Path) -> list[dict]:
         for sid, (text, source) in enumerate(zip(r.summaries.get("en", []), r.summary_source)):
             if source == "slm_rephrased" and sid in keys:
                 k = wording.key(text)
-                entry = sums.setdefault(k, {"key": k, "kind": "summary", "model": text, "uses": 0,
+                entry = sums.setdefault(k, {"key": k, "kind": "summary", "model": text, "uses": 0, "sid": sid,
                                             "template": summary.render_key(keys[sid], r.summary_parts["en"])})
                 entry["uses"] += 1
         _examples(r, sums)
@@ -60,26 +61,18 @@ def patterns(vout: Path) -> list[dict]:
 
 
 def _examples(r: export.Routes, sums: dict) -> None:
-    """A real route for each summary pattern: the first, origin by origin, that says it."""
-    want = dict(sums)
+    """A real route for each summary pattern: the first in a profile's summary table
+    (``/routes/<profile>/summary``) whose destination takes the book's entry."""
+    plain = np.array([not said for said, _ in r.subjects["en"]])
     for profile in r.profiles:
-        for i in range(len(r.ids)):
-            for _, route in r.origin_routes(profile, i):
-                if route["summary_source"]["en"] != "slm":
-                    continue
-                for k, e in list(want.items()):
-                    if _same_entry(route["summary"]["en"], e["model"]):
-                        e["example"] = want.pop(k) and route["summary"]["en"]
-                if not want:
-                    return
-    for e in want.values():
-        e["example"] = e["model"]
-
-
-def _same_entry(text: str, entry: str) -> bool:
-    """Is ``text`` ``entry`` filled (its placeholders matched by anything)?"""
-    parts = re.split(r"\{(?:destination|distance|minutes)\}", entry)
-    return re.fullmatch(".+?".join(map(re.escape, parts)), text) is not None
+        table = r.f[f"routes/{profile}/summary"][()]
+        for e in sums.values():
+            hits = np.argwhere((table == e["sid"]) & plain[None, :]) if "example" not in e else ()
+            if len(hits):
+                i, j = hits[0].tolist()
+                e["example"] = r.route(profile, r.ids[i], r.ids[j])["summary"]["en"]
+    for e in sums.values():
+        e.setdefault("example", e["model"])
 
 
 def write(vout: Path, venue_dir: Path | None = None) -> dict:
@@ -90,7 +83,8 @@ def write(vout: Path, venue_dir: Path | None = None) -> dict:
     venue_dir = Path(venue_dir) if venue_dir else Path("venues") / vout.name
     toml = venue_dir / "venue.toml"
     spec = venue_mod.parse_venue(toml.read_text("utf-8"), toml, venue_dir) if toml.is_file() else None
-    decisions = wording.Decisions(*(spec and (spec.wording_mode, spec.wording_approve, spec.wording_reject) or ()))
+    decisions = wording.Decisions(spec.wording_mode, spec.wording_approve, spec.wording_reject) if spec else \
+        wording.Decisions()
     rows = patterns(vout)
     for row in rows:
         row["decision"] = ("approved" if row["key"] in decisions.approve else

@@ -61,8 +61,7 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> 
         "cell_shape": list(spec.cell_shape),          # a cell's height and width (the map's units)
         # the one-tap kinds the venue has, in model.CATEGORIES order, and their words per language
         "kinds": [k for k in CATEGORIES if any(spec.kind(p) == k for p in spec.pois)],
-        "kind_words": {lang: {**phrasing.load_phrases(lang)["kinds"], "portal": phrasing.load_phrases(lang)["words"]["portal"],
-                              "updown": phrasing.load_phrases(lang)["words"]["updown"]} for lang in spec.languages},
+        "kind_words": {lang: _kind_words(lang) for lang in spec.languages},
         "floors": [{"id": f.id, "name": f.name, "names": _names(spec, f), "short_name": f.short_name,
                     "to": {lang: _to_floor(lang, f.name_in(lang)) for lang in spec.languages},
                     "image": f"floors/{f.id}.png", "ordinal": f.ordinal,
@@ -92,6 +91,12 @@ def overlay_json(ov, rides) -> dict:
             "floor_exits": [x.tolist() for x in lay.floor_exits],
             "moves": [float(ov.dcost[0]), float(ov.dcost[2]), float(ov.dcost[1])],
             "rides": [[int(p), int(a), int(b), int(line)] for p, a, b, line in rides]}
+
+
+def _kind_words(lang: str) -> dict:
+    """The page's words for its one-tap buttons and floor-change labels in ``lang``."""
+    phrases = phrasing.load_phrases(lang)
+    return {**phrases["kinds"], "portal": phrases["words"]["portal"], "updown": phrases["words"]["updown"]}
 
 
 def _to_floor(lang: str, name: str) -> str:

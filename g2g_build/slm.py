@@ -402,9 +402,9 @@ def tidy(text: str) -> str:
 
 def code_version() -> str:
     """The source of what prompts, renders and verifies: a change to any regenerates."""
-    src = "".join(inspect.getsource(m) for m in (verify, wording)) + "".join(
-        inspect.getsource(f) for f in (Model, _shape, shots_for, _sample, render_batch, summary_batch)) \
-        + SYSTEM + json.dumps([SHOTS, SUMMARY_VALUES, phrasing.load_phrases("en")["avoid"], inspect.getsource(_check)])
+    src = "".join(inspect.getsource(m) for m in (verify, wording, phrasing)) + "".join(
+        inspect.getsource(f) for f in (Model, _shape, shots_for, _sample, render_batch, summary_batch, _check)) \
+        + SYSTEM + json.dumps([SHOTS, SUMMARY_VALUES, phrasing.load_phrases("en")])
     return hashlib.sha256(src.encode()).hexdigest()[:16]
 
 
@@ -488,7 +488,7 @@ def line_job(lines, steps, names, floor_names, model_path, cache, counts,
         texts, sources, chosen = [], [], []
         review = counts["review"] = {"approved": 0, "verified": 0, "rejected": 0}
         for template, pat, step, v in zip(lines, pats, steps, values):
-            text, source, used = template, "template", ""
+            text, source, used, kept_out = template, "template", "", False
             if _for_model(step):
                 got = known[pat]
                 source = "slm_copied" if got["copied"] else "fallback"
@@ -497,15 +497,15 @@ def line_job(lines, steps, names, floor_names, model_path, cache, counts,
                     if _check(filled, step, names, floor_names) is not None:
                         continue
                     if not decisions.allows(variant):
-                        review["rejected"] += not used
-                        used = used or "-"
+                        kept_out = True
                         continue
                     text, source, used = filled, "slm_rephrased" if filled != template else "slm_copied", variant
                     review[decisions.said(variant)] += 1
                     break
+            review["rejected"] += kept_out
             texts.append(text)
             sources.append(source)
-            chosen.append(used if used != "-" else "")
+            chosen.append(used)
             counts["en"][source] += 1
         model_id = job.model_id or known.get("__model__", {}).get("id", "")
         return texts, sources, chosen, model_id or str(model_path or DEFAULT_GGUF)
@@ -534,10 +534,10 @@ def _check(text, step, names, floor_names):
     """Why a model line is not published for ``step``: a fact wrong (only the POIs the step
     itself names may appear: then the line is right on every route that shares it), or the
     language check; None when it passes both."""
-    return check_line(text, step, names=names, floor_names=floor_names,
-                      route_pois={step.landmark, step.past, step.origin} - {None}, all_pois=names,
+    own = {step.landmark, step.past, step.origin} - {None}
+    return check_line(text, step, names=names, floor_names=floor_names, route_pois=own, all_pois=names,
                       is_last=step.kind == "arrive") or \
-        phrasing.awkward(text, "en", [*names.values(), *floor_names.values()])
+        phrasing.awkward(text, "en", [names[p] for p in own] + ([floor_names[step.to_floor]] if step.to_floor else []))
 
 
 def _sample(model, todo, keep, max_new_tokens) -> int:
