@@ -14,7 +14,7 @@ def patterns(venue):
     from g2g_build import export
     out = ROOT / "build" / "bench-slm"
     pipeline.build_venue(ROOT / "venues" / venue, out, render="template")
-    words = phrasing.load_phrases("en")["words"]
+    words = phrasing.load_phrases("en")
     with export.Routes(out / venue) as routes:
         names, floors = _names(routes)
         reqs = {}

@@ -11,7 +11,9 @@ import statistics
 import sys
 
 from bench.common import ROOT, table
-from g2g_build.verify import NEAR  # after the last floor, words that place the destination at the portal
+from g2g_build.verify import lexicon
+
+NEAR = lexicon("en").summary["near"]  # after the last floor, words that place the destination at the portal
 
 sys.path.insert(0, str(ROOT / "tests"))
 from instructions import hidden_turn  # noqa: E402  (the tests' own independent check)

@@ -9,10 +9,9 @@ from __future__ import annotations
 import math
 import numpy as np
 
-from g2g_build import _kernels, _pieces
+from g2g_build import _kernels, _pieces, phrasing
 
 COMPASS = ("east", "north-east", "north", "north-west", "west", "south-west", "south", "south-east")
-TERSE_DIR = ("East", "North-East", "North", "North-West", "West", "South-West", "South", "South-East")
 
 
 def _dir_index(dr: int, dc: int) -> int:
@@ -21,8 +20,9 @@ def _dir_index(dr: int, dc: int) -> int:
 
 
 
-def terse_commands(corners: np.ndarray, floor_names: list[str], hops: dict[int, str]) -> list[str]:
-    """The paper's compressed commands: run-length moves, diagonal collapse, floor changes.
+def terse_commands(corners: np.ndarray, floor_names: list[str], hops: dict[int, str], lang: str = "en") -> list[str]:
+    """The paper's compressed commands: run-length moves, diagonal collapse, floor changes,
+    in the words of ``lang``'s ``terse`` part.
 
     Parameters
     ----------
@@ -48,13 +48,13 @@ def terse_commands(corners: np.ndarray, floor_names: list[str], hops: dict[int, 
             runs[-1][1] += n
         else:
             runs.append([d, n])
-    runs = _collapse_diagonals(runs)
+    t = phrasing.load_phrases(lang)["terse"]
     out = []
-    for d, n in runs:
+    for d, n in _collapse_diagonals(runs):
         if isinstance(d, tuple):
-            out.append(f"Take the {d[1]} from {floor_names[d[2]]} to {floor_names[d[3]]}")
+            out.append(t["portal"].format(portal=d[1], from_floor=floor_names[d[2]], to_floor=floor_names[d[3]]))
         else:
-            out.append(f"Go {TERSE_DIR[d]} {n} step{'s' if n != 1 else ''}")
+            out.append(t["move_one" if n == 1 else "move"].format(direction=t["direction"][COMPASS[d]], count=n))
     return out
 
 

@@ -19,7 +19,6 @@ LINE_SOURCES = ("template", "slm_rephrased", "slm_copied", "fallback")
 CATEGORIES = ("restroom", "exit", "information", "elevator", "atm", "food", "first_aid", "parking")
 CATEGORY_ALIASES = {"entrance": "exit", "toilet": "restroom", "toilets": "restroom", "restrooms": "restroom",
                     "info": "information", "lift": "elevator", "first-aid": "first_aid", "firstaid": "first_aid"}
-GRAMMAR = {"en": ("sg", "pl"), "it": ("m.sg", "m.pl", "f.sg", "f.pl")}   # what ``grammar`` may say per language
 
 
 class Name(str):
@@ -66,7 +65,7 @@ class FloorSpec:
     ordinal: int = 0
     names: tuple[tuple[str, str], ...] = ()   # (language, name) where it differs by language
     short_name: str = ""                      # the kiosk's floor tab ("L1"), the name if empty
-    grammar: tuple[tuple[str, str], ...] = ()  # (language, "m.sg"...) as ``GRAMMAR`` allows
+    grammar: tuple[tuple[str, str], ...] = ()  # (language, "m.sg"...) as the language file's ``grammar`` allows
 
     def name_in(self, lang: str) -> Name:
         return _named(self, lang)
@@ -85,7 +84,7 @@ class PoiSpec:
     names: tuple[tuple[str, str], ...] = ()   # (language, name) where it differs by language
     anchor: tuple[float, float] | None = None  # where the POI is (row, col cells), if not its cell
     facing: float | None = None               # kiosks: compass bearing a reader faces, degrees
-    grammar: tuple[tuple[str, str], ...] = ()  # (language, "m.pl"...) as ``GRAMMAR`` allows
+    grammar: tuple[tuple[str, str], ...] = ()  # (language, "m.pl"...) as the language file's ``grammar`` allows
 
     def name_in(self, lang: str) -> Name:
         return _named(self, lang)

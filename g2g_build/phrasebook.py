@@ -131,7 +131,7 @@ def template_digest(languages, poi_names: dict, floor_names: dict, names: dict) 
     from hashlib import sha256
     from importlib import resources
     here = resources.files("g2g_build")
-    blob = [here.joinpath(f"phrases/{lang}.json").read_bytes() for lang in languages]
+    blob = [phrasing.phrase_file(lang).read_bytes() for lang in languages]
     blob += [here.joinpath(f"{m}.py").read_bytes() for m in ("phrasing", "phrasebook", "model")]
     blob.append(repr((sorted(poi_names.items()), sorted(floor_names.items()), sorted(names.items()))).encode())
     return sha256(b"\0".join(blob)).hexdigest()[:32]

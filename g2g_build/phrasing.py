@@ -13,9 +13,11 @@ primo piano"). A new language is one JSON file.
 from __future__ import annotations
 
 import json
+import os
 import re
 from functools import lru_cache
 from importlib import resources
+from pathlib import Path
 
 from g2g_build.errors import VenueError
 from g2g_build.model import Step
@@ -23,18 +25,53 @@ from g2g_build.model import Step
 _TOKEN = re.compile(r"\{(\w+)\}")
 
 
+# a folder of further language files (``<lang>.json``), searched after the package's own:
+# how a language is tried before it ships, and how the tests' pseudo-locale builds
+EXTRA = "G2G_LANGUAGES"
+
+
+def _folders() -> list:
+    extra = os.environ.get(EXTRA)
+    return [resources.files("g2g_build").joinpath("phrases"), *([Path(extra)] if extra else [])]
+
+
 @lru_cache(maxsize=None)
+def _files(extra: str | None) -> dict:
+    out = {}
+    for folder in _folders():
+        if folder.is_dir():
+            for p in sorted(folder.iterdir(), key=lambda p: p.name):
+                if p.name.endswith(".json") and re.fullmatch(r"[A-Za-z]{2,3}(-[A-Za-z0-9]{2,8})*", p.name[:-5]):
+                    out.setdefault(p.name[:-5], p)
+    return out
+
+
+def phrase_file(lang: str):
+    """The file of ``lang`` (``available_languages`` has it)."""
+    return _files(os.environ.get(EXTRA))[lang]
+
+
 def available_languages() -> tuple[str, ...]:
-    """The languages the tool has phrase files for (``phrases/<lang>.json``)."""
-    folder = resources.files("g2g_build").joinpath("phrases")
-    return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json")))
+    """The languages the tool has phrase files for: ``phrases/<lang>.json``, and those in the
+    folder ``$G2G_LANGUAGES`` names."""
+    return tuple(sorted(_files(os.environ.get(EXTRA))))
 
 
-@lru_cache(maxsize=None)
 def load_phrases(lang: str) -> dict:
     if lang not in available_languages():           # a name, never a path
         raise VenueError(f"languages = {lang!r}: no such language (have {', '.join(available_languages())})")
-    return json.loads(resources.files("g2g_build").joinpath(f"phrases/{lang}.json").read_text("utf-8"))
+    return _load(phrase_file(lang))
+
+
+@lru_cache(maxsize=None)
+def _load(path) -> dict:
+    return json.loads(path.read_text("utf-8"))
+
+
+def language(lang: str) -> dict:
+    """What the page needs of ``lang``: its name in itself, its direction ("ltr" / "rtl"),
+    its speech code, and the kiosk's own words (``ui``)."""
+    return load_phrases(lang)["language"]
 
 
 def with_article(phrases: dict, preposition: str, name: str, default: str | None = "m.sg") -> str:
@@ -63,27 +100,35 @@ def with_article(phrases: dict, preposition: str, name: str, default: str | None
     if grammar is None:
         joined = next(a for pattern, a in rules["bare"][preposition] if re.match(pattern, name))
     else:
+        # an article is named "die|pl" where two genders share its form but not its contractions
         article = next(a for pattern, a in rules["forms"][grammar] if re.match(pattern, name))
-        joined = rules["contract"][preposition][article] if preposition else article
+        joined = rules["contract"][preposition][article] if preposition else article.split("|")[0]
     if not joined:
         return name
     return f"{joined}{name}" if joined.endswith("'") else f"{joined} {name}"
 
 
-def _name_forms(phrases: dict, key: str, name: str) -> dict:
+def _name_forms(phrases: dict, key: str, name: str, default: str | None = None) -> dict:
     """The tokens of one name: itself, with each preposition of the language ("da_origin":
     "dai Servizi igienici") and with its article alone ("il_origin"); and, when the name has
     grammar, "the_<key>" (the article form, which only such a name has) and "be_<key>" (the
-    verb that agrees with it)."""
+    verb that agrees with it). ``default``: the grammar of a name without one (a proper
+    name: none)."""
     out = {key: name}
     rules = phrases.get("articles")
     for prep in (rules["contract"] if rules else ()):
-        out[f"{prep}_{key}"] = with_article(phrases, prep, name, None)
-    out[f"il_{key}"] = with_article(phrases, "", name, None)
+        out[f"{prep}_{key}"] = with_article(phrases, prep, name, default)
+    out[f"il_{key}"] = with_article(phrases, "", name, default)
     if getattr(name, "grammar", ""):
         out[f"the_{key}"] = out[f"il_{key}"]
         out[f"be_{key}"] = phrases["words"]["be"]["pl" if name.plural else "sg"]
     return out
+
+
+def floor_forms(phrases: dict, name: str) -> dict:
+    """The tokens of a floor's name ("to_floor", "a_to_floor": "al Primo piano"): a floor
+    without grammar takes the article of the language's ``articles.floor``."""
+    return _name_forms(phrases, "to_floor", name, (phrases.get("articles") or {}).get("floor", "m.sg"))
 
 
 def step_tokens(step: Step, names: dict[str, str], floor_names: dict[str, str], phrases: dict) -> dict:
@@ -112,7 +157,7 @@ def step_tokens(step: Step, names: dict[str, str], floor_names: dict[str, str], 
         if tok[key]:
             tok.update(_name_forms(phrases, key, tok[key]))
     if tok["to_floor"]:
-        tok["a_to_floor"] = with_article(phrases, "a", tok["to_floor"])
+        tok.update(floor_forms(phrases, tok["to_floor"]))
     return {k: v for k, v in tok.items() if v is not None}
 
 
@@ -124,7 +169,8 @@ def render_step(step: Step, tokens: dict, phrases: dict) -> str:
     """Fill the most specific variant of the step's command whose tokens are all present."""
     for template in phrases[command(step)].values():
         if all(t in tokens for t in _TOKEN.findall(template)):
-            return _TOKEN.sub(lambda m: tokens[m.group(1)], template)
+            text = _TOKEN.sub(lambda m: tokens[m.group(1)], template)
+            return text[:1].upper() + text[1:]          # a line may begin with a name's article
     raise KeyError(f"no variant of {command(step)!r} fits tokens {sorted(tokens)}")
 
 

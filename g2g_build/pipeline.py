@@ -26,7 +26,7 @@ import numpy as np
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
-from g2g_build import changes, cluster, overlay, phrasebook, pieces, raster, site, status, store, summary, venue
+from g2g_build import changes, cluster, overlay, phrasebook, phrasing, pieces, raster, site, status, store, summary, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
 from g2g_build.model import LINE_SOURCES, PORTAL_KINDS, PROFILES, Grid
 
@@ -330,6 +330,7 @@ def _bundle_key(toml_path: Path, spec, hashes, render: str, model: str | None) -
         src = Path(model) if model else slm.bundled_gguf()
         inputs.append(f"{src}:{slm._file_id(src) if src.exists() else 'missing'}")
     inputs += [hashlib.sha256(p.read_bytes()).hexdigest()[:16] for p in code]
+    inputs += [hashlib.sha256(phrasing.phrase_file(lang).read_bytes()).hexdigest()[:16] for lang in spec.languages]
     inputs += cachemod.library_versions(BUNDLE_LIBRARIES)
     return cachemod.key("bundle", 1, {"render": render, "model": model}, inputs)
 

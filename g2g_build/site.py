@@ -102,8 +102,7 @@ def _kind_words(lang: str) -> dict:
 def _to_floor(lang: str, name: str) -> str:
     """"to First Floor", "al Primo piano": where a floor change on the map goes."""
     phrases = phrasing.load_phrases(lang)
-    to = phrases["kinds"].get("to")
-    return to.format(name=name) if to else phrasing.with_article(phrases, "a", name)
+    return phrases["kinds"]["to"].format(**phrasing.floor_forms(phrases, name))
 
 
 def _names(spec: VenueSpec, item) -> dict:

@@ -148,8 +148,7 @@ def _shape(facts: str) -> dict[str, str]:
     for row in facts.splitlines():
         key, _, value = row.partition(": ")
         key += "#" * sum(k.rstrip("#") == key for k in out)          # a second "take" is its own key
-        out[key] = next((w for w in ("slightly", "sharply", "around", "straight ahead", "escalator", "elevator",
-                                     "stairs", "ramp", " up ", " down ", " left", " right") if w in f" {value} "), "")
+        out[key] = next((w for w in phrasing.load_phrases("en")["prompt"]["shape"] if w in f" {value} "), "")
     return out
 
 
@@ -465,7 +464,7 @@ def line_job(lines, steps, names, floor_names, model_path, cache, counts,
     ``result``, the English counts by source and ``review``: model lines approved, verified
     only, and lines whose first verified variant the operator's decisions kept out.
     """
-    words = phrasing.load_phrases("en")["words"]
+    words = phrasing.load_phrases("en")
     values = [wording.facts(step, names, floor_names) for step in steps]
     pats = [wording.pattern_of(t, v) or t for t, v in zip(lines, values)]
     requests = {}                            # pattern -> (template pattern, facts prompt, step, values)
@@ -627,8 +626,8 @@ def summary_job(entries, keys, names, floor_names, floors, model_path, cache, co
     allow, and their sources (filling ``counts["en"]`` and ``counts["review"]``).
     ``entries`` are the template entries by id ("" where unused), ``keys`` the summary keys."""
     from g2g_build.model import STEP_ENUMS
-    words = phrasing.load_phrases("en")["words"]
-    where = {"left": "on your left", "right": "on your right", "ahead": "straight ahead"}
+    phrases = phrasing.load_phrases("en")
+    w, say = phrases["words"], phrases["prompt"]
     v = SUMMARY_VALUES
     requests = {}
     for entry, key in zip(entries, keys):
@@ -638,9 +637,11 @@ def summary_job(entries, keys, names, floor_names, floors, model_path, cache, co
             # the destination first: after the floors, the model took it for one ("down to Rosa
             # Gifts"); 25 of 48 samples verified so, 12 the other way
             prompt = "\n".join([f"destination: {v['destination']}"] + [
-                f"take: the {words['portal'][k]} {u} to {f}" for k, u, f in ps] + [
-                f"where: {where[STEP_ENUMS['side'][side]]} at the end",
-                f"distance: about {v['distance']} m", f"time: about {v['minutes']} min"])
+                "take: " + say["take"].format(portal=w["portal"][k]) + " " + say["go"].format(updown=w["updown"][u], floor=f)
+                for k, u, f in ps] + [
+                "where: " + say["at_end"].format(where=say["where"][STEP_ENUMS["side"][side]]),
+                "distance: " + say["distance"].format(distance=v["distance"]),
+                "time: " + say["time"].format(minutes=v["minutes"])])
             requests.setdefault(entry, (entry, prompt, ps, STEP_ENUMS["side"][side]))
     key = _cache_key(model_path, "summaries")
     known = cache.get_json("summaries", key) or {}

@@ -93,8 +93,7 @@ def parts(lang: str, floor_names: dict[str, str], floors: list[str]) -> dict:
             for k, fid in enumerate(floors):
                 name = floor_names[fid]
                 rides[f"{kind}.{updown}.{k}"] = s["portal"].format(
-                    portal=w["portal"][kind_name], updown=w["updown"][updown_name], to_floor=name,
-                    a_to_floor=phrasing.with_article(phrases, "a", name))
+                    portal=w["portal"][kind_name], updown=w["updown"][updown_name], **phrasing.floor_forms(phrases, name))
     return {"rides": rides, "then": s["then"], "travel": s["travel"], "walk": s["walk"],
             "travel_named": s["travel_named"], "walk_named": s["walk_named"], "be": w["be"],
             "side": [s["side"][side] for side in STEP_ENUMS["side"]]}

@@ -152,13 +152,15 @@ class _Checker:
     def grammar(self, table: dict, where: str) -> tuple[tuple[str, str], ...]:
         """``grammar = {it = "m.pl", en = "pl"}``: how each language's phrases treat the name
         (gender and number); a name without one is said as a proper name."""
-        from g2g_build.model import GRAMMAR
+        from g2g_build.phrasing import available_languages, load_phrases
         value = self.get(table, "grammar", where, dict, {})
         for lang, g in value.items():
-            if lang not in GRAMMAR:
-                self.fail(f"{where}.grammar.{lang}", g, f"no grammar for this language (have {', '.join(GRAMMAR)})")
-            if g not in GRAMMAR[lang]:
-                self.fail(f"{where}.grammar.{lang}", g, f"expected one of {', '.join(GRAMMAR[lang])}")
+            forms = load_phrases(lang).get("grammar", []) if lang in available_languages() else []
+            if not forms:
+                have = [x for x in available_languages() if load_phrases(x).get("grammar")]
+                self.fail(f"{where}.grammar.{lang}", g, f"no grammar for this language (have {', '.join(have)})")
+            elif g not in forms:
+                self.fail(f"{where}.grammar.{lang}", g, f"expected one of {', '.join(forms)}")
         return tuple(sorted(value.items()))
 
     def ident(self, table: dict, where: str) -> str:

@@ -94,36 +94,38 @@ def ordered(variants: list[str], line_key: str) -> list[str]:
 
 
 def describe(step: Step, values: dict[str, str], words: dict) -> str:
-    r"""The step's facts as the model is asked for them, one "name: value" line each.
+    r"""The step's facts as the model is asked for them, one "name: value" line each, in the
+    words of ``words`` (the language's ``words``) and its ``prompt`` part.
 
+    >>> from g2g_build.phrasing import load_phrases
     >>> describe(Step("turn", turn="left", landmark="z", distance_m=20), {"landmark": "Zara", "distance": "20"},
-    ...          {"turn": {"left": "turn left"}, "portal": {}, "updown": {}})
+    ...          load_phrases("en"))
     'turn: turn left\nat: Zara\ndistance: about 20 m'
     """
-    turn = words["turn"].get(step.turn) if step.turn and step.turn != "straight" else None
-    portal = words["portal"].get(step.portal_kind) if step.portal_kind else None
+    w, say = words["words"], words["prompt"]
+    turn = w["turn"].get(step.turn) if step.turn and step.turn != "straight" else None
+    portal = w["portal"].get(step.portal_kind) if step.portal_kind else None
     v = values
     rows = []
     if step.kind == "depart":
         if step.ref == "screen":
-            rows += [("start", "facing the screen of this kiosk"), ("then", turn or "walk straight ahead")]
+            rows += [("start", say["screen"]), ("then", turn or say["straight"])]
         elif step.ref == "leave":
-            rows += [("start", f"leave {v['origin']}"), ("then", turn)]
-        rows += [("walk", f"{v['heading']}" if "heading" in v else None)]
+            rows += [("start", say["leave"].format(name=v["origin"])), ("then", turn)]
+        rows += [("walk", v.get("heading"))]
     elif step.kind == "continue":
-        rows += [("start", f"leave the {portal}" if portal else None), ("walk", v.get("heading"))]
+        rows += [("start", say["leave_portal"].format(portal=portal) if portal else None), ("walk", v.get("heading"))]
     elif step.kind == "turn":
         rows += [("turn", turn), ("at", v.get("landmark"))]
     elif step.kind == "portal":
-        rows += [("take", f"the {portal}"),
-                 ("go", f"{words['updown'][step.updown]} to {v['to_floor']}" if step.updown else None)]
+        rows += [("take", say["take"].format(portal=portal)),
+                 ("go", say["go"].format(updown=w["updown"][step.updown], floor=v["to_floor"]) if step.updown else None)]
     elif step.kind == "arrive":
-        side = {"left": "on your left", "right": "on your right"}.get(step.side, "straight ahead")
-        rows += [("turn", turn), ("destination", v["destination"]), ("where", side)]
+        rows += [("turn", turn), ("destination", v["destination"]), ("where", say["where"][step.side or "ahead"])]
     if step.kind in ("depart", "continue"):
         rows += [("towards", v.get("landmark"))]
     if "distance" in v:
-        rows += [("distance", f"about {v['distance']} m")]
+        rows += [("distance", say["distance"].format(distance=v["distance"]))]
     rows += [("passing", v.get("past"))]
     return "\n".join(f"{k}: {val}" for k, val in rows if val)
 

@@ -14,6 +14,7 @@ from g2g_build.phrasing import load_phrases, render_step, template_lines
 
 GOLDEN = Path(__file__).parent / "golden"
 CASES = sorted(GOLDEN.glob("*.json"))
+LANGS = ("en", "it", "es", "fr", "de", "zh-Hans", "ar")
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.stem for c in CASES])
@@ -22,8 +23,8 @@ def test_golden(case):
     steps = tuple(Step(**s) for s in doc["steps"])
     grammar = doc.get("grammar", {})
     names = {lang: {p: Name(n, grammar.get(lang, {}).get(p, "")) for p, n in doc["names"][lang].items()}
-             for lang in ("en", "it")}
-    got = {lang: template_lines(steps, lang, names[lang], doc["floors"][lang]) for lang in ("en", "it")}
+             for lang in LANGS}
+    got = {lang: template_lines(steps, lang, names[lang], doc["floors"][lang]) for lang in LANGS}
     if os.environ.get("UPDATE"):
         doc["expected"] = got
         case.write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n")
@@ -32,7 +33,7 @@ def test_golden(case):
 
 def test_every_language_has_every_command_and_word():
     en = load_phrases("en")
-    for lang in ("it",):
+    for lang in LANGS[1:]:
         other = load_phrases(lang)
         for command in ("depart", "depart_leave", "depart_screen", "continue", "turn", "portal", "arrive"):
             assert list(other[command]) == list(en[command]), (lang, command)

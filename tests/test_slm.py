@@ -88,7 +88,7 @@ def test_real_bundled_model_writes_verified_variants(tmp_path):
              Step("portal", portal="e", portal_kind="escalator", from_floor="L0", to_floor="L1", updown="up"),
              Step("turn", turn="right", distance_m=35, landmark="cafe", floor="L1"),
              Step("arrive", landmark="cafe", side="left", floor="L1")]
-    words = phrasing.load_phrases("en")["words"]
+    words = phrasing.load_phrases("en")
     batch = []
     for step in steps:
         values = wording.facts(step, names, floors)

@@ -113,7 +113,7 @@ def test_summaries_of_real_routes_imply_nothing_the_route_belies(orio_site):
     end", is refused; what the build publishes for every route says "at the end" and
     nothing after the last floor that places the destination at the portal."""
     from g2g_build import export
-    from g2g_build.verify import NEAR, check_summary
+    from g2g_build.verify import check_summary, lexicon
     from tests.conftest import routes_of
     with export.Routes(orio_site) as routes:
         names = dict(zip(routes.ids, (routes.poi_names["en"][p] for p in routes.ids)))
@@ -123,7 +123,7 @@ def test_summaries_of_real_routes_imply_nothing_the_route_belies(orio_site):
         text, steps = r["summary"]["en"], r["steps"]
         last = max((i for i, s in enumerate(steps) if s["kind"] == "portal"), default=-1)
         tail = text[max(text.rfind(f) + len(f) for f in floors.values() if f in text):] if last >= 0 else text
-        assert "at the end" in text and not NEAR.search(tail), (origin, target, text)
+        assert "at the end" in text and not lexicon("en").summary["near"].search(tail), (origin, target, text)
         if target == "g-11":             # grammar = {it = "m.pl", en = "pl"}: the verb agrees
             assert "Restrooms (Ground) are about" in text and r["summary_source"]["en"] == "template"
             assert "I Servizi igienici (piano terra) sono a circa" in r["summary"]["it"], r["summary"]["it"]
