@@ -49,13 +49,14 @@ def terse_commands(corners: np.ndarray, floor_names: list[str], hops: dict[int, 
         else:
             runs.append([d, n])
     t = phrasing.load_phrases(lang)["terse"]
-    out = []
-    for d, n in _collapse_diagonals(runs):
-        if isinstance(d, tuple):
-            out.append(t["portal"].format(portal=d[1], from_floor=floor_names[d[2]], to_floor=floor_names[d[3]]))
-        else:
-            out.append(t["move_one" if n == 1 else "move"].format(direction=t["direction"][COMPASS[d]], count=n))
-    return out
+    return [t["portal"].format(portal=d[1], from_floor=floor_names[d[2]], to_floor=floor_names[d[3]])
+            if isinstance(d, tuple) else terse_move(d, n, lang) for d, n in _collapse_diagonals(runs)]
+
+
+def terse_move(d: int, n: int, lang: str = "en") -> str:
+    """One run of ``n`` cells in direction ``d`` (an index of ``COMPASS``): "Go East 3 steps"."""
+    t = phrasing.load_phrases(lang)["terse"]
+    return t["move_one" if n == 1 else "move"].format(direction=t["direction"][COMPASS[d]], count=n)
 
 
 def _collapse_diagonals(runs):

@@ -321,7 +321,7 @@ class Writer:
     def _run(self, d: int, n: int) -> str:
         text = self._runs.get((d, n))
         if text is None:
-            text = self._runs[d, n] = _STR(f"Go {commands.TERSE_DIR[d]} {n} step{'s' if n != 1 else ''}")
+            text = self._runs[d, n] = _STR(commands.terse_move(d, n))
         return text
 
     def _lines(self, key: tuple, ids: tuple, first: int):

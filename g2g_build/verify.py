@@ -56,6 +56,9 @@ class Lexicon:
             elif isinstance(node, str):
                 words.update(self.words(re.sub(r"\{\w+\}", " ", node)))
         walk({k: val for k, val in phrases.items() if k not in _NOT_LINES})
+        rules = phrases.get("articles", {})                 # the articles, not their patterns
+        walk([a.split("|")[0] for table in ("forms", "bare") for pairs in rules.get(table, {}).values()
+              for _, a in pairs] + [a for table in rules.get("contract", {}).values() for a in table.values()])
         self.vocabulary = frozenset(words)
 
     def words(self, text: str) -> list[str]:
@@ -110,10 +113,10 @@ def check_line(line: str, step: Step, *, names: dict[str, str], floor_names: dic
         return "not one line of sensible length"
     if re.match(r"^\d+[.)]", text):
         return "carries its own number"
-    if re.search(lex.sentence_break, re.sub(r"(?:[.!?。！？]|\s)+$", "", text)):
-        return "more than one sentence"
     floor = floor_names.get(step.to_floor) if step.kind == "portal" and step.updown else None
     residue, why = _names(text, step, floor, floor_names, route_pois, all_pois)
+    if re.search(lex.sentence_break, re.sub(r"(?:[.!?。！？]|\s)+$", "", residue)):   # "1. Obergeschoss" is a name
+        return "more than one sentence"
     for check in (_words, _turn, _portal):
         why = why or check(lex, text, residue, step, names, floor_names, is_last)
     return why
@@ -164,7 +167,10 @@ def _words(lex, text, residue, step, names, floor_names, is_last):
         return "does not say to leave the portal"
     compass = set(lex.found(residue, lex.compass))
     heading = step.heading if step.kind in ("depart", "continue") else None    # turns speak relative
-    if compass != ({heading} if heading else set()):
+    # a line may give the way by the screen or by the landmark it heads for instead
+    other_way = step.ref == "screen" or (step.landmark and names[step.landmark] in text
+                                         and lex.role("towards", names[step.landmark], text))
+    if compass != ({heading} if heading else set()) and not (other_way and not compass):
         return f"direction words {sorted(compass)} but the step says {heading or 'none'}"
     return None
 
@@ -240,16 +246,22 @@ def check_summary(text: str, *, portals: list[tuple[str, str, str]], destination
     text = text.strip()
     if not text or "\n" in text or len(text) > 300:
         return "not one line of sensible length"
-    if len(re.findall(lex.sentence_end, text)) > 2:
-        return "more than two sentences"
     if destination not in text:
         return f"does not name {destination!r}"
     residue = text.replace(destination, " ")
+    masked = residue
+    for nm in sorted(floor_names.values(), key=len, reverse=True):
+        masked = masked.replace(nm, " ")
+    if len(re.findall(lex.sentence_end, masked)) > 2:
+        return "more than two sentences"
     for nm in all_pois.values():
         if nm != destination and len(nm) > 2 and nm in residue and nm not in destination:
             return f"names {nm!r}, which is not the destination"
-    found = sorted((m.start(), nm) for nm in sorted(set(floor_names.values()), key=len, reverse=True)
-                   for m in re.finditer(re.escape(nm), residue))
+    found, rest = [], residue                     # longest first: "Lower Ground Floor" is not also "Ground Floor"
+    for nm in sorted(set(floor_names.values()), key=len, reverse=True):
+        found += [(m.start(), nm) for m in re.finditer(re.escape(nm), rest)]
+        rest = rest.replace(nm, " " * len(nm))
+    found.sort()
     said = [nm for _, nm in found]
     if said != [p[2] for p in portals]:
         return f"floors {said} but the route goes to {[p[2] for p in portals]}"

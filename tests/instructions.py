@@ -102,3 +102,42 @@ def hidden_turn(route, cell_m, min_m=5.0):
                 worst = max(worst, abs(delta(prev, h)))
             prev = h
     return worst
+
+
+def unverified(vout, routes):
+    """(language, text, why) for each line and summary of ``routes`` ((profile, origin,
+    target, route) of the build in ``vout``) that the verifier refuses in its own language:
+    the templates of every language must say what their steps say, by the language's data."""
+    from g2g_build import export, summary
+    from g2g_build.model import Step
+    from g2g_build.verify import check_line, check_summary
+    with export.Routes(vout) as r:
+        names = {lang: dict(r.poi_names[lang]) for lang in r.languages}
+        floors = {lang: dict(zip(r.floors, r.floor_names_in(lang))) for lang in r.languages}
+        langs = list(r.languages)
+    seen = set()
+    for _, origin, target, route in routes:
+        steps = route["steps"]
+        own = {origin, target} | {s[k] for s in steps for k in ("landmark", "past", "origin") if s[k]}
+        portals = [(s["portal_kind"], s["updown"], s["to_floor"]) for s in steps if s["kind"] == "portal" and s["updown"]]
+        distance, minutes = summary.numbers(route["distance_m"], route["time_s"])
+        for lang in langs:
+            for line, s in zip(route["text"][lang], steps):
+                body = line.split(". ", 1)[1]
+                step = Step(**{k: (tuple(v) if k == "span" and v else v) for k, v in s.items()})
+                if (lang, body, step) in seen:
+                    continue
+                seen.add((lang, body, step))
+                why = check_line(body, step, names=names[lang], floor_names=floors[lang], route_pois=own,
+                                 all_pois=names[lang], is_last=s["kind"] == "arrive", lang=lang)
+                if why:
+                    yield lang, body, why
+            text = route["summary"][lang]
+            if (lang, text) not in seen:
+                seen.add((lang, text))
+                why = check_summary(text, portals=[(k, u, floors[lang][f]) for k, u, f in portals],
+                                    destination=names[lang][target], side=steps[-1]["side"] or "ahead",
+                                    distance=distance, minutes=minutes, all_pois=names[lang],
+                                    floor_names=floors[lang], lang=lang)
+                if why:
+                    yield lang, text, why
