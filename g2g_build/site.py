@@ -55,6 +55,8 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> 
     return {
         "name": spec.name, "title": spec.title, "public_url": spec.public_url, "help": spec.help,
         "languages": list(spec.languages), "profiles": profiles, "idle_reset_s": 90,
+        # each language's name in itself, direction, speech code and the page's own words
+        "language": {lang: phrasing.language(lang) for lang in spec.languages},
         "speed_mps": {p: speed(spec, p) for p in profiles},
         "profile_kinds": {p: list(PROFILES[p]) for p in profiles},
         "cell_size_m": spec.cell_size_m,

@@ -1,4 +1,5 @@
 import json
+import re
 import os
 import subprocess
 import sys
@@ -52,7 +53,7 @@ def check_bundle(vout: Path, name: str):
             for i, (line, s) in enumerate(zip(lines, r["steps"])):
                 assert line.startswith(f"{i + 1}. ")
                 if s["distance_m"] is not None:
-                    assert f" {s['distance_m']} m" in line, (line, s)
+                    assert re.search(rf"(?<!\d){s['distance_m']}(?!\d)", line), (line, s)
                 for poi in (s["landmark"], s["past"], s["origin"]):
                     if poi:
                         assert pois[poi]["names"][lang] in line, (line, s)

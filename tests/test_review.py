@@ -2,6 +2,7 @@
 beside its template, with a real example; ``wording.toml`` rejects or approves patterns by
 key, and ``[wording] mode = "approved"`` publishes only approved ones (a stand-in model)."""
 
+import re
 import shutil
 
 import h5py
@@ -54,7 +55,7 @@ def test_review_lists_each_pattern_once_and_decisions_survive_a_rebuild(orio):
     keep = next(r for r in lines if r["key"] != worst["key"])
     (venue / "wording.toml").write_text(f'approve = ["{keep["key"]}"]\n')
     toml = venue / "venue.toml"
-    toml.write_text(toml.read_text().replace('languages = ["en", "it"]', 'languages = ["en", "it"]\n\n[wording]\nmode = "approved"', 1))
+    toml.write_text(re.sub(r"(?m)^(languages = .*)$", '\\1\n\n[wording]\nmode = "approved"', toml.read_text(), count=1))
     strict = pipeline.build_venue(venue, out, render="slm")
     assert set(_patterns(out / "orio")) == {keep["model"]}
     assert strict["lines"]["review"] == {"approved": keep["uses"], "verified": 0,

@@ -35,7 +35,7 @@ BAD_TOML = [
     ("nested languages", 'cell_size_m = 1.0', 'cell_size_m = 1.0\nlanguages = [["en"]]',
      r"languages\[0\] = \['en'\]: no such language"),
     ("unknown language", 'cell_size_m = 1.0', 'cell_size_m = 1.0\nlanguages = ["xx"]',
-     r"languages\[0\] = 'xx': no such language \(have 'en', 'it'\)"),
+     r"languages\[0\] = 'xx': no such language \(have 'ar', 'de', 'en', 'es', 'fr', 'it', 'zh-Hans'\)"),
     ("language as a path", 'cell_size_m = 1.0', 'cell_size_m = 1.0\nlanguages = ["../../../../tmp/evil"]',
      r"languages\[0\] = '../../../../tmp/evil': no such language"),
     ("equal ordinals", 'ordinal = 1', 'ordinal = 0', r"floors\[1\].ordinal = 0: the same as floors\[0\]"),

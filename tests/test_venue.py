@@ -37,8 +37,10 @@ def test_parses_the_mini_venue():
     (lambda t: t.replace('cell_size_m = 1.0', 'cell_size_m = "big"'), r"cell_size_m = 'big': expected int or float"),
     (lambda t: t.replace('id = "shop"', 'id = "shop"\ngrammar = {it = "n.pl"}'),
      r"pois\[2\].grammar.it = 'n.pl': expected one of m.sg, m.pl, f.sg, f.pl"),
-    (lambda t: t.replace('id = "shop"', 'id = "shop"\ngrammar = {fr = "m.sg"}'),
-     r"pois\[2\].grammar.fr = 'm.sg': no grammar for this language"),
+    (lambda t: t.replace('id = "shop"', 'id = "shop"\ngrammar = {ar = "m.sg"}'),
+     r"pois\[2\].grammar.ar = 'm.sg': no grammar for this language"),
+    (lambda t: t.replace('id = "shop"', 'id = "shop"\ngrammar = {de = "m.pl"}'),
+     r"pois\[2\].grammar.de = 'm.pl': expected one of m.sg, f.sg, n.sg, pl"),
 ])
 def test_bad_input_names_file_field_and_value(edit, message):
     with pytest.raises(VenueError, match=message) as err:
