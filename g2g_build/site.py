@@ -176,8 +176,8 @@ TEMPLATE_FILES = ("index.html.j2", "app.js", "routes.js", "style.css", "vendor/q
 # the values each page template is rendered with, and a sample of each (``check_templates``
 # renders a venue's overrides with them before any routing)
 TEMPLATE_VALUES = {
-    "index.html.j2": {"title": "Venue", "lang": "en", "languages": ["en", "it"],
-                      "theme": {"css": True, "logo": "theme/logo.png"}},
+    "index.html.j2": {"title": "Venue", "lang": "en", "dir": "ltr", "language_names": [("en", "English"), ("ar", "العربية")],
+                      "ui": phrasing.language("en")["ui"], "theme": {"css": True, "logo": "theme/logo.png"}},
     "check.html.j2": {"title": "Venue", "venue": "venue", "pois": 2, "main_pois": 1, "regions": 2,
                       "floors": [{"id": "L0", "name": "Ground", "png": "floor-L0.png", "thumb": "thumb-L0.png",
                                   "free": 10, "cells": 20}],
@@ -295,8 +295,9 @@ def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str]
     tpl = template_files(spec.root)
     theme = {"css": bool(spec.theme_accent),
              "logo": f"theme/logo{spec.theme_logo.suffix.lower()}" if spec.theme_logo else None}
-    html = render(tpl, "index.html.j2", title=spec.title, lang=spec.languages[0], languages=spec.languages,
-                  theme=theme)
+    first = phrasing.language(spec.languages[0])
+    html = render(tpl, "index.html.j2", title=spec.title, lang=spec.languages[0], dir=first["dir"], ui=first["ui"],
+                  language_names=[(lang, phrasing.language(lang)["name"]) for lang in spec.languages], theme=theme)
     files = {"index.html": html.encode()}
     for name in ("app.js", "routes.js", "style.css", "vendor/qrcode.js", "vendor/qrcode.LICENSE"):
         files[name] = tpl[name]

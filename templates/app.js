@@ -6,7 +6,7 @@
   var params = new URLSearchParams(location.search);
   var kiosk = params.get("kiosk");
   var state = { origin: null, dest: null, profile: params.get("profile") === "step_free" ? "step_free" : "default",
-                lang: V.languages[0], floor: null, route: null, closedShown: null, nearest: null,
+                lang: V.languages.indexOf(params.get("lang")) >= 0 ? params.get("lang") : V.languages[0], floor: null, route: null, closedShown: null, nearest: null,
                 views: viewsOf(params), reach: params.get("reach") === "low" ? "low" : "" };
   var INITIAL_VIEWS = state.views.slice(), INITIAL_REACH = state.reach;
 
@@ -30,9 +30,18 @@
   function at(rc) { return [(rc[1] + 0.5) * KX, (rc[0] + 0.5) * KY]; }   // a cell's centre on the map
 
   function nm(item) { return (item.names && item.names[state.lang]) || item.name; }
+  function ui(key, values) {
+    /* The page's own words in the language shown (its phrase file's language.ui), {name}s filled. */
+    var text = (V.language[state.lang] || V.language[V.languages[0]]).ui[key];
+    return text.replace(/\{(\w+)\}/g, function (m, k) { return values && k in values ? String(values[k]) : m; });
+  }
   function tabLabel(f) { return f.short_name || nm(f); }
 
-  function fold(s) { return s.normalize("NFD").replace(/[\u0300-\u036f]/g, "").toLowerCase(); }
+  function fold(s) {
+    /* What search compares: NFKC (full-width forms, ligatures), case folded, accents and Arabic
+       vowel marks dropped, so "cafe" finds "Café", "ＡＴＭ" finds "ATM", "ｃａｆé" too. */
+    return s.normalize("NFKD").replace(/\p{M}/gu, "").normalize("NFKC").toLowerCase();
+  }
 
   function spoken(m) {
     /* Metres as the steps say them (_pieces.spoken). */
@@ -160,8 +169,9 @@
       state.nearest = { kind: kind, found: found };
       if (!found.length) {
         state.dest = null; $("dest").value = ""; updateUrl(); showRoute();
-        say.hidden = false; say.textContent = (profile === "step_free" ? "No step-free route to " : "No route to ") +
-          kindWords(state.lang).labels[kind] + "." + (V.help ? " " + V.help : "");
+        say.hidden = false;
+        say.textContent = ui(profile === "step_free" ? "no_step_free" : "no_route", { name: kindWords(state.lang).labels[kind] }) +
+          "." + (V.help ? " " + V.help : "");
         return;
       }
       $("dest").value = nm(found[0][0]);
@@ -260,13 +270,13 @@
   function portalName(p) {
     var floors = [];
     p.cells.forEach(function (c) { var f = nm(floorById.get(c[0])); if (floors.indexOf(f) < 0) floors.push(f); });
-    return (p.name ? p.name : "the " + p.kind) + " (" + floors.join(" – ") + ")";
+    return (p.name ? p.name : ui("the_portal", { portal: kindWords(state.lang).portal[p.kind] })) + " (" + floors.join(" – ") + ")";
   }
 
   function until(c) {
     if (!c.until) return "";
     var d = new Date(Date.parse(c.until));
-    return " until " + d.toLocaleString(state.lang, { dateStyle: "medium", timeStyle: "short" });
+    return ui("until", { time: d.toLocaleString(state.lang, { dateStyle: "medium", timeStyle: "short" }) });
   }
 
   function showClosures(route) {
@@ -276,13 +286,13 @@
     box.hidden = !active.length;
     active.forEach(function (c) {
       var p = el("p");
-      p.textContent = "Out of service: " + portalName(portalById.get(c.portal)) + until(c) + "." +
+      p.textContent = ui("out_of_service", { portal: portalName(portalById.get(c.portal)), until: until(c) }) +
         (c.reason ? " " + c.reason + (/[.!?]$/.test(c.reason) ? "" : ".") : "");
       box.appendChild(p);
     });
     if (active.length && route) {
       var note = el("p", { "class": "avoids" });
-      note.textContent = "The route shown avoids it.";
+      note.textContent = ui("avoids");
       box.appendChild(note);
     }
   }
@@ -292,7 +302,9 @@
     var out = V.pois.filter(function (p) {
       if (p.id === exclude) return false;
       if (!f) return true;
-      var hay = [nm(p), p.name, p.category].concat(p.aliases || []).map(fold);
+      // its name in every language and script, its aliases and category
+      var hay = [p.name, p.category].concat(Object.keys(p.names || {}).map(function (l) { return p.names[l]; }),
+                                            p.aliases || []).map(fold);
       return hay.some(function (h) { return h.indexOf(f) !== -1; });
     });
     out.sort(function (a, b) {
@@ -391,13 +403,24 @@
   }
 
   function relabel() {
+    /* Everything the page says in the language shown; Arabic lays the page out right to left
+       (the map stays a map: its panels keep dir="ltr"). */
+    var info = V.language[state.lang], html = document.documentElement;
+    html.lang = state.lang; html.dir = info.dir;
+    document.title = V.title + " — " + ui("wayfinding");
+    Array.prototype.forEach.call(document.querySelectorAll("[data-ui]"), function (e) { e.textContent = ui(e.dataset.ui); });
+    Array.prototype.forEach.call(document.querySelectorAll("[data-ui-label]"), function (e) {
+      e.setAttribute("aria-label", ui(e.dataset.uiLabel)); });
+    Array.prototype.forEach.call(document.querySelectorAll("[data-ui-placeholder]"), function (e) {
+      e.placeholder = ui(e.dataset.uiPlaceholder); });
+    $("lang").value = state.lang;
     V.floors.forEach(function (f) {
       $("title-" + f.id).textContent = nm(f);
-      $("map-" + f.id).setAttribute("aria-label", "Map of " + nm(f) + (forwardUp() !== null ? ", turned so that up is the way you face" : ""));
+      $("map-" + f.id).setAttribute("aria-label", ui("map_of", { floor: nm(f) }) + (forwardUp() !== null ? ui("turned") : ""));
     });
     V.kinds.forEach(function (k) { $("kind-" + k).lastChild.textContent = kindWords(state.lang).labels[k]; });
     sayNearest();
-    if (state.origin) { $("origin").value = nm(state.origin); $("here").textContent = "You are here: " + nm(state.origin); }
+    if (state.origin) { $("origin").value = nm(state.origin); $("here").textContent = ui("here", { name: nm(state.origin) }); }
     if (state.dest) $("dest").value = nm(state.dest);
   }
 
@@ -421,7 +444,7 @@
       var order = route ? floorsInOrder(route).indexOf(f.id) : -1, tab = $("tab-" + f.id);
       tab.textContent = (order >= 0 ? (order + 1) + " · " : "") + tabLabel(f);
       tab.classList.toggle("on-route", order >= 0);
-      tab.setAttribute("aria-label", nm(f) + (order >= 0 ? ", part " + (order + 1) + " of the route" : ""));
+      tab.setAttribute("aria-label", nm(f) + (order >= 0 ? ui("part", { n: order + 1 }) : ""));
       var sw = Math.max(f.cols * KX, f.rows * KY) / 160;
       (legsByFloor.get(f.id) || []).forEach(function (poly) {
         var pts = poly.map(function (rc) { return at(rc).join(","); }).join(" ");
@@ -484,7 +507,7 @@
     });
   }
 
-  function fmtTime(s) { var m = Math.max(1, Math.round(s / 60)); return m + " min"; }
+
 
   function showRoute() {
     var t0 = performance.now();
@@ -505,7 +528,7 @@
       state.route = route;
       showClosures(route);
       if (!route) return noRoute(origin, dest, profile, closed);
-      summary.textContent = "About " + Math.round(route.distance_m) + " m · " + fmtTime(route.time_s);
+      summary.textContent = ui("about", { distance: Math.round(route.distance_m), minutes: Math.max(1, Math.round(route.time_s / 60)) });
       $("route-summary").textContent = routeSummary(route, state.lang);
       routeText(route, state.lang).forEach(function (line, i) {
         var li = el("li", { tabindex: "0", "data-floor": route.floors[i] });
@@ -518,13 +541,13 @@
       showFloor(route.legs[0].floor);
       if (kiosk && V.public_url) {             // a moment after the route: encoding it takes longer than drawing it
         var link = V.public_url.replace(/\/+$/, "") + "/index.html?from=" + encodeURIComponent(origin.id) + "&to=" +
-          encodeURIComponent(dest.id);
+          encodeURIComponent(dest.id) + "&lang=" + encodeURIComponent(state.lang);   // the phone goes on in it
         qrTimer = setTimeout(function () { if (state.route === route) showQr(link); }, QR_AFTER_MS);
       }
       sayNearest();
       window.G2G_LAST_RENDER_MS = performance.now() - t0;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
-    }).catch(function (err) { summary.textContent = "Route data missing: " + err.message; });
+    }).catch(function (err) { summary.textContent = ui("missing", { error: err.message }); });
   }
 
   function noRoute(origin, dest, profile, closed) {
@@ -533,10 +556,10 @@
     var warn = el("span", { "class": "warn" });
     $("summary").appendChild(warn);
     drawPanels(null); showFloor(dest.floor);
-    var what = profile === "step_free" ? "No step-free route to " : "No route to ";
-    var help = V.help ? " " + V.help : (profile === "step_free" ? " Turn off “Step-free route” or ask at the information desk." : "");
+    var what = profile === "step_free" ? "no_step_free" : "no_route";
+    var help = V.help ? " " + V.help : (profile === "step_free" ? " " + ui("step_free_help") : "");
     if (!Object.keys(closed).length) {
-      warn.textContent = what + nm(dest) + "." + help;
+      warn.textContent = ui(what, { name: nm(dest) }) + "." + help;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
       return;
     }
@@ -544,8 +567,8 @@
       var blocking = usual ? usual.portals.filter(function (id) { return closed[id]; }) : [];
       var seen = Object.create(null), names = [];
       blocking.forEach(function (id) { if (!seen[id]) { seen[id] = 1; names.push(portalName(portalById.get(id))); } });
-      warn.textContent = what + nm(dest) + (names.length ? " while " + names.join(" and ") + (names.length > 1 ? " are" : " is") +
-        " out of service." : ".") + help;
+      warn.textContent = ui(what, { name: nm(dest) }) + (names.length ? ui(names.length > 1 ? "closed_many" : "closed_one",
+        { portals: names.join(ui("and")) }) : "") + "." + help;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
     });
   }
@@ -565,10 +588,11 @@
       }
     }
     var box = $("qr-img"); box.textContent = "";
-    var svg = el("svg", { viewBox: "0 0 " + size + " " + size, role: "img", "aria-label": "QR code for this route" }, true);
+    var svg = el("svg", { viewBox: "0 0 " + size + " " + size, role: "img", "aria-label": ui("qr_label") }, true);
     svg.appendChild(el("rect", { width: size, height: size, fill: "#fff" }, true));
     svg.appendChild(el("path", { d: d.join(""), fill: "#000" }, true));
     box.appendChild(svg);
+    $("qr").dataset.url = url;
     $("qr").hidden = false;
   }
 
@@ -580,6 +604,7 @@
     if (state.profile === "step_free") p.set("profile", "step_free");
     if (state.views.length) p.set("view", state.views.join(","));
     if (state.reach) p.set("reach", state.reach);
+    if (state.lang !== V.languages[0]) p.set("lang", state.lang);
     try { history.replaceState(null, "", "?" + p.toString()); } catch (e) { /* file:// in some browsers */ }
   }
 
@@ -601,11 +626,10 @@
   }
 
   function init() {
-    document.title = V.title + " — wayfinding";
     buildKinds();
     buildPanels();
     var langSel = $("lang");
-    langSel.addEventListener("change", function () { state.lang = langSel.value; relabel(); showRoute(); });
+    langSel.addEventListener("change", function () { state.lang = langSel.value; updateUrl(); relabel(); showRoute(); });
     var sf = $("stepfree");
     sf.checked = state.profile === "step_free";
     sf.addEventListener("change", function () { state.profile = sf.checked ? "step_free" : "default"; updateUrl(); reroute(); });
@@ -624,7 +648,7 @@
           function (li) { return li.textContent; })).join(" ").trim();
         if (!text) return;
         window.speechSynthesis.cancel();
-        var u = new SpeechSynthesisUtterance(text); u.lang = state.lang; window.speechSynthesis.speak(u);
+        var u = new SpeechSynthesisUtterance(text); u.lang = V.language[state.lang].speech; window.speechSynthesis.speak(u);
       });
     }
     if (kiosk && byId.has(kiosk)) {

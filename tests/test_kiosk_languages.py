@@ -1,0 +1,117 @@
+"""The kiosk in every language, in real headless Chromium on orio: switching language
+changes every line, the summary and the page's own words; &lang=ar opens the page right to
+left with its names and numbers isolated, the QR code carries the language, an unknown code
+falls back; the search finds names in every script, with or without accents and in
+full-width forms; speech uses a voice of the language; axe-core finds nothing in Arabic and
+Chinese."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from g2g_build import export, phrasing
+from tests.conftest import CHROMIUM, poll
+from tests.test_kiosk_modes import axe
+from tests.test_live import open_page
+from tests.test_site import url
+
+pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian chromium is not installed (make browser)")
+FSI, PDI = "\u2068", "\u2069"
+
+
+def shown(pg):
+    return pg.evaluate("() => ({summary: document.querySelector('#route-summary').textContent,"
+                       " steps: [...document.querySelectorAll('#steps li')].map(li => li.textContent),"
+                       " to: document.querySelector('label[for=dest]').textContent})")
+
+
+def test_switching_language_changes_every_line_and_the_summary(browser, orio_site):
+    with export.Routes(orio_site) as routes:
+        want = routes.route("default", "g-00", "f-10")
+        langs = list(routes.languages)
+    assert len(langs) == 7
+    pg = open_page(browser, orio_site, "?from=g-00&to=f-10")
+    poll(pg, "() => document.body.dataset.routeShown === 'g-00>f-10'")
+    seen = []
+    for lang in langs:
+        pg.select_option("#lang", lang)
+        poll(pg, "(s) => document.querySelector('#route-summary').textContent === s", want["summary"][lang])
+        got = shown(pg)
+        assert got["steps"] == want["text"][lang], lang
+        assert got["to"] == phrasing.language(lang)["ui"]["to"]
+        assert f"lang={lang}" in pg.url or lang == langs[0]
+        seen.append(got)
+    for i, a in enumerate(seen):                      # every line differs between any two languages
+        for b in seen[i + 1:]:
+            assert a["summary"] != b["summary"] and not set(a["steps"]) & set(b["steps"])
+    assert not [m for m in pg.messages if m[0] in ("error", "pageerror")], pg.messages
+    pg.close()
+
+
+def test_arabic_is_right_to_left_by_deep_link_and_the_qr_carries_it(browser, orio_site):
+    pg = open_page(browser, orio_site, "?kiosk=info&to=g-00&lang=ar")
+    poll(pg, "() => document.body.dataset.routeShown === 'info>g-00'")
+    page = pg.evaluate("""() => ({dir: document.documentElement.dir, lang: document.documentElement.lang,
+        select: document.querySelector('#lang').value,
+        steps: getComputedStyle(document.querySelector('#steps')).direction,
+        search: getComputedStyle(document.querySelector('#dest')).direction,
+        tabs: getComputedStyle(document.querySelector('#tabs')).direction,
+        map: getComputedStyle(document.querySelector('#panels svg')).direction})""")
+    assert page == {"dir": "rtl", "lang": "ar", "select": "ar", "steps": "rtl", "search": "rtl", "tabs": "rtl",
+                    "map": "ltr"}
+    lines = shown(pg)["steps"]
+    assert any(f"{FSI}Bella Moda{PDI}" in line for line in lines), lines      # a Latin name, isolated
+    numbers = [n for line in lines for n in re.findall(r"\d+", line.split(". ", 1)[1])]
+    assert numbers and all(f"{FSI}{n}{PDI}" in "".join(lines) for n in numbers)
+    poll(pg, "() => !document.querySelector('#qr').hidden")
+    assert pg.evaluate("() => document.querySelector('#qr').dataset.url").endswith("&lang=ar")
+    pg.select_option("#lang", "zh-Hans")
+    poll(pg, "() => document.querySelector('#qr').dataset.url.endsWith('&lang=zh-Hans')")
+    assert pg.evaluate("() => document.documentElement.dir") == "ltr"
+    pg.close()
+    pg = open_page(browser, orio_site, "?from=info&to=g-00&lang=xx")          # unknown: the venue's first
+    poll(pg, "() => document.body.dataset.routeShown === 'info>g-00'")
+    assert pg.evaluate("() => [document.documentElement.lang, document.querySelector('#lang').value]") == ["en", "en"]
+    pg.close()
+
+
+@pytest.mark.parametrize("lang, typed, found", [
+    ("zh-Hans", "问询", "问询台"),              # a Chinese search for a Chinese name
+    ("en", "问询台", "Information Desk"),       # in any page language
+    ("ar", "الاستعلامات", "مكتب الاستعلامات"),
+    ("en", "caffe", "Caffè Centrale"),          # accents
+    ("en", "ＡＴＭ", "ATM"),                     # full-width forms (NFKC)
+    ("de", "toiletten", "Toiletten (Erdgeschoss)"),
+])
+def test_search_finds_names_in_every_language_and_script(browser, orio_site, lang, typed, found):
+    pg = open_page(browser, orio_site, f"?from=g-00&lang={lang}")
+    pg.fill("#dest", typed)
+    poll(pg, "(f) => [...document.querySelectorAll('#dest-list li')].some(li => li.textContent.startsWith(f))", found)
+    pg.close()
+
+
+def test_speech_uses_a_voice_of_the_language(browser, orio_site):
+    pg = browser.new_page()
+    pg.add_init_script("""window.spoken = [];
+        window.SpeechSynthesisUtterance = function (t) { this.text = t; };
+        Object.defineProperty(window, 'speechSynthesis', {value: {cancel() {}, speak(u) { window.spoken.push([u.lang, u.text]); }}});""")
+    pg.goto(f"{url(orio_site)}/index.html?from=g-00&to=f-10&lang=ar")
+    poll(pg, "() => document.body.dataset.routeShown === 'g-00>f-10'")
+    pg.click("#speak")
+    pg.select_option("#lang", "zh-Hans")
+    poll(pg, "() => document.querySelector('#route-summary').textContent.includes('分钟')")
+    pg.click("#speak")
+    said = pg.evaluate("() => window.spoken")
+    assert [s[0] for s in said] == ["ar-SA", "zh-CN"] and "الطابق الأول" in said[0][1] and "二层" in said[1][1]
+    pg.close()
+
+
+@pytest.mark.parametrize("lang", ["ar", "zh-Hans"])
+def test_arabic_and_chinese_pages_have_no_axe_violations(browser, orio_site, lang):
+    ctx = browser.new_context(bypass_csp=True, viewport={"width": 1280, "height": 900})
+    pg = ctx.new_page()
+    pg.goto(f"{url(orio_site)}/index.html?kiosk=info&to=f-10&lang={lang}")
+    pg.wait_for_selector("body[data-route-shown='info>f-10']")
+    assert axe(pg) == []
+    ctx.close()
