@@ -11,7 +11,7 @@ import pytest
 
 from g2g_build import imdf, pipeline, routing, store
 from tests.conftest import ROOT, read_venue, routes_of
-from tests.instructions import check_route, hidden_turn
+from tests.instructions import check_route, hidden_turn, unverified
 
 
 @pytest.fixture(scope="module")
@@ -29,10 +29,12 @@ def test_vegalsa_from_imdf(built):
     # venue.toml renames the IMDF levels and adds a kiosk and a POI name
     assert [f["name"] for f in venue["floors"]] == ["Lower Ground Floor", "Ground Floor", "First Floor", "Second Floor"]
     assert [f["short_name"] for f in venue["floors"]] == ["-1", "0", "1", "2"]
-    assert venue["floors"][1]["names"] == {"en": "Ground Floor", "it": "Piano terra"}
+    assert venue["floors"][1]["names"] == {"en": "Ground Floor", "it": "Piano terra", "es": "Planta baja",
+                                           "fr": "Rez-de-chaussée", "de": "Erdgeschoss", "zh-Hans": "一层",
+                                           "ar": "الطابق الأرضي"}
     pois = {p["id"]: p for p in venue["pois"]}
     assert pois["kiosk-concourse"]["kiosk"] and pois["kiosk-concourse"]["facing"] == 0
-    assert pois["L1-0"]["names"] == {"en": "Customer Service", "it": "Servizio clienti"}
+    assert pois["L1-0"]["names"]["it"] == "Servizio clienti" and pois["L1-0"]["names"]["zh-Hans"] == "客户服务中心"
     assert len(venue["pois"]) >= 20
     hops = sum(len(p["cells"]) - 1 for p in venue["portals"])
     assert len(venue["portals"]) >= 8 and hops >= 8 and {p["kind"] for p in venue["portals"]} == {"escalator"}
@@ -180,19 +182,31 @@ def test_no_turn_hides_inside_a_walk_on_orio(built):
     assert worst[0] < 45, worst
 
 
-ITALIAN = ROOT / "tests" / "fixtures" / "italian_lines.txt"
+FIXTURES = ROOT / "tests" / "fixtures"
 
 
-def test_every_italian_line_is_reviewed(built):
-    """Every distinct Italian line the shipped venues use, in one file a reader can review
-    (``UPDATE=1`` rewrites it; read ``git diff``)."""
+@pytest.mark.parametrize("lang", ["en", "it", "es", "fr", "de", "zh-Hans", "ar"])
+def test_every_line_of_every_language_is_reviewed(built, lang):
+    """Every distinct template line a language says over the shipped venues, in one file a
+    reader can review (``UPDATE=1`` rewrites them; read ``git diff``); none names a floor in
+    another language."""
     out, _ = built
     lines = set()
     for venue in ("hospital", "orio", "vegalsa"):
         with h5py.File(out / venue / f"{venue}.h5") as f:
-            lines.update(x for x in f["phrasebook/template/it"].asstr()[()] if x)
+            lines.update(x for x in f[f"phrasebook/template/{lang}"].asstr()[()] if x)
     got = "".join(f"{x}\n" for x in sorted(lines))
+    path = FIXTURES / f"{lang}_lines.txt"
     if os.environ.get("UPDATE"):
-        ITALIAN.write_text(got, "utf-8")
-    assert got == ITALIAN.read_text("utf-8")
-    assert "First Floor" not in got and " al First" not in got
+        path.write_text(got, "utf-8")
+    assert got == path.read_text("utf-8")
+    if lang != "en":
+        assert "First Floor" not in got and "Ground Floor" not in got
+
+
+def test_every_line_and_summary_verifies_in_its_own_language(built):
+    """The verifier, reading each language's data, accepts every template line and summary of
+    the three venues, both profiles (and refuses wrong ones: ``test_languages``)."""
+    out, _ = built
+    for venue in ("hospital", "orio", "vegalsa"):
+        assert list(unverified(out / venue, routes_of(out / venue))) == [], venue

@@ -192,7 +192,7 @@ def test_kiosk_qr_is_drawn_in_the_page_and_scans(page, hostile_site):
     box.evaluate("s => { s.style.width = '400px'; s.style.height = '400px'; }")
     png = np.frombuffer(box.screenshot(), np.uint8)
     text, _, _ = cv2.QRCodeDetector().detectAndDecode(cv2.imdecode(png, cv2.IMREAD_GRAYSCALE))
-    assert text == "https://example.org/mini/index.html?from=desk&to=shop"
+    assert text == "https://example.org/mini/index.html?from=desk&to=shop&lang=en"   # the phone goes on in the language shown
     assert "qr" not in (hostile_site / "site" / "data" / "pieces" / "pois" / "desk.js").read_text()
 
 
@@ -269,7 +269,7 @@ def test_kiosk_with_facing_turns_the_map_forward_up(browser, orio_site):
     pg.select_option("#lang", "it")
     poll(pg, "() => document.querySelector('#steps li') && document.querySelector('#steps li').textContent.startsWith('1. ')")
     assert pg.locator("#title-L1").inner_text() == "Primo piano"
-    assert pg.locator("#here").inner_text() == "You are here: Punto informazioni"
+    assert pg.locator("#here").inner_text() == "Sei qui: Punto informazioni"   # the page's own words in the language too
     pg.close()
 
 
