@@ -8,7 +8,7 @@ from bench.common import ROOT
 
 
 def main(argv):
-    parts = argv or ["router", "slm", "wording", "kiosk", "scale", "distributed", "live"]
+    parts = argv or ["router", "slm", "wording", "kiosk", "scale", "languages", "distributed", "live"]
     quick = "--quick" in parts
     parts = [p for p in parts if not p.startswith("--")]
     out = ["# Benchmark results (`make bench`)", "",

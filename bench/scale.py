@@ -41,7 +41,7 @@ def floor_image(size: int, seed: int) -> np.ndarray:
     return img
 
 
-def make_venue(root, n_pois=1000, size=1024, seed=7):
+def make_venue(root, n_pois=1000, size=1024, seed=7, languages=("en", "it")):
     """venue.toml + floor images; POIs are the first ``n_pois`` of one fixed draw of 1,000,
     so the smaller venues are subsets of the larger."""
     rng = np.random.default_rng(seed)
@@ -54,7 +54,7 @@ def make_venue(root, n_pois=1000, size=1024, seed=7):
     # portals stand in the corridor crossings (free on every floor)
     crossings = [(y, x) for y in range(3, size - 8, 64) for x in range(3, size - 8, 64)]
     spots = [crossings[i] for i in rng.choice(len(crossings), 20, replace=False)]
-    lines = ['name = "scale"', 'title = "Scale Terminal"', "cell_size_m = 0.5", 'languages = ["en", "it"]',
+    lines = ['name = "scale"', 'title = "Scale Terminal"', "cell_size_m = 0.5", f"languages = {json.dumps(list(languages))}",
              'public_url = "https://example.org/scale"', ""]
     for k in range(FLOORS):
         lines += ["[[floors]]", f'id = "F{k}"', f'name = "Level {k}"', f'image = "floor{k}.png"',
@@ -89,11 +89,12 @@ def make_venue(root, n_pois=1000, size=1024, seed=7):
     (root / "venue.toml").write_text("\n".join(lines))
 
 
-def build(n, quiet=True):
+def build(n, quiet=True, languages=("en", "it")):
     venue = ROOT / "build" / "bench-scale" / "venues" / f"scale{n}"
-    make_venue(venue, n)
+    make_venue(venue, n, languages=languages)
     out = ROOT / "build" / "bench-scale" / "out"
-    subprocess.run(["rm", "-rf", str(out / venue.name)])
+    if languages == ("en", "it"):                   # the scale rows: a clean build
+        subprocess.run(["rm", "-rf", str(out / venue.name)])
     t = time.perf_counter()
     # peak RSS of the build's own process: VmHWM (ru_maxrss would survive exec from this one)
     code = ("import sys; from g2g_build.cli import main; sys.argv = sys.argv[1:]\n"

@@ -15,6 +15,18 @@ KIND_COLUMN, SIDE_COLUMN = STEP_COLUMNS.index("kind"), STEP_COLUMNS.index("side"
 ARRIVE = STEP_ENUMS["kind"].index("arrive")
 
 
+def text(values) -> str:
+    """``values`` (ints) as the page's varint characters (``_put``, in Python)."""
+    out = []
+    for v in values:
+        z = (v << 1) if v >= 0 else ((-v) << 1) - 1
+        while z >= 32:
+            out.append(chr(ALPHABET[32 | (z & 31)]))
+            z >>= 5
+        out.append(chr(ALPHABET[z]))
+    return "".join(out)
+
+
 @numba.njit(cache=True)
 def _put(buf, n, v):
     z = (v << 1) if v >= 0 else ((-v) << 1) - 1

@@ -23,7 +23,7 @@ class Previous:
 
     def __init__(self, ids: list[str], profiles: dict, keys: list, summary_keys: list, templates: dict | None = None):
         self.ids, self.profiles, self.keys, self.summary_keys = ids, profiles, keys, summary_keys
-        self.templates = templates or {}       # {digest: {lang: [line's template text by id]}}
+        self.templates = templates or {}       # {digest: {lang: [line's template parts by id]}}
         self.pos = {pid: k for k, pid in enumerate(ids)}
 
     @classmethod
@@ -39,7 +39,9 @@ class Previous:
                 used = int(f["phrasebook/used"][()].sum())
                 summary_keys = [json.loads(k) for k in f["summaries/keys"].asstr()[()]]
                 digest = f["phrasebook"].attrs.get("template_digest", "")
-                templates = {digest: {lang: ds.asstr()[()].tolist() for lang, ds in f["phrasebook/template"].items()}}
+                templates = {digest: {lang: [json.loads(x) for x in ds.asstr()[()].tolist()]
+                                      for lang, ds in f["phrasebook/parts"].items()}} \
+                    if "parts" in f["phrasebook"] else {}
         except (OSError, KeyError):
             return None
         if used * 2 < len(keys) or any(len(k) != len(TEXT_COLUMNS) for k in keys[:1]):

@@ -113,15 +113,16 @@ class Phrasebook(KeyBook):
             row[c] = v
         return step_from_row(row, names)
 
-    def templates(self, lang: str, names: dict, poi_names: dict, floor_names: dict, known=()) -> list[str]:
-        """Every line this build uses as the templates of ``lang`` write it (no number); ""
-        for the lines of earlier builds that no route uses now. ``poi_names`` and
-        ``floor_names`` are in ``lang``; ``known`` are the previous build's texts by id, when
-        they were made from the same phrases and names (``template_digest``)."""
-        out = [""] * len(self.keys)
+    def templates(self, lang: str, names: dict, poi_names: dict, floor_names: dict, known=()) -> list[list[str]]:
+        """Every line this build uses as the templates of ``lang`` write it (no number), as
+        ``phrasing.render_parts``; [] for the lines of earlier builds that no route uses now.
+        ``poi_names`` and ``floor_names`` are in ``lang``; ``known`` are the previous build's
+        parts by id, when they were made from the same phrases and names
+        (``template_digest``)."""
+        out = [[] for _ in self.keys]
         for i in sorted(self._used):
             out[i] = known[i] if i < len(known) and known[i] else \
-                phrasing.render(self.step(i, names), lang, poi_names, floor_names)
+                phrasing.parts(self.step(i, names), lang, poi_names, floor_names)
         return out
 
 

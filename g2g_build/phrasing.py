@@ -165,19 +165,39 @@ def command(step: Step) -> str:
     return f"{step.kind}_{step.ref}" if step.kind == "depart" and step.ref else step.kind
 
 
-def render_step(step: Step, tokens: dict, phrases: dict) -> str:
-    """Fill the most specific variant of the step's command whose tokens are all present."""
+def render_parts(step: Step, tokens: dict, phrases: dict) -> list[str]:
+    """The most specific variant of the step's command whose tokens are all present, as its
+    literal text and its tokens' values in turn ([text, value, text, …, text]): what the
+    kiosk's phrasebook keeps once per variant and once per value."""
     for template in phrases[command(step)].values():
         if all(t in tokens for t in _TOKEN.findall(template)):
-            text = _TOKEN.sub(lambda m: tokens[m.group(1)], template)
-            return text[:1].upper() + text[1:]          # a line may begin with a name's article
+            out = _TOKEN.split(template)
+            out[1::2] = [tokens[t] for t in out[1::2]]
+            return out
     raise KeyError(f"no variant of {command(step)!r} fits tokens {sorted(tokens)}")
+
+
+def joined(parts: list[str]) -> str:
+    """The line of ``render_parts``; a line may begin with a name's article, so its first
+    letter is made a capital (``app.js`` joins them the same way)."""
+    text = "".join(parts)
+    return text[:1].upper() + text[1:]
+
+
+def render_step(step: Step, tokens: dict, phrases: dict) -> str:
+    """Fill the most specific variant of the step's command whose tokens are all present."""
+    return joined(render_parts(step, tokens, phrases))
+
+
+def parts(step: Step, lang: str, names: dict[str, str], floor_names: dict[str, str]) -> list[str]:
+    """One step's line in ``lang`` (no number) as ``render_parts``."""
+    phrases = load_phrases(lang)
+    return render_parts(step, step_tokens(step, names, floor_names, phrases), phrases)
 
 
 def render(step: Step, lang: str, names: dict[str, str], floor_names: dict[str, str]) -> str:
     """One step's line in ``lang`` (no number)."""
-    phrases = load_phrases(lang)
-    return render_step(step, step_tokens(step, names, floor_names, phrases), phrases)
+    return joined(parts(step, lang, names, floor_names))
 
 
 def template_lines(steps: tuple[Step, ...], lang: str, names: dict[str, str],

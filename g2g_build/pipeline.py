@@ -243,15 +243,15 @@ def _build_generation(spec, name, grids, images, grid_keys, cache, timer, gen, b
             summaries, summary_sources, summary_counts, summary_job = _summaries(spec, sbook, render, model, cache)
             _write_english(line_job, summary_job, lines, summaries, summary_sources, model, timer, runner)
         with timer("write"):
-            store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["template"], lines["source"], lines["pattern"],
+            store.fill_phrasebook_h5(h5.f, book, lines["text"], lines["parts"], lines["source"], lines["pattern"],
                                      lines["digest"])
             store.fill_summaries_h5(h5.f, sbook, summaries, summary_sources)
     finally:
         with timer("write"):
             h5.close()
     with timer("site"):
-        for rel, data in site.static_files(spec, grids, images, list(PROFILES), lines["text"], summaries, sbook,
-                                           ov, rides, floors).items():
+        for rel, data in site.static_files(spec, grids, images, list(PROFILES), lines["text"], lines["parts"],
+                                           summaries, sbook, ov, rides, floors).items():
             gen.write(rel, data)
         for rel, data in site.piece_files(spec, ov, floors, piece_lines):
             gen.write(rel, data, reuse=True)
@@ -444,7 +444,7 @@ def _summaries(spec, sbook, render, model, cache):
 
 def _phrase(spec, book, render, model, cache, before):
     """The phrasebook's text: every line in every language from the templates. Returns
-    ({"text", "template", "source" (per English line: template, slm_rephrased, slm_copied or
+    ({"text", "template", "parts" (``phrasing.render_parts`` of the template), "source" (per English line: template, slm_rephrased, slm_copied or
     fallback), "counts", "model", "used" (the ids of the lines in use)}, and the SLM's English
     job or None)."""
     names = {"poi": [p.id for p in spec.pois], "floor": [f.id for f in spec.floors],
@@ -453,13 +453,15 @@ def _phrase(spec, book, render, model, cache, before):
     floor_names = {lang: {f.id: f.name_in(lang) for f in spec.floors} for lang in spec.languages}
     digest = phrasebook.template_digest(spec.languages, poi_names, floor_names, names)
     known = before.templates.get(digest, {}) if before else {}
-    text = {lang: book.templates(lang, names, poi_names[lang], floor_names[lang], known.get(lang, ()))
-            for lang in spec.languages}
+    parts = {lang: book.templates(lang, names, poi_names[lang], floor_names[lang], known.get(lang, ()))
+             for lang in spec.languages}
+    text = {lang: [phrasing.joined(p) if p else "" for p in lines] for lang, lines in parts.items()}
     template = {lang: list(lines) for lang, lines in text.items()}
     used = np.flatnonzero(book.used).tolist()
     counts = {"requested": len(used), "patterns": 0, "cached": 0, "rendered": 0,
               **{lang: {s: len(used) if s == "template" else 0 for s in LINE_SOURCES} for lang in spec.languages}}
-    out = {"text": text, "template": template, "source": ["template"] * len(book), "pattern": [""] * len(book),
+    out = {"text": text, "template": template, "parts": parts, "source": ["template"] * len(book),
+           "pattern": [""] * len(book),
            "counts": counts, "model": "template", "used": used, "digest": digest}
     if render == "template" or "en" not in spec.languages:      # the model writes English only
         return out, None

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import traceback
+from collections import Counter
 from decimal import ROUND_HALF_UP, Decimal
 from importlib import resources
 from pathlib import Path
@@ -93,6 +94,27 @@ def overlay_json(ov, rides) -> dict:
             "floor_exits": [x.tolist() for x in lay.floor_exits],
             "moves": [float(ov.dcost[0]), float(ov.dcost[2]), float(ov.dcost[1])],
             "rides": [[int(p), int(a), int(b), int(line)] for p, a, b, line in rides]}
+
+
+def phrases_file(text: dict[str, list[str]], parts: dict[str, list]) -> bytes:
+    """``data/phrases.js``: the phrasebook per language. A language whose every line is its
+    template's keeps its variants once (``t``: each one's literal pieces), its values once
+    (``v``: names with their articles, numbers, turn words; the most used first) and per line
+    the variant's index and its values' (``l``: varints, ``_encode.text``), so each further
+    language costs its words, not its lines again; one with other lines (the model's English)
+    keeps the lines themselves. ``app.js``' ``lineOf`` reads either."""
+    out = {}
+    for lang, lines in text.items():
+        ps = parts[lang]
+        if any(line and phrasing.joined(p) != line for line, p in zip(lines, ps)):
+            out[lang] = lines
+            continue
+        values = [v for v, _ in Counter(v for p in ps for v in p[1::2]).most_common()]
+        variants = [t for t, _ in Counter(tuple(p[0::2]) for p in ps if p).most_common()]
+        vid, tid = {v: k for k, v in enumerate(values)}, {t: k for k, t in enumerate(variants)}
+        out[lang] = {"t": [list(t) for t in variants], "v": values,
+                     "l": [_encode.text([tid[tuple(p[0::2])]] + [vid[v] for v in p[1::2]]) if p else "" for p in ps]}
+    return f"window.G2G_PHRASES={_js_literal(out)};\n".encode()
 
 
 def _kind_words(lang: str) -> dict:
@@ -287,7 +309,7 @@ def _assigned(tree) -> set[str]:
 
 
 def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str], phrases: dict[str, list[str]],
-                 summaries: dict[str, list[str]], sbook, ov, rides, floors: list) -> dict[str, bytes]:
+                 parts: dict[str, list], summaries: dict[str, list[str]], sbook, ov, rides, floors: list) -> dict[str, bytes]:
     """Everything but the piece files: index.html, app.js, style.css (the venue's own where
     it overrides them), the vendored QR encoder and its license, the theme (theme.css, the
     logo), data/venue.js, data/overlay.js, data/phrases.js, data/summaries.js and
@@ -308,7 +330,7 @@ def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str]
     venue = venue_json(spec, grids, profiles, ov, rides)
     files["data/venue.js"] = f"window.G2G_VENUE={_js_literal(venue)};\n".encode()
     files["data/overlay.js"] = overlay_file(ov, floors)
-    files["data/phrases.js"] = f"window.G2G_PHRASES={_js_literal(phrases)};\n".encode()
+    files["data/phrases.js"] = phrases_file(phrases, parts)
     files["data/summaries.js"] = summaries_file(spec, summaries, sbook)
     for f in spec.floors:
         files[f"floors/{f.id}.png"] = floor_png(images.get(f.id), grids[f.id].free, grids[f.id].crop)

@@ -15,7 +15,7 @@ import cv2
 import h5py
 import numpy as np
 
-from g2g_build import limits
+from g2g_build import limits, phrasing
 from g2g_build.status import PATH as STATUS
 from g2g_build.errors import VenueError
 from g2g_build.phrasebook import TEXT_COLUMNS
@@ -445,22 +445,27 @@ def fill_summaries_h5(f: h5py.File, book, text: dict, source: list) -> None:
         f.create_dataset(f"summaries/text/{lang}", data=np.array(entries, dtype=object), dtype=strings)
 
 
-def fill_phrasebook_h5(f: h5py.File, book, text: dict, template: dict, source: list, pattern: list,
+def fill_phrasebook_h5(f: h5py.File, book, text: dict, parts: dict, source: list, pattern: list,
                        digest: str) -> None:
     """``/phrasebook/keys`` (L x len(TEXT_COLUMNS) int32, what each line states), ``/phrasebook/used``
     (L bool, used by a route of this build), ``/phrasebook/text/<lang>`` (its text in each
     language, "" where unused), ``/phrasebook/source`` (of the English line),
     ``/phrasebook/pattern`` (the model pattern the English line fills, "" for none: what
-    ``review`` shows) and
-    ``/phrasebook/template/<lang>`` (the template wording, for comparison; the digest of
-    what it was made from in an attribute, so the next build reuses it)."""
+    ``review`` shows),
+    ``/phrasebook/template/<lang>`` (the template wording, for comparison) and
+    ``/phrasebook/parts/<lang>`` (the same as its variant's text and its values in turn, a
+    JSON list; the digest of what they were made from in an attribute, so the next
+    build reuses them)."""
     width = len(book.keys[0]) if len(book) else len(TEXT_COLUMNS)
     f.create_dataset("phrasebook/keys", data=np.array(book.keys, np.int32).reshape(-1, width))
     f.create_dataset("phrasebook/used", data=book.used)
     strings = h5py.string_dtype("utf-8")
     for lang in text:
         f.create_dataset(f"phrasebook/text/{lang}", data=np.array(text[lang], dtype=strings).reshape(-1))
-        f.create_dataset(f"phrasebook/template/{lang}", data=np.array(template[lang], dtype=strings).reshape(-1))
+        f.create_dataset(f"phrasebook/template/{lang}", data=np.array([phrasing.joined(p) if p else "" for p in parts[lang]],
+                                                                      dtype=strings).reshape(-1))
+        f.create_dataset(f"phrasebook/parts/{lang}", data=np.array([json.dumps(p, ensure_ascii=False) for p in parts[lang]],
+                                                                   dtype=strings).reshape(-1))
     f.create_dataset("phrasebook/source", data=np.array(source, dtype=strings).reshape(-1))
     f.create_dataset("phrasebook/pattern", data=np.array(pattern, dtype=strings).reshape(-1))
     f["phrasebook"].attrs["template_digest"] = digest      # what the templates were made from

@@ -68,9 +68,23 @@
     return entry.replace(/\{(destination|distance|minutes)\}/g, function (_, k) { return values[k]; });
   }
 
+  var decoded = Object.create(null);
+  function lineOf(lang, id) {
+    /* A line of the phrasebook (site.phrases_file): the lines themselves, or a variant's
+       literal pieces with its values between them, the first letter a capital. */
+    var book = P[lang] || P[lang = V.languages[0]];
+    if (Array.isArray(book)) return book[id];
+    var memo = decoded[lang] || (decoded[lang] = []);
+    if (memo[id] === undefined) {
+      var r = new R.Reader(book.l[id]), pieces = book.t[r.next()], text = pieces[0];
+      for (var k = 1; k < pieces.length; k++) text += book.v[r.next()] + pieces[k];
+      memo[id] = text.charAt(0).toUpperCase() + text.slice(1);
+    }
+    return memo[id];
+  }
+
   function routeText(route, lang) {
-    var book = P[lang] || P[V.languages[0]];
-    return route.lines.map(function (id, i) { return (i + 1) + ". " + book[id]; });
+    return route.lines.map(function (id, i) { return (i + 1) + ". " + lineOf(lang, id); });
   }
 
   var loading = Object.create(null);
@@ -693,7 +707,8 @@
     return route && { legs: route.legs, distance_m: route.distance_m, time_s: route.time_s,
                       text: routeText(route, state.lang), summary: routeSummary(route, state.lang) };
   }
-  window.G2G = { setDest: function (id) { $("dest").value = nm(byId.get(id)); return setDest(byId.get(id)); },
+  window.G2G = { line: lineOf,
+                 setDest: function (id) { $("dest").value = nm(byId.get(id)); return setDest(byId.get(id)); },
                  nearest: nearest,
                  setOrigin: function (id) { return setOrigin(byId.get(id)); },
                  route: function () { return shown(state.route); },

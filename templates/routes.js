@@ -240,7 +240,7 @@
     return O.exits.map(function (x, i) { return [exitKey(i), exitSrc(i)]; });
   }
 
-  window.G2GRoutes = { poiIndex: poiIndex, poiKey: poiKey, poiSrc: poiSrc, openHops: openHops, search: search,
+  window.G2GRoutes = { Reader: Reader, poiIndex: poiIndex, poiKey: poiKey, poiSrc: poiSrc, openHops: openHops, search: search,
                        choose: choose, chain: chain, needs: needs, compose: compose, exitFiles: exitFiles,
                        metres: metres };
 })();

@@ -115,3 +115,18 @@ def test_arabic_and_chinese_pages_have_no_axe_violations(browser, orio_site, lan
     pg.wait_for_selector("body[data-route-shown='info>f-10']")
     assert axe(pg) == []
     ctx.close()
+
+
+def test_the_page_reads_every_line_of_every_language_as_built(browser, orio_site):
+    """phrases.js keeps a template language as variants, values and ids (site.phrases_file):
+    every line the page puts together is the HDF5 file's, in every language."""
+    import h5py
+    with h5py.File(orio_site / "orio.h5") as f:
+        want = {lang: f[f"phrasebook/text/{lang}"].asstr()[()].tolist() for lang in f["phrasebook/text"]}
+    pg = open_page(browser, orio_site)
+    for lang, lines in want.items():
+        ids = [i for i, t in enumerate(lines) if t]
+        got = pg.evaluate("([lang, ids]) => ids.map((i) => G2G.line(lang, i))", [lang, ids])
+        assert got == [lines[i] for i in ids], lang
+    assert len(want) == 7 and all(len([t for t in v if t]) > 500 for v in want.values())
+    pg.close()
