@@ -19,7 +19,7 @@ def run(quick=False):
     n = 250 if quick else 1000
     rows, base = [], None
     for langs in (LANGS[:1], LANGS[:2], LANGS):
-        vout, secs, _ = build(n, languages=langs)
+        vout, secs, _ = build(n, languages=langs, clean=langs == LANGS[:1])
         site, text = _sizes(vout)
         base = base or site
         per = (site - base) / base / (len(langs) - 1) if len(langs) > 1 else 0.0
@@ -27,4 +27,4 @@ def run(quick=False):
                      f"{(site - base) / 1e6:+.2f} MB", f"{100 * per:.2f} %", f"{secs:.0f} s"])
     return [table(f"Languages: the scale venue at {n} POIs, --render template, same run",
                   ["languages", "site", "of it: phrases, summaries, venue", "against one language",
-                   "growth per added language (target 10 %)", "build (cache warm after the first)"], rows)]
+                   "growth per added language (target 10 %)", "build (the first clean, then the cache warm)"], rows)]

@@ -89,11 +89,11 @@ def make_venue(root, n_pois=1000, size=1024, seed=7, languages=("en", "it")):
     (root / "venue.toml").write_text("\n".join(lines))
 
 
-def build(n, quiet=True, languages=("en", "it")):
+def build(n, quiet=True, languages=("en", "it"), clean=True):
     venue = ROOT / "build" / "bench-scale" / "venues" / f"scale{n}"
     make_venue(venue, n, languages=languages)
     out = ROOT / "build" / "bench-scale" / "out"
-    if languages == ("en", "it"):                   # the scale rows: a clean build
+    if clean:
         subprocess.run(["rm", "-rf", str(out / venue.name)])
     t = time.perf_counter()
     # peak RSS of the build's own process: VmHWM (ru_maxrss would survive exec from this one)

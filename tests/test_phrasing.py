@@ -36,7 +36,9 @@ def test_every_language_has_every_command_and_word():
     for lang in LANGS[1:]:
         other = load_phrases(lang)
         for command in ("depart", "depart_leave", "depart_screen", "continue", "turn", "portal", "arrive"):
-            assert list(other[command]) == list(en[command]), (lang, command)
+            # en's variants, in en's order, and any the language needs besides (a name with grammar)
+            assert [v for v in other[command] if v in en[command]] == list(en[command]), (lang, command)
+            assert list(other[command])[-1] == "default", (lang, command)
         assert set(other["clauses"]) == set(en["clauses"])
         for group, words in en["words"].items():
             assert set(other["words"][group]) == set(words), (lang, group)
