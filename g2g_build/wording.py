@@ -13,7 +13,9 @@ line, and uses the first whose filled text verifies for its own step.
 from __future__ import annotations
 
 import hashlib
+import json
 import re
+from importlib import resources
 from typing import NamedTuple
 
 from g2g_build.model import Step
@@ -37,15 +39,15 @@ def facts(step: Step, names: dict[str, str], floor_names: dict[str, str]) -> dic
     return {k: v for k, v in out.items() if v}
 
 
-# the names the model is prompted with: plain, pronounceable, in no venue and in no worked
-# example, so a name the small model would mangle ("North Stracks") or shorten ("Parking P1")
-# never reaches it; what it writes is turned back into a pattern by these and filled with
-# the real names, and that is what is verified
-# (of four pairs tried on the same steps, "Ocean Sports" and "Red Pharmacy" were confused least
-# with each other and with the examples' names: 32 of 64 samples kept, against 1 for a pair
-# shaped like the examples')
-STAND_INS = {"origin": "Nova Shoes", "landmark": "Ocean Sports", "past": "Red Pharmacy", "destination": "Rosa Gifts",
-             "to_floor": "Level Two"}
+# the names the model is prompted with (prompts/en.json ``stand_ins``): plain, pronounceable,
+# in no venue and in no worked example, so a name the small model would mangle ("North
+# Stracks") or shorten ("Parking P1") never reaches it; what it writes is turned back into a
+# pattern by these and filled with the real names, and that is what is verified (of four pairs
+# tried on the same steps, "Ocean Sports" and "Red Pharmacy" were confused least with each
+# other and with the examples' names: 32 of 64 samples kept, against 1 for a pair shaped like
+# the examples')
+PROMPTS = json.loads(resources.files("g2g_build").joinpath("prompts/en.json").read_text("utf-8"))
+STAND_INS = PROMPTS["stand_ins"]
 
 
 def stand_in(values: dict[str, str]) -> dict[str, str]:
