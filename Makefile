@@ -47,6 +47,9 @@ browser:
 	@command -v chromium >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ]; then apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium fonts-dejavu-core; \
 	  else echo "chromium is missing: apt-get install chromium" >&2; fi; }
+	@fc-list 2>/dev/null | grep -q "WenQuanYi Micro Hei" || { \
+	  if [ "$$(id -u)" = 0 ]; then apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q fonts-wqy-microhei; \
+	  else echo "no Chinese font (the kiosk's Chinese shows as boxes): apt-get install fonts-wqy-microhei" >&2; fi; }
 
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -q

@@ -71,12 +71,15 @@ def kind_taps(site, kiosk):
 
 
 def modes_screenshots(vout):
-    """docs/kiosk-nearest.png (the one-tap buttons, the nearest restroom chosen) and
-    docs/kiosk-large-contrast.png (large text with high contrast), orio's information desk."""
+    """docs/kiosk-nearest.png (the one-tap buttons, the nearest restroom chosen),
+    docs/kiosk-large-contrast.png (large text with high contrast), docs/kiosk-ar.png and
+    docs/kiosk-zh.png (a floor change in Arabic, right to left, and in Chinese), orio's
+    information desk."""
     site = (vout / "site").resolve()
     with chromium() as browser:
         for query, name in (("to=nearest:restroom", "kiosk-nearest.png"),
-                            ("to=f-09&view=large,contrast", "kiosk-large-contrast.png")):
+                            ("to=f-09&view=large,contrast", "kiosk-large-contrast.png"),
+                            ("to=f-10&lang=ar", "kiosk-ar.png"), ("to=f-10&lang=zh-Hans", "kiosk-zh.png")):
             page = browser.new_page(viewport={"width": 1280, "height": 900})
             page.goto(f"file://{site}/index.html?kiosk=info&{query}")
             page.wait_for_selector("body[data-route-shown]")
