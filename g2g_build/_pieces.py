@@ -60,7 +60,8 @@ STRAIGHT, SLIGHT_LEFT, LEFT, SHARP_LEFT, SLIGHT_RIGHT, RIGHT, SHARP_RIGHT, UTURN
 SIDE_LEFT, SIDE_RIGHT, SIDE_AHEAD = (STEP_ENUMS["side"].index(s) for s in ("left", "right", "ahead"))
 REF_LEAVE, REF_SCREEN = (STEP_ENUMS["ref"].index(r) for r in ("leave", "screen"))
 # compass words are 45-degree sectors anticlockwise from east, as _compass numbers them
-assert STEP_ENUMS["heading"][0] == "east" and STEP_ENUMS["heading"][2] == "north"
+if STEP_ENUMS["heading"][:3] != ("east", "north-east", "north"):      # the kernels count headings so
+    raise ImportError("model.STEP_ENUMS['heading'] must start east, north-east, north (the kernels' order)")
 
 BEND_DEG = 40.0        # heading change since the last announced one that makes a turn
 LOCAL_DEG = 45.0       # ... or between two pieces of at least LOCAL_M in a row, however the bends net out

@@ -13,7 +13,19 @@ import click
 from g2g_build.errors import BuildError, G2GError, VenueError
 
 
-@click.group()
+class _Group(click.Group):
+    """The library's errors (``errors``: plain exceptions) as click's: one line, their exit code."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except G2GError as exc:
+            err = click.ClickException(str(exc))
+            err.exit_code = exc.exit_code
+            raise err from exc
+
+
+@click.group(cls=_Group)
 @click.option("-v", "--verbose", is_flag=True, help="Log each stage.")
 def cli(verbose):
     """Grid2Guide: floor plans -> offline kiosk wayfinding sites."""
@@ -45,7 +57,7 @@ def build(venue_dirs, out, render, model, scheduler, workers):
             except G2GError as exc:
                 if len(venue_dirs) == 1:
                     raise
-                click.echo(f"error: {exc.format_message()}", err=True)
+                click.echo(f"error: {exc}", err=True)
                 failed.append(str(venue_dir))
                 code = max(code, exc.exit_code)
                 continue
@@ -207,16 +219,17 @@ def main():
     verbose = any(a in ("-v", "--verbose") for a in sys.argv[1:2])
     try:
         cli.main(standalone_mode=False)
-    except G2GError as exc:
-        if verbose and exc.__cause__ is not None:
-            traceback.print_exception(exc.__cause__)
-        click.echo(f"error: {exc.format_message()}", err=True)
-        sys.exit(exc.exit_code)
     except click.exceptions.Abort:
         sys.exit(1)
     except click.ClickException as exc:
-        exc.show()
-        sys.exit(2)
+        cause = exc.__cause__
+        if not isinstance(cause, G2GError):                  # a usage error
+            exc.show()
+            sys.exit(2)
+        if verbose:
+            traceback.print_exception(cause.__cause__ or cause)
+        click.echo(f"error: {cause}", err=True)
+        sys.exit(cause.exit_code)
     except Exception as exc:   # an internal failure: one line (and its traceback with -v), exit 1
         if verbose:
             traceback.print_exc()

@@ -1,10 +1,9 @@
-"""The one error hierarchy: bad input (exit 2) and failed stages (exit 1)."""
+"""The one error hierarchy: bad input (exit 2) and failed stages (exit 1). Plain exceptions:
+the library raises them, the CLI (``cli.main``) maps each to its exit code and one line."""
 
-import click
 
-
-class G2GError(click.ClickException):
-    """Base class; click prints ``Error: <message>`` on one line, no traceback."""
+class G2GError(Exception):
+    """Base class: its message is what the operator reads (``str(exc)``)."""
 
     exit_code = 1
 

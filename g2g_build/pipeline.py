@@ -13,7 +13,6 @@ import errno
 import fcntl
 import hashlib
 import logging
-import os
 import re
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -62,16 +61,13 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
 _WRITE_ERRNOS = {errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT}
 
 
-def _as_os_error(exc: Exception) -> OSError | None:
-    """The OSError behind ``exc``: itself, or the errno HDF5 puts in its messages
-    ("file write failed: ... filename = '…', ..., errno = 28, ...")."""
-    if isinstance(exc, OSError) and exc.errno is not None:
-        return exc
-    m = re.search(r"errno = (\d+)", str(exc))
-    if m is None:
-        return None
-    f = re.search(r"filename = '([^']*)'", str(exc))
-    return OSError(int(m.group(1)), os.strerror(int(m.group(1))), f.group(1) if f else None)
+def _as_os_error(exc: BaseException | None) -> OSError | None:
+    """The OSError behind ``exc`` with an errno (h5py raises them so): itself or its cause."""
+    while exc is not None:
+        if isinstance(exc, OSError) and exc.errno is not None:
+            return exc
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 def _write_error(exc: Exception, fallback) -> BuildError | None:

@@ -212,7 +212,8 @@ class Model:
                     prefixes.append(prefix_text)
                 which.append(prefixes.index(prefix_text))
                 full = self._chat(examples, prompt)
-                assert full.startswith(prefix_text), "the chat template does not extend its prefix"
+                if not full.startswith(prefix_text):
+                    raise BuildError("the model's chat template does not extend its prefix (a prompt cannot be cached)")
                 suffixes.append(self.tok(full[len(prefix_text):], add_special_tokens=False).input_ids)
             # a row's prompt is encoded once however many samples share it: the samples of
             # one pattern are copies of its cache until they diverge

@@ -49,3 +49,19 @@ def test_several_venues_report_each_and_a_summary():
 def test_scheduler_and_workers_together_is_a_usage_error():
     r = CliRunner().invoke(cli.cli, ["build", "venues/orio", "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"])
     assert r.exit_code == 2 and "give one" in r.output
+
+
+def test_library_errors_are_plain_and_the_cli_maps_them(orio_site):
+    """``errors`` are plain exceptions (the library does not need click); the CLI gives each
+    its exit code and one line, and with -v the traceback too."""
+    import subprocess
+    import sys
+    import click
+    from g2g_build.errors import G2GError
+    assert not issubclass(G2GError, click.ClickException)
+    run = lambda *a: subprocess.run([sys.executable, "-m", "g2g_build", *a, "route", str(orio_site), "nope", "g-00"],
+                                    capture_output=True, text=True)
+    quiet, loud = run(), run("-v")
+    assert quiet.returncode == loud.returncode == 2
+    assert quiet.stderr.strip() == loud.stderr.strip().splitlines()[-1] and quiet.stderr.startswith("error: no POI 'nope'")
+    assert "Traceback" in loud.stderr and "Traceback" not in quiet.stderr

@@ -9,7 +9,6 @@ verifier refuses a line with the wrong side, number or compass word."""
 import json
 import re
 import shutil
-from pathlib import Path
 
 import pytest
 
