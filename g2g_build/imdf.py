@@ -42,11 +42,17 @@ def _text(value) -> str:
 
 
 def _names(value) -> tuple[tuple[str, str], ...]:
-    """An IMDF language map as (language, name) pairs for the languages the tool speaks."""
-    from g2g_build.phrasing import available_languages
+    """An IMDF language map as (language, name) pairs for the languages the tool speaks (its
+    BCP 47 keys read by ``phrasing.language_of``: "zh-CN" is zh-Hans; an exact key wins)."""
+    from g2g_build.phrasing import language_of
     if not isinstance(value, dict):
         return ()
-    return tuple(sorted((lang, str(v)) for lang, v in value.items() if lang in available_languages() and v))
+    out = {}
+    for tag, v in sorted(value.items(), key=lambda kv: language_of(str(kv[0])) != kv[0]):   # exact keys first
+        lang = language_of(str(tag))
+        if lang and v and lang not in out:
+            out[lang] = str(v)
+    return tuple(sorted(out.items()))
 
 
 def _level_name(value) -> str:

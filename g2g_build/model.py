@@ -120,7 +120,12 @@ class VenueSpec:
     theme_logo: Path | None = None   # [theme] logo: an image in the venue folder, shown in the header
     theme_accent: str = ""           # [theme] accent: the page's accent colour ("#0b5cad")
     cell_shape: tuple[float, float] = (1.0, 1.0)   # cell_size_m = [y, x]: (y, x) / the shorter
-    help: str = ""                   # where to get help (a desk, a phone number): shown when no route is left
+    help: tuple[tuple[str, str], ...] = ()   # (language or "" for all, where to get help: a desk, a phone
+                                             # number), shown when no route is left
+
+    def help_in(self, lang: str) -> str:
+        texts = dict(self.help)
+        return texts.get(lang) or texts.get("") or texts.get(self.languages[0], "")
     categories: tuple[tuple[str, str], ...] = ()   # [categories]: (venue category, one of CATEGORIES)
     wording_mode: str = "verified"   # [wording] mode: "approved" publishes only approved model patterns
     wording_approve: frozenset = frozenset()   # wording.toml: pattern keys (wording.key) approved

@@ -57,6 +57,23 @@ def available_languages() -> tuple[str, ...]:
     return tuple(sorted(_files(os.environ.get(EXTRA))))
 
 
+def language_of(tag: str) -> str | None:
+    """The language file a BCP 47 tag (an IMDF name map's key) reads as: itself, else by its
+    language subtag ("ar-SA" -> "ar", "EN-gb" -> "en"); Chinese by script ("zh", "zh-CN",
+    "zh-Hans-SG" -> "zh-Hans"; "zh-TW", "zh-Hant" only to a "zh-Hant" file). None if none.
+
+    >>> [language_of(t) for t in ("it", "ar-SA", "zh-CN", "zh", "zh-TW", "pt-BR")]
+    ['it', 'ar', 'zh-Hans', 'zh-Hans', None, None]
+    """
+    have = {lang.lower(): lang for lang in available_languages()}
+    parts = tag.replace("_", "-").lower().split("-")
+    if "-".join(parts) in have:
+        return have["-".join(parts)]
+    if parts[0] == "zh":
+        return have.get("zh-hant" if set(parts[1:]) & {"hant", "tw", "hk", "mo"} else "zh-hans")
+    return have.get(parts[0])
+
+
 def load_phrases(lang: str) -> dict:
     if lang not in available_languages():           # a name, never a path
         raise VenueError(f"languages = {lang!r}: no such language (have {', '.join(available_languages())})")

@@ -54,7 +54,7 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> 
     """``data/venue.js``: the venue, its floors, POIs and portals, and the overlay the page
     searches (``overlay_json``)."""
     return {
-        "name": spec.name, "title": spec.title, "public_url": spec.public_url, "help": spec.help,
+        "name": spec.name, "title": spec.title, "public_url": spec.public_url, "help": {lang: spec.help_in(lang) for lang in spec.languages},
         "languages": list(spec.languages), "profiles": profiles, "idle_reset_s": 90,
         # each language's name in itself, direction, speech code and the page's own words
         "language": {lang: phrasing.language(lang) for lang in spec.languages},

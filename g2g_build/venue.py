@@ -149,6 +149,21 @@ class _Checker:
             self.text(f"{where}.names.{lang}", name)
         return tuple(sorted(value.items()))
 
+    def help(self, doc: dict) -> tuple[tuple[str, str], ...]:
+        """``help = "Ask at the Information Desk"`` ("" the language: every one), or one per
+        language, ``help = {en = "…", ar = "…"}``."""
+        from g2g_build.phrasing import available_languages
+        value = self.get(doc, "help", "", (str, dict), "")
+        if isinstance(value, str):
+            return (("", value),) if value else ()
+        for lang, text in value.items():
+            if lang not in available_languages():
+                self.fail(f"help.{lang}", text, f"no such language (have {', '.join(available_languages())})")
+            if not isinstance(text, str):
+                self.fail(f"help.{lang}", text, "expected text")
+            self.text(f"help.{lang}", text, limits.MAX_NAME)
+        return tuple(sorted(value.items()))
+
     def grammar(self, table: dict, where: str) -> tuple[tuple[str, str], ...]:
         """``grammar = {it = "m.pl", en = "pl"}``: how each language's phrases treat the name
         (gender and number); a name without one is said as a proper name."""
@@ -212,7 +227,7 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
                   public_url=field(lambda: _public_url(ck, ck.get(doc, "public_url", "", str, "",
                                                                   limit=limits.MAX_URL)), ""),
                   title=field(lambda: ck.get(doc, "title", "", str, name), name), languages=tuple(langs),
-                  help=field(lambda: ck.get(doc, "help", "", str, ""), ""), **speeds,
+                  help=field(lambda: ck.help(doc), ()), **speeds,
                   **field(lambda: _wording(ck, doc, root), {}), **field(lambda: _categories(ck, doc), {}))
     if source == "imdf":
         rel = field(lambda: ck.get(doc, "imdf", "", str, required=True))

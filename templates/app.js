@@ -6,10 +6,20 @@
   var params = new URLSearchParams(location.search);
   var kiosk = params.get("kiosk");
   var state = { origin: null, dest: null, profile: params.get("profile") === "step_free" ? "step_free" : "default",
-                lang: V.languages.indexOf(params.get("lang")) >= 0 ? params.get("lang") : V.languages[0], floor: null, route: null, closedShown: null, nearest: null,
+                lang: languageOf(params.get("lang") || ""), floor: null, route: null, closedShown: null, nearest: null,
                 views: viewsOf(params), reach: params.get("reach") === "low" ? "low" : "" };
   var INITIAL_VIEWS = state.views.slice(), INITIAL_REACH = state.reach;
 
+  function languageOf(tag) {
+    /* &lang=: one of the venue's languages as phrasing.language_of reads a tag ("ar-SA" is ar,
+       "zh-CN" zh-Hans), else the venue's first. */
+    var have = Object.create(null), parts = tag.replace(/_/g, "-").toLowerCase().split("-"), want;
+    V.languages.forEach(function (l) { have[l.toLowerCase()] = l; });
+    if (have[parts.join("-")]) return have[parts.join("-")];
+    want = parts[0] !== "zh" ? parts[0]
+      : parts.slice(1).some(function (p) { return ["hant", "tw", "hk", "mo"].indexOf(p) >= 0; }) ? "zh-hant" : "zh-hans";
+    return have[want] || V.languages[0];
+  }
   function viewsOf(p) {
     /* &view=large, &view=contrast, combinable (&view=large,contrast or twice). */
     var out = [];
@@ -30,6 +40,7 @@
   function at(rc) { return [(rc[1] + 0.5) * KX, (rc[0] + 0.5) * KY]; }   // a cell's centre on the map
 
   function nm(item) { return (item.names && item.names[state.lang]) || item.name; }
+  function helpText() { return V.help[state.lang] || ""; }   // venue.toml's help, in the language shown
   function ui(key, values) {
     /* The page's own words in the language shown (its phrase file's language.ui), {name}s filled. */
     var text = (V.language[state.lang] || V.language[V.languages[0]]).ui[key];
@@ -185,7 +196,7 @@
         state.dest = null; $("dest").value = ""; updateUrl(); showRoute();
         say.hidden = false;
         say.textContent = ui(profile === "step_free" ? "no_step_free" : "no_route", { name: kindWords(state.lang).labels[kind] }) +
-          "." + (V.help ? " " + V.help : "");
+          "." + (helpText() ? " " + helpText() : "");
         return;
       }
       $("dest").value = nm(found[0][0]);
@@ -572,7 +583,7 @@
     $("summary").appendChild(warn);
     drawPanels(null); showFloor(dest.floor);
     var what = profile === "step_free" ? "no_step_free" : "no_route";
-    var help = V.help ? " " + V.help : (profile === "step_free" ? " " + ui("step_free_help") : "");
+    var help = helpText() ? " " + helpText() : (profile === "step_free" ? " " + ui("step_free_help") : "");
     if (!Object.keys(closed).length) {
       warn.textContent = ui(what, { name: nm(dest) }) + "." + help;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;

@@ -70,10 +70,11 @@ def test_arabic_is_right_to_left_by_deep_link_and_the_qr_carries_it(browser, ori
     poll(pg, "() => document.querySelector('#qr').dataset.url.endsWith('&lang=zh-Hans')")
     assert pg.evaluate("() => document.documentElement.dir") == "ltr"
     pg.close()
-    pg = open_page(browser, orio_site, "?from=info&to=g-00&lang=xx")          # unknown: the venue's first
-    poll(pg, "() => document.body.dataset.routeShown === 'info>g-00'")
-    assert pg.evaluate("() => [document.documentElement.lang, document.querySelector('#lang').value]") == ["en", "en"]
-    pg.close()
+    for tag, lang in (("xx", "en"), ("ar-SA", "ar"), ("zh-CN", "zh-Hans"), ("DE", "de")):   # unknown: the first
+        pg = open_page(browser, orio_site, f"?from=info&to=g-00&lang={tag}")
+        poll(pg, "() => document.body.dataset.routeShown === 'info>g-00'")
+        assert pg.evaluate("() => [document.documentElement.lang, document.querySelector('#lang').value]") == [lang, lang]
+        pg.close()
 
 
 @pytest.mark.parametrize("lang, typed, found", [
@@ -130,3 +131,21 @@ def test_the_page_reads_every_line_of_every_language_as_built(browser, orio_site
         assert got == [lines[i] for i in ids], lang
     assert len(want) == 7 and all(len([t for t in v if t]) > 500 for v in want.values())
     pg.close()
+
+
+def test_no_route_says_so_in_the_language_shown_with_its_help(browser, orio_site, tmp_path):
+    """orio's lift closed: no step-free route to the first floor; the page says so in Arabic
+    and German, naming the lift, with venue.toml's help line in that language."""
+    import shutil
+    from tests.test_live import status
+    vout = tmp_path / "orio"
+    shutil.copytree(orio_site, vout, symlinks=True)
+    assert status(vout, "--close", "lift", "--reason", "Maintenance").returncode == 0
+    for lang, start, help_ in (("ar", "لا يوجد مسار بلا درج إلى", "اسأل في مكتب الاستعلامات في الطابق الأرضي."),
+                               ("de", "Keine stufenlose Route zu", "Fragen Sie am Informationsschalter im Erdgeschoss.")):
+        pg = open_page(browser, vout, f"?kiosk=info&to=f-10&profile=step_free&lang={lang}")
+        pg.wait_for_selector("body[data-route-shown='info>f-10'] #summary .warn")
+        warn = pg.locator("#summary .warn").inner_text()
+        assert warn.startswith(start) and warn.endswith(help_), warn
+        assert pg.locator("#steps li").count() == 0
+        pg.close()

@@ -114,3 +114,9 @@ def test_every_language_names_itself_and_its_direction():
         assert set(info["ui"]) == set(phrasing.language("en")["ui"]), lang
     assert phrasing.language("ar")["dir"] == "rtl"
     assert [phrasing.language(x)["name"] for x in ("de", "zh-Hans", "ar")] == ["Deutsch", "简体中文", "العربية"]
+
+
+def test_imdf_name_maps_read_bcp47_tags():
+    from g2g_build import imdf
+    got = dict(imdf._names({"en": "Shop", "zh-CN": "商店", "ar-SA": "متجر", "ar": "المتجر", "pt": "Loja", "zh-TW": "商店"}))
+    assert got == {"en": "Shop", "zh-Hans": "商店", "ar": "المتجر"}          # an exact key wins
