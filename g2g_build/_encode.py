@@ -5,6 +5,8 @@ sixth bit saying another follows: |v| < 16 takes one character, < 512 two). ``ap
 ``Reader`` reads it.
 """
 
+from typing import NamedTuple
+
 import numba
 import numpy as np
 
@@ -13,6 +15,18 @@ from g2g_build.model import STEP_COLUMNS, STEP_ENUMS
 ALPHABET = np.frombuffer(b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_", np.uint8)
 KIND_COLUMN, SIDE_COLUMN = STEP_COLUMNS.index("kind"), STEP_COLUMNS.index("side")
 ARRIVE = STEP_ENUMS["kind"].index("arrive")
+
+
+class PieceTable(NamedTuple):
+    """What a floor's piece files say (``pieces.FloorPieces`` and each step's line id)."""
+
+    moves: np.ndarray        # (S*T, 3) int32
+    turns: np.ndarray        # (S*T,) int32
+    lines: np.ndarray        # (R,) the line id of each step
+    steps: np.ndarray        # (R, NCOL) int32
+    step_ptr: np.ndarray     # (S*T+1,) int64
+    points: np.ndarray       # (M, 2) int16
+    point_ptr: np.ndarray    # (S*T+1,) int64
 
 
 def text(values) -> str:
@@ -39,13 +53,14 @@ def _put(buf, n, v):
 
 
 @numba.njit(cache=True, nogil=True)
-def pieces_array(moves, turns, lines, steps, step_ptr, points, point_ptr, first, count, r0, c0):
+def pieces_array(t, first, count, r0, c0):
     """The body of a JS array of one string per piece ``first`` .. ``first + count - 1`` of a
-    floor ("" where its nodes do not reach each other), as ASCII bytes: ``"…","",…``. A piece
-    is: its horizontal, vertical and diagonal moves and its turns, its step count and the
-    line id of each step, the side of its arrival (-1 at a portal end), its point count and
-    its points as row/col deltas from the previous one, starting from the source's cell
-    (``r0``, ``c0``)."""
+    floor's ``PieceTable`` ("" where its nodes do not reach each other), as ASCII bytes:
+    ``"…","",…``. A piece is: its horizontal, vertical and diagonal moves and its turns, its
+    step count and the line id of each step, the side of its arrival (-1 at a portal end),
+    its point count and its points as row/col deltas from the previous one, starting from the
+    source's cell (``r0``, ``c0``)."""
+    moves, turns, lines, steps, step_ptr, points, point_ptr = t
     a, b = point_ptr[first], point_ptr[first + count]
     buf = np.empty(64 + 8 * (8 * count + 4 * (step_ptr[first + count] - step_ptr[first]) + 2 * (b - a)), np.uint8)
     k = 0

@@ -163,9 +163,9 @@ def piece_files(spec: VenueSpec, ov, floors: list, lines: list):
         n_nodes = lay.floor_shape(k)[1]
         sources = [(f"p/{spec.pois[i].id}", f"data/pieces/pois/{spec.pois[i].id}.js", spec.pois[i].cell) for i in pois]
         sources += [(f"x/{x}", f"data/pieces/exits/{x}.js", tuple(lay.ends[lay.exits[x][0]][1:])) for x in exits]
+        table = _encode.PieceTable(fp.moves, fp.turns, line, fp.steps, fp.step_ptr, fp.points, fp.point_ptr)
         for s, (key, rel, (r0, c0)) in enumerate(sources):
-            body = _encode.pieces_array(fp.moves, fp.turns, line, fp.steps, fp.step_ptr, fp.points, fp.point_ptr,
-                                        s * n_nodes, n_nodes, int(r0), int(c0))
+            body = _encode.pieces_array(table, s * n_nodes, n_nodes, int(r0), int(c0))
             yield rel, piece_file(key, body.tobytes())
 
 
