@@ -46,18 +46,7 @@ def check(venue_dir: Path, out: Path = Path("build")) -> dict:
     writes nothing."""
     venue_dir = Path(venue_dir)
     name = pipeline.venue_name(venue_dir)
-    toml = venue_dir / "venue.toml"
-    caught = _Warnings()
-    root = logging.getLogger("g2g_build")
-    root.addHandler(caught)
-    try:
-        spec = venue.parse_venue(store.read_text(toml), toml, venue_dir)
-        images = {f.id: store.read_gray(f.image, f"floors '{f.id}'.image") for f in spec.floors
-                  if f.image is not None}
-        grids = {f.id: pipeline.make_grid(spec, f, images.get(f.id)) for f in spec.floors}
-        placed = venue.place_pois(spec, grids, toml, images)
-    finally:
-        root.removeHandler(caught)
+    spec, placed, images, grids, caught = _read(venue_dir)
     region_of, sizes = _regions(placed, grids)
     poi_region = {p.id: region_of[p.floor][p.cell] for p in placed.pois}
     counts = {}
@@ -76,17 +65,9 @@ def check(venue_dir: Path, out: Path = Path("build")) -> dict:
     tmp = dst.with_name("check.tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
-    pngs = []
-    for f in placed.floors:
-        img = _draw(f, grids[f.id], images.get(f.id), region_of[f.id], colour, placed, snapped,
-                    {s["poi"] for s in stuck})
-        png = f"floor-{f.id}.png"
-        cv2.imwrite(str(tmp / png), img)
-        scale = THUMB_PX / max(img.shape[:2])
-        cv2.imwrite(str(tmp / f"thumb-{f.id}.png"), cv2.resize(img, None, fx=scale, fy=scale,
-                                                                 interpolation=cv2.INTER_AREA))
-        pngs.append({"id": f.id, "name": f.name, "png": png, "thumb": f"thumb-{f.id}.png",
-                     "free": int(grids[f.id].free.sum()), "cells": int(grids[f.id].free.size)})
+    pngs = [_floor_png(tmp, f, grids[f.id], _draw(f, grids[f.id], images.get(f.id), region_of[f.id], colour, placed,
+                                                  snapped, {s["poi"] for s in stuck}))
+            for f in placed.floors]
     warnings = [{"text": t, "floor": next((floor_of[k] for k in floor_of if f"'{k}'" in t), None)}
                 for t in caught.texts]
     warnings += [{"text": f"{s['poi']} ({s['name']}) cannot reach the other POIs: it is in region {s['region']} "
@@ -95,14 +76,46 @@ def check(venue_dir: Path, out: Path = Path("build")) -> dict:
     (tmp / "index.html").write_text(site.render(
         site.template_files(venue_dir), "check.html.j2", title=spec.title, venue=name, floors=pngs, warnings=warnings,
         stuck=stuck, pois=len(placed.pois), main_pois=counts[main], regions=len(counts)), "utf-8")
+    _swap(tmp, dst)
+    return {"dir": dst, "floors": [p["png"] for p in pngs], "warnings": warnings, "stuck": stuck,
+            "snapped": sorted(snapped)}
+
+
+def _read(venue_dir: Path):
+    """(the venue, its POIs placed, the floor images, the grids, the warnings they logged)."""
+    toml = venue_dir / "venue.toml"
+    caught = _Warnings()
+    root = logging.getLogger("g2g_build")
+    root.addHandler(caught)
+    try:
+        spec = venue.parse_venue(store.read_text(toml), toml, venue_dir)
+        images = {f.id: store.read_gray(f.image, f"floors '{f.id}'.image") for f in spec.floors
+                  if f.image is not None}
+        grids = {f.id: pipeline.make_grid(spec, f, images.get(f.id)) for f in spec.floors}
+        placed = venue.place_pois(spec, grids, toml, images)
+    finally:
+        root.removeHandler(caught)
+    return spec, placed, images, grids, caught
+
+
+def _floor_png(folder: Path, f, grid, img) -> dict:
+    """A floor's drawing and its thumbnail into ``folder``; its row of the report."""
+    png = f"floor-{f.id}.png"
+    cv2.imwrite(str(folder / png), img)
+    scale = THUMB_PX / max(img.shape[:2])
+    cv2.imwrite(str(folder / f"thumb-{f.id}.png"), cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA))
+    return {"id": f.id, "name": f.name, "png": png, "thumb": f"thumb-{f.id}.png",
+            "free": int(grid.free.sum()), "cells": int(grid.free.size)}
+
+
+def _swap(tmp: Path, dst: Path) -> None:
+    """``tmp`` becomes ``dst`` (the previous one removed after)."""
     old = dst.with_name("check.old")
     shutil.rmtree(old, ignore_errors=True)
     if dst.exists():
         os.replace(dst, old)
     os.replace(tmp, dst)
     shutil.rmtree(old, ignore_errors=True)
-    return {"dir": dst, "floors": [p["png"] for p in pngs], "warnings": warnings, "stuck": stuck,
-            "snapped": sorted(snapped)}
 
 
 def _regions(spec, grids):

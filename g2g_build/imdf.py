@@ -263,62 +263,34 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
     """Floors, POIs and portals of an IMDF venue (``source = "imdf"`` in venue.toml)."""
     cell_m = tuple(common["cell_size_m"] * k for k in common["cell_shape"])
     features, levels, by_level, frame = _load(Path(path), cell_m)
-    floors, pois, stacks = [], [], []
+    floors, pois, stacks, closed = [], [], [], []
     counters: dict[str, int] = {}
     anchors = {f["id"]: f for f in features if f["feature_type"] == "anchor"}
-    closed = []
     for i, lv in enumerate(levels):
-        fid = _text(lv["properties"].get("short_name")) or f"L{lv['properties'].get('ordinal', i)}"
-        fid = "".join(ch if ch.isalnum() or ch in "_.:-" else "_" for ch in fid)
-        props = lv["properties"]
-        floors.append(FloorSpec(id=fid, name=_level_name(props.get("name")) or fid, image=None,
-                                names=tuple((lang, _level_name(v)) for lang, v in _names(props.get("name"))),
-                                short_name=_text(props.get("short_name")),
-                                grid=(frame.rows, frame.cols), rule="imdf", threshold=0.0,
-                                ordinal=props["ordinal"]))
-        free = level_grid(path, cell_m, lv["id"])
-        # 4-connected: without corner cutting, a diagonal squeeze between two walls is no way through
-        n, comp = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
-        sizes = np.bincount(comp.ravel(), minlength=n)
-        sizes[0] = 0
-        main = int(np.argmax(sizes)) if n > 1 else -1
-        rooms = _mask(frame, [r for u in by_level[lv["id"]] if u["feature_type"] == "unit" and
-                              (u["properties"].get("category") or "unspecified").lower() not in
-                              BLOCKED | WALKWAYS | set(PORTALS) for r in _rings(u["geometry"])])
-        doors, taken = _doors(frame, by_level[lv["id"]], free, comp, main, rooms), set()
+        floors.append(_floor_of(lv, i, frame))
+        level = _Level(path, cell_m, frame, floors[-1], lv["id"], by_level[lv["id"]])
         for f in by_level[lv["id"]]:
             props, cat = f["properties"], (f["properties"].get("category") or "unspecified").lower()
             if f["feature_type"] == "unit" and cat in PORTALS:
                 mask = _mask(frame, _rings(f["geometry"]))
-                stacks.append((PORTALS[cat], fid, floors[-1].ordinal, mask, _nearest_free(free, mask, frame.cell(_centre(f)))))
+                stacks.append((PORTALS[cat], level.fid, floors[-1].ordinal, mask,
+                               _nearest_free(level.free, mask, frame.cell(_centre(f)))))
                 continue
             if f["feature_type"] not in ("unit", "amenity", "occupant") or (f["feature_type"] == "unit" and cat in BLOCKED | WALKWAYS):
                 continue
+            anchor = anchors.get(props.get("anchor_id")) if f["feature_type"] == "occupant" else f
+            if anchor is None:
+                continue
             name = _text(props.get("name"))
-            if f["feature_type"] == "occupant":
-                anchor = anchors.get(props.get("anchor_id"))
-                if not anchor:
-                    continue
-                where = _centre(anchor)
-            else:
-                where = _centre(f)
             if not name:
                 counters[cat] = counters.get(cat, 0) + 1
                 name = f"{cat.replace('_', ' ').capitalize()} {counters[cat]}"
-                log.debug("%s: unnamed %s %s on level %s named %r", path, f["feature_type"], f.get("id"), fid, name)
-            mask = _mask(frame, _rings(f["geometry"])) if f["feature_type"] == "unit" else np.zeros_like(free)
-            # a room is reached, and seen, at its door: the concourse cell of its doorway, the
-            # door's middle where it is (so the arrival side is the door's)
-            door = _door_of(doors, mask, frame.centre(where), taken) if f["feature_type"] == "unit" else None
-            cell = door[0] if door else _nearest_free(free, mask, frame.cell(where))
-            if comp[cell] != main:
-                closed.append(f"{name} ({fid})")
-                continue
-            pid = f"{fid}-{len(pois)}"
-            taken.add(cell)
-            r, c = door[1] if door else frame.centre(where)   # the kernels put cell centres on integers
-            pois.append(PoiSpec(id=pid, name=name, names=_names(props.get("name")), category=cat, floor=fid,
-                                cell=cell, anchor=(r - 0.5, c - 0.5)))
+                log.debug("%s: unnamed %s %s on level %s named %r", path, f["feature_type"], f.get("id"), level.fid, name)
+            poi = level.place(f, _centre(anchor), f"{level.fid}-{len(pois)}", name, cat)
+            if poi is None:
+                closed.append(f"{name} ({level.fid})")
+            else:
+                pois.append(poi)
     for cat, n in counters.items():
         log.warning("%s: %d unnamed %s features named '%s 1' to '%s %d'", path, n, cat,
                     cat.capitalize(), cat.capitalize(), n)
@@ -329,6 +301,48 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
     if not pois:
         raise VenueError(f"{path}: no POI could be placed on a walkable cell")
     return VenueSpec(floors=tuple(floors), pois=tuple(pois), portals=tuple(portals), imdf=Path(path), **common)
+
+
+def _floor_of(lv: dict, i: int, frame) -> FloorSpec:
+    props = lv["properties"]
+    fid = _text(props.get("short_name")) or f"L{props.get('ordinal', i)}"
+    fid = "".join(ch if ch.isalnum() or ch in "_.:-" else "_" for ch in fid)
+    return FloorSpec(id=fid, name=_level_name(props.get("name")) or fid, image=None,
+                     names=tuple((lang, _level_name(v)) for lang, v in _names(props.get("name"))),
+                     short_name=_text(props.get("short_name")), grid=(frame.rows, frame.cols), rule="imdf",
+                     threshold=0.0, ordinal=props["ordinal"])
+
+
+class _Level:
+    """One level's walkable cells, its main concourse (4-connected: without corner cutting, a
+    diagonal squeeze between two walls is no way through) and its rooms' doors."""
+
+    def __init__(self, path, cell_m, frame, floor: FloorSpec, level_id: str, features: list):
+        self.frame, self.fid, self.taken = frame, floor.id, set()
+        self.free = level_grid(path, cell_m, level_id)
+        n, self.comp = cv2.connectedComponents(self.free.astype(np.uint8), connectivity=4)
+        sizes = np.bincount(self.comp.ravel(), minlength=n)
+        sizes[0] = 0
+        self.main = int(np.argmax(sizes)) if n > 1 else -1
+        rooms = _mask(frame, [r for u in features if u["feature_type"] == "unit" and
+                              (u["properties"].get("category") or "unspecified").lower() not in
+                              BLOCKED | WALKWAYS | set(PORTALS) for r in _rings(u["geometry"])])
+        self.doors = _doors(frame, features, self.free, self.comp, self.main, rooms)
+
+    def place(self, f: dict, where, pid: str, name: str, cat: str) -> PoiSpec | None:
+        """The POI of feature ``f`` centred at ``where``, or None when it cannot reach the
+        concourse. A room is reached, and seen, at its door: the concourse cell of its
+        doorway, the door's middle where it is (so the arrival side is the door's)."""
+        frame, unit = self.frame, f["feature_type"] == "unit"
+        mask = _mask(frame, _rings(f["geometry"])) if unit else np.zeros_like(self.free)
+        door = _door_of(self.doors, mask, frame.centre(where), self.taken) if unit else None
+        cell = door[0] if door else _nearest_free(self.free, mask, frame.cell(where))
+        if self.comp[cell] != self.main:
+            return None
+        self.taken.add(cell)
+        r, c = door[1] if door else frame.centre(where)   # the kernels put cell centres on integers
+        return PoiSpec(id=pid, name=name, names=_names(f["properties"].get("name")), category=cat, floor=self.fid,
+                       cell=cell, anchor=(r - 0.5, c - 0.5))
 
 
 def _stack_portals(stacks) -> list[PortalSpec]:

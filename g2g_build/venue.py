@@ -664,16 +664,7 @@ def check_venue(spec: VenueSpec, ck: _Checker, partial: bool = False) -> VenueSp
     declared; every problem is reported (``partial``: some POI or portal could not be read,
     so their count is not checked). Floors come back in ordinal order. A portal cheaper
     than one cell is a warning: a hop costs at least one cell."""
-    for group, items, most in (("floors", spec.floors, limits.MAX_FLOORS), ("pois", spec.pois, limits.MAX_POIS),
-                               ("portals", spec.portals, limits.MAX_PORTALS)):
-        if len(items) > most:
-            ck.read(lambda: ck.fail(group, f"{len(items)} entries", f"at most {most}"))
-    if len(spec.pois) < 2 and not partial:
-        ck.read(lambda: ck.fail("pois", f"{len(spec.pois)} entries", "a venue needs at least two [[pois]] to route "
-                                "between"))
-    cells = sum(f.grid[0] * f.grid[1] for f in spec.floors)
-    if cells > limits.MAX_VENUE_CELLS:
-        ck.read(lambda: ck.fail("floors", f"{cells} cells", f"at most {limits.MAX_VENUE_CELLS} over all floors"))
+    _check_counts(spec, ck, partial)
     ordinals = {}
     for i, f in enumerate(spec.floors):
         if f.ordinal in ordinals:
@@ -695,6 +686,26 @@ def check_venue(spec: VenueSpec, ck: _Checker, partial: bool = False) -> VenueSp
                 ck.read(lambda: ck.fail(f"{group}[{i}].id", item.id,
                                         f"duplicate id, ignoring case (also {group}[{seen[item.id.lower()]}])"))
             seen.setdefault(item.id.lower(), i)
+    _check_places(spec, ck, floors)
+    ck.done()
+    return spec
+
+
+def _check_counts(spec: VenueSpec, ck: _Checker, partial: bool) -> None:
+    for group, items, most in (("floors", spec.floors, limits.MAX_FLOORS), ("pois", spec.pois, limits.MAX_POIS),
+                               ("portals", spec.portals, limits.MAX_PORTALS)):
+        if len(items) > most:
+            ck.read(lambda: ck.fail(group, f"{len(items)} entries", f"at most {most}"))
+    if len(spec.pois) < 2 and not partial:
+        ck.read(lambda: ck.fail("pois", f"{len(spec.pois)} entries", "a venue needs at least two [[pois]] to route "
+                                "between"))
+    cells = sum(f.grid[0] * f.grid[1] for f in spec.floors)
+    if cells > limits.MAX_VENUE_CELLS:
+        ck.read(lambda: ck.fail("floors", f"{cells} cells", f"at most {limits.MAX_VENUE_CELLS} over all floors"))
+
+
+def _check_places(spec: VenueSpec, ck: _Checker, floors: dict) -> None:
+    """Every POI and portal cell on a known floor and inside its grid; portal costs."""
     have = ", ".join(repr(f) for f in floors)
 
     def cell_ok(field, fid, r, c):
@@ -720,8 +731,6 @@ def check_venue(spec: VenueSpec, ck: _Checker, partial: bool = False) -> VenueSp
             log.warning("%s: portals[%d].cost_m = %g: below one cell (%g m); a hop costs at least one cell, so "
                         "'%s' is counted as %g m", ck.path, i, portal.cost_m, spec.cell_size_m, portal.id,
                         spec.cell_size_m)
-    ck.done()
-    return spec
 
 
 SNAP_RADIUS_M = 3.0              # how far a POI may be snapped, within its own free region
