@@ -417,17 +417,10 @@ class Writer:
                     at += 1
                 terse.append(self._hop(hop))
                 after_hop = hop
-            a, b = step_ptr[j], step_ptr[j + 1]
-            if codes[j] not in self._keys:
-                self._keys[codes[j]] = summary.key_of(r.steps[a:b])
-            key = self._keys[codes[j]]
-            sid = R.summary_of.get(key)
+            sid, said = self._said(codes[j], r.steps[step_ptr[j]:step_ptr[j + 1]], j, distance, time_s)
             cols = [", ".join(col) for col in zip(*blocks)]
-            numbers = summary.numbers(distance, time_s)
             text = self._text_format.format(*cols[:n_langs])
             template = self._text_format.format(*cols[n_langs:2 * n_langs])
-            said = self._text_format_str.format(*[self._summary(sid, key, lang, j).format(self._dest[lang][j], *numbers)
-                                                  for lang in self._langs])
             tail = (f'"source": [{cols[-1]}], "steps": [{", ".join(steps)}], "summary": {said}, '
                     f'"summary_source": {self._summary_source(None if self._named_en[j] else sid)}')
             head = f'{{"distance_m": {distance!r}, "legs": [{", ".join(legs)}], '
@@ -437,6 +430,17 @@ class Writer:
                        f'"target": {_STR(R.ids[j])}, {rest}')
             else:
                 yield f"{head}{tail}, {rest}"
+
+    def _said(self, code: int, rows: np.ndarray, j: int, distance: float, time_s: float):
+        """(the summary id of a route to ``j`` with summary ``code`` and step ``rows``, its
+        summary in every language as a JSON object)."""
+        if code not in self._keys:
+            self._keys[code] = summary.key_of(rows)
+        key = self._keys[code]
+        sid = self.r.summary_of.get(key)
+        numbers = summary.numbers(distance, time_s)
+        return sid, self._text_format_str.format(*[self._summary(sid, key, lang, j).format(self._dest[lang][j], *numbers)
+                                                   for lang in self._langs])
 
     def _summary_source(self, sid) -> str:
         if sid not in self._said_by:

@@ -25,10 +25,35 @@ def init(venue_dir: Path, images: list[Path], imdf: Path | None, cell_size_m: fl
          px_per_m: float | None) -> Path:
     """Write ``venue_dir/venue.toml`` (and copy the plans or the IMDF file beside it);
     returns its path. Refuses to overwrite a venue.toml."""
+    from g2g_build.phrasing import available_languages
     venue_dir = Path(venue_dir)
     name = venue_dir.name
     pipeline.venue_name(venue_dir, need_toml=False)
     toml = venue_dir / "venue.toml"
+    _check_args(toml, venue_dir, images, imdf, cell_size_m, px_per_m)
+    sources = images or [imdf]
+    head = [f"name = {_toml(name)}", f'title = {_toml(name.replace("-", " ").replace("_", " ").title())}',
+            f"cell_size_m = {cell_size_m:g}",
+            f'languages = ["en", "it"]               # any of {" ".join(available_languages())}']
+    if imdf:
+        body = ['source = "imdf"', f"imdf = {_toml(Path(imdf).name)}", "",
+                "# floors, POIs and portals come from the IMDF file; rename or add them here, e.g.",
+                '# [[floors]]\n# id = "<an IMDF level id>"\n# name = "Ground Floor"', "", EXAMPLES]
+    else:
+        scale, body = _plans(images, cell_size_m, px_per_m)
+        head.append(scale)
+    text = "\n".join(head + [""] + body) + "\n"
+    tomllib.loads(text)                                  # what init writes always parses
+    copies = _copies(venue_dir, sources)
+    venue_dir.mkdir(parents=True, exist_ok=True)
+    for src, dst in copies:
+        if not dst.exists():
+            shutil.copy2(src, dst)
+    store.atomic_write(toml, text.encode())
+    return toml
+
+
+def _check_args(toml: Path, venue_dir: Path, images, imdf, cell_size_m: float, px_per_m: float | None) -> None:
     if toml.exists():
         raise VenueError(f"{toml}: already exists (init writes a new venue only)")
     if bool(images) == bool(imdf):
@@ -37,44 +62,43 @@ def init(venue_dir: Path, images: list[Path], imdf: Path | None, cell_size_m: fl
         raise VenueError(f"--cell-size {cell_size_m}: expected 0.05 to 10 metres per cell")
     if px_per_m is not None and not (math.isfinite(px_per_m) and 0 < px_per_m <= 10000):
         raise VenueError(f"--px-per-m {px_per_m}: expected a positive number of plan pixels per metre")
-    sources = images or [imdf]
-    for src in sources:
+    for src in images or [imdf]:
         if not Path(src).is_file():
             raise VenueError(f"{src}: file not found")
-    head = [f"name = {_toml(name)}", f'title = {_toml(name.replace("-", " ").replace("_", " ").title())}',
-            f"cell_size_m = {cell_size_m:g}", 'languages = ["en", "it"]']
-    if imdf:
-        body = ['source = "imdf"', f"imdf = {_toml(Path(imdf).name)}", "",
-                "# floors, POIs and portals come from the IMDF file; rename or add them here, e.g.",
-                '# [[floors]]\n# id = "<an IMDF level id>"\n# name = "Ground Floor"', "", EXAMPLES]
-    else:
-        cell_px = round(cell_size_m * px_per_m) if px_per_m else DEFAULT_CELL_PX
-        if cell_px < 1:
-            raise VenueError(f"--px-per-m {px_per_m}: a {cell_size_m:g} m cell would be under one pixel")
-        body, first = [], None
-        for k, src in enumerate(images):
-            w, h = imagesize.get(str(src))
-            if w <= 0 or h <= 0:
-                raise VenueError(f"{src}: not a readable image (PNG, JPEG, BMP, TIFF or WebP)")
-            rows, cols = h // cell_px, w // cell_px
-            if rows < 2 or cols < 2:
-                raise VenueError(f"{src}: {w} x {h} px is too small for cells of {cell_px} px")
-            body += ["[[floors]]", f'id = "L{k}"', f'name = "Floor {k}"', f"image = {_toml(Path(src).name)}",
-                     f"grid = [{rows}, {cols}]                # square cells of {cell_px} px = {cell_size_m:g} m",
-                     f"crop = [0, 0, {cols * cell_px}, {rows * cell_px}]",
-                     'rule = "majority"                  # or "any" for plans drawn with 1-px lines',
-                     f"ordinal = {k}", ""]
-            if first is None:
-                first = _free_spot(store.read_gray(Path(src), f"--image {src}"), cell_px, rows, cols)
-        scale = (f"# {cell_px} px of the plans are {cell_size_m:g} m (--px-per-m {px_per_m:g})" if px_per_m else
-                 f"# ASSUMED: {cell_px} px of the plans are {cell_size_m:g} m. Measure a known length on the plan "
-                 "and set grid and crop (or --px-per-m) to match")
-        head.append(scale)
-        body += ["[[pois]]", 'id = "start"', 'name = "Entrance"            # rename it, move it (px = [x, y] on the plan)',
-                 'floor = "L0"', f"px = [{first[0]}, {first[1]}]", "kiosk = true", "",
-                 "# a venue routes between at least two POIs: add the next one, e.g.", EXAMPLES]
-    text = "\n".join(head + [""] + body) + "\n"
-    tomllib.loads(text)                                  # what init writes always parses
+
+
+def _plans(images, cell_size_m: float, px_per_m: float | None) -> tuple[str, list[str]]:
+    """(the scale's comment, the [[floors]] of the plans and a first POI on a free spot)."""
+    cell_px = round(cell_size_m * px_per_m) if px_per_m else DEFAULT_CELL_PX
+    if cell_px < 1:
+        raise VenueError(f"--px-per-m {px_per_m}: a {cell_size_m:g} m cell would be under one pixel")
+    body, first = [], None
+    for k, src in enumerate(images):
+        w, h = imagesize.get(str(src))
+        if w <= 0 or h <= 0:
+            raise VenueError(f"{src}: not a readable image (PNG, JPEG, BMP, TIFF or WebP)")
+        rows, cols = h // cell_px, w // cell_px
+        if rows < 2 or cols < 2:
+            raise VenueError(f"{src}: {w} x {h} px is too small for cells of {cell_px} px")
+        body += ["[[floors]]", f'id = "L{k}"', f'name = "Floor {k}"', f"image = {_toml(Path(src).name)}",
+                 f"grid = [{rows}, {cols}]                # square cells of {cell_px} px = {cell_size_m:g} m",
+                 f"crop = [0, 0, {cols * cell_px}, {rows * cell_px}]",
+                 'rule = "majority"                  # or "any" for plans drawn with 1-px lines',
+                 f"ordinal = {k}", ""]
+        if first is None:
+            first = _free_spot(store.read_gray(Path(src), f"--image {src}"), cell_px, rows, cols)
+    scale = (f"# {cell_px} px of the plans are {cell_size_m:g} m (--px-per-m {px_per_m:g})" if px_per_m else
+             f"# ASSUMED: {cell_px} px of the plans are {cell_size_m:g} m. Measure a known length on the plan "
+             "and set grid and crop (or --px-per-m) to match")
+    body += ["[[pois]]", 'id = "start"', 'name = "Entrance"            # rename it, move it (px = [x, y] on the plan)',
+             'floor = "L0"', f"px = [{first[0]}, {first[1]}]", "kiosk = true", "",
+             "# a venue routes between at least two POIs: add the next one, e.g.", EXAMPLES]
+    return scale, body
+
+
+def _copies(venue_dir: Path, sources) -> list[tuple[Path, Path]]:
+    """(plan, where init copies it) for each plan not already in the folder; refuses names
+    two plans share and files it would overwrite."""
     copies = [(Path(src), venue_dir / Path(src).name) for src in sources
               if Path(src).resolve() != (venue_dir / Path(src).name).resolve()]
     names = [dst.name for _, dst in copies]
@@ -85,12 +109,7 @@ def init(venue_dir: Path, images: list[Path], imdf: Path | None, cell_size_m: fl
         if (dst.exists() or dst.is_symlink()) and not (dst.is_file() and dst.read_bytes() == src.read_bytes()):
             raise VenueError(f"{dst}: already exists and is not {src}: init does not overwrite it (move it away, "
                              "or pass the file that is in the folder)")
-    venue_dir.mkdir(parents=True, exist_ok=True)
-    for src, dst in copies:
-        if not dst.exists():
-            shutil.copy2(src, dst)
-    store.atomic_write(toml, text.encode())
-    return toml
+    return copies
 
 
 def _toml(text: str) -> str:
