@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from g2g_build import store
+from g2g_build.artefacts import STAGES   # cache/<stage>/ folders, the tool's own
+from g2g_build.files import atomic_write
 
 log = logging.getLogger(__name__)
 
@@ -72,8 +73,6 @@ class FileHashes:
 
 
 MAGIC = b"G2G-CACHE-1\n"
-STAGES = ("grid", "pieces", "patterns", "summaries", "files")     # cache/<stage>/ folders, the tool's own
-COSTLY = ("patterns", "summaries")      # the model's work: kept by the prune after a build, used or not
 _ENTRY = re.compile(r"^[0-9a-f]{32}\.(json|npz)$|^hashes\.json$")
 
 
@@ -123,7 +122,7 @@ class Cache:
             self._not_a_folder(path.parent)
         head = MAGIC + json.dumps({"stage": stage, "key": k}, sort_keys=True).encode() + b"\n"
         blob = head + payload
-        store.atomic_write(path, hashlib.sha256(blob).digest() + blob)
+        atomic_write(path, hashlib.sha256(blob).digest() + blob)
         self._use(path)
 
     def _use(self, path: Path) -> None:

@@ -13,6 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from g2g_build import artefacts
 from g2g_build.phrasebook import TEXT_COLUMNS
 
 
@@ -32,16 +33,16 @@ class Previous:
             return None
         try:
             with h5py.File(current / f"{name}.h5", "r") as f:
-                ids = [x.decode() for x in f["pois"]["id"]]
+                ids = [x.decode() for x in f[artefacts.POIS]["id"]]
                 profiles = {p: {"hash": g["hash"][()], "reachable": np.isfinite(g["dist_m"][()])}
-                            for p, g in f["routes"].items()}
-                keys = f["phrasebook/keys"][()].tolist()
-                used = int(f["phrasebook/used"][()].sum())
-                summary_keys = [json.loads(k) for k in f["summaries/keys"].asstr()[()]]
-                digest = f["phrasebook"].attrs.get("template_digest", "")
+                            for p, g in f[artefacts.ROUTES].items()}
+                keys = f[artefacts.LINE_KEYS][()].tolist()
+                used = int(f[artefacts.LINE_USED][()].sum())
+                summary_keys = [json.loads(k) for k in f[artefacts.SUMMARY_KEYS].asstr()[()]]
+                digest = f[artefacts.PHRASEBOOK].attrs.get(artefacts.TEMPLATE_DIGEST, "")
                 templates = {digest: {lang: [json.loads(x) for x in ds.asstr()[()].tolist()]
-                                      for lang, ds in f["phrasebook/parts"].items()}} \
-                    if "parts" in f["phrasebook"] else {}
+                                      for lang, ds in f[artefacts.LINE_PARTS].items()}} \
+                    if artefacts.LINE_PARTS in f else {}
         except (OSError, KeyError):
             return None
         if used * 2 < len(keys) or any(len(k) != len(TEXT_COLUMNS) for k in keys[:1]):

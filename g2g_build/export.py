@@ -17,7 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from g2g_build import _kernels, commands, overlay, phrasebook, pieces, site, summary
+from g2g_build import _kernels, artefacts, commands, overlay, phrasebook, pieces, site, summary
 from g2g_build.errors import VenueError
 from g2g_build.model import PORTAL_KINDS, STEP_COLUMNS, STEP_ENUMS, STEP_IDS, step_from_row
 
@@ -47,24 +47,24 @@ class Routes:
                              "rebuild the venue") from None
 
     def _read(self, f):
-        self.ids = [x.decode() for x in f["pois"]["id"]]
+        self.ids = [x.decode() for x in f[artefacts.POIS]["id"]]
         self.pos = {pid: i for i, pid in enumerate(self.ids)}
         self.floors = [str(x) for x in f.attrs["floor_order"]]
-        self.floor_names = [f[f"floors/{fl}"].attrs["name"] for fl in self.floors]
-        self.portals = [json.loads(x) for x in f["portals"].asstr()[()]]
+        self.floor_names = [f[artefacts.floor(fl)].attrs["name"] for fl in self.floors]
+        self.portals = [json.loads(x) for x in f[artefacts.PORTALS].asstr()[()]]
         self.portal_ids = [p["id"] for p in self.portals]
         self.names = {"poi": self.ids, "floor": self.floors, "portal": self.portal_ids}
         self.languages = [str(x) for x in f.attrs["languages"]]
-        self.text = {lang: f[f"phrasebook/text/{lang}"].asstr()[()].tolist() for lang in self.languages}
-        self.template = {lang: f[f"phrasebook/template/{lang}"].asstr()[()].tolist() for lang in self.languages}
-        self.source = f["phrasebook/source"].asstr()[()].tolist()
-        used = f["phrasebook/used"][()]
-        self.line_of = {tuple(k): i for i, k in enumerate(f["phrasebook/keys"][()].tolist()) if used[i]}
-        self.summaries = {lang: f[f"summaries/text/{lang}"].asstr()[()].tolist() for lang in self.languages}
-        self.summary_source = f["summaries/source"].asstr()[()].tolist()
-        used = f["summaries/used"][()]
+        self.text = {lang: f[artefacts.line_text(lang)].asstr()[()].tolist() for lang in self.languages}
+        self.template = {lang: f[artefacts.line_template(lang)].asstr()[()].tolist() for lang in self.languages}
+        self.source = f[artefacts.LINE_SOURCE].asstr()[()].tolist()
+        used = f[artefacts.LINE_USED][()]
+        self.line_of = {tuple(k): i for i, k in enumerate(f[artefacts.LINE_KEYS][()].tolist()) if used[i]}
+        self.summaries = {lang: f[artefacts.summary_text(lang)].asstr()[()].tolist() for lang in self.languages}
+        self.summary_source = f[artefacts.SUMMARY_SOURCE].asstr()[()].tolist()
+        used = f[artefacts.SUMMARY_USED][()]
         keys = [tuple(tuple(v) if isinstance(v, list) else v for v in json.loads(k))
-                for k in f["summaries/keys"].asstr()[()]]
+                for k in f[artefacts.SUMMARY_KEYS].asstr()[()]]
         self.summary_of = {k: i for i, k in enumerate(keys) if used[i]}
         self.summary_parts = {lang: summary.parts(lang, dict(zip(self.floors, self.floor_names_in(lang))),
                                                   self.floors) for lang in self.languages}
@@ -74,26 +74,26 @@ class Routes:
         # a destination with grammar: (its subject form, its number) per language (summary.subject)
         self.subjects = {lang: [summary.subject(lang, self.poi_names[lang][pid], g) for pid, g in
                                 zip(self.ids, grammar[lang])] for lang in self.languages}
-        self.profiles = list(f["routes"])
+        self.profiles = list(f[artefacts.ROUTES])
         self.cell_size_m = float(np.min(f.attrs["cell_size_m"]))
         cell = np.atleast_1d(np.asarray(f.attrs["cell_size_m"], np.float64))
         shape = (1.0, 1.0) if cell.size == 1 else (cell[0] / cell.min(), cell[1] / cell.min())
-        layout = overlay.Layout(**{name: f[f"overlay/{name}"][()] for name in overlay.Layout.FIELDS},
+        layout = overlay.Layout(**{name: f[artefacts.overlay(name)][()] for name in overlay.Layout.FIELDS},
                                 n_floors=len(self.floors))
         floors = []
         lines = []
         for k, fl in enumerate(self.floors):
-            g = f[f"pieces/{fl}"]
+            g = f[artefacts.pieces(fl)]
             lines.append(g["steps/line"][()])
             floors.append(pieces.FloorPieces(
                 moves=g["moves"][()], turns=g["turns"][()], corner_ptr=g["paths/offsets"][()],
                 corners=g["paths/corners"][()], point_ptr=g["legs/offsets"][()], points=g["legs/points"][()],
                 step_ptr=g["steps/offsets"][()], steps=g["steps/rows"][()]))
-        ordinal = [int(f[f"floors/{fl}"].attrs["ordinal"]) for fl in self.floors]
+        ordinal = [int(f[artefacts.floor(fl)].attrs["ordinal"]) for fl in self.floors]
         self.piece_lines = np.concatenate(lines) if lines else np.zeros(0, np.int32)   # per piece step, its line
         self.overlay = overlay.make_overlay(layout, floors, [PORTAL_KINDS.index(p["kind"]) for p in self.portals],
                                             ordinal, shape)
-        self.speed = {prof: float(f[f"routes/{prof}"].attrs["speed_mps"]) for prof in self.profiles}
+        self.speed = {prof: float(f[artefacts.route(prof)].attrs["speed_mps"]) for prof in self.profiles}
 
     def floor_names_in(self, lang: str) -> list[str]:
         return [name for name in json.loads(self.f.attrs["floor_names"])[lang]]

@@ -25,18 +25,11 @@ import numpy as np
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
-from g2g_build import changes, cluster, overlay, phrasebook, phrasing, pieces, raster, site, status, store, summary, venue
+from g2g_build import artefacts, changes, cluster, overlay, phrasebook, phrasing, pieces, raster, site, status, store, summary, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
 from g2g_build.model import LINE_SOURCES, PORTAL_KINDS, PROFILES, Grid
 
 log = logging.getLogger(__name__)
-VERSIONS = {"grid": 1, "pieces": 1}
-# Each stage's key also covers the source of the modules it runs, so an upgrade of the tool
-# never reuses an artefact made by older code.
-CODE = {"grid": ("raster", "imdf", "store", "model"),
-        "pieces": ("pieces", "_pieces", "_kernels", "_sight", "routing", "model")}
-# ... and the versions of the libraries whose results shape its output
-LIBRARIES = {"grid": ("numpy", "opencv-python-headless"), "pieces": ("numpy", "numba")}
 BUNDLE_LIBRARIES = ("numpy", "numba", "opencv-python-headless", "h5py", "jinja2", "torch", "transformers",
                     "tokenizers", "gguf")
 
@@ -49,8 +42,8 @@ def _module_source(module: str) -> bytes:
 @lru_cache(maxsize=None)
 def _code_key(stage: str) -> str:
     """Hash of the source a stage runs and of its libraries' versions (once per process)."""
-    blob = b"".join(_module_source(m) for m in CODE[stage])
-    blob += "\n".join(cachemod.library_versions(LIBRARIES[stage])).encode()
+    blob = b"".join(_module_source(m) for m in artefacts.CODE[stage])
+    blob += "\n".join(cachemod.library_versions(artefacts.LIBRARIES[stage])).encode()
     return hashlib.sha256(blob).hexdigest()[:16]
 
 
@@ -294,7 +287,7 @@ def _grids(spec, cache, hashes, timer):
                 images[f.id] = None
                 src = hashes(spec.imdf)
             params = {k: v for k, v in asdict(f).items() if k not in ("image", "name")}
-            k = cachemod.key("grid", VERSIONS["grid"], params, [src, _code_key("grid")])
+            k = cachemod.key("grid", artefacts.VERSIONS["grid"], params, [src, _code_key("grid")])
             hit = cache.get_npz("grid", k, ("free", "crop", "cell_px"))
             if hit is None:
                 g = make_grid(spec, f, images[f.id])
@@ -342,7 +335,7 @@ def _floor_pieces(spec, grids, grid_keys, layout, cache, timer, runner) -> list:
     """Every floor's pieces (``pieces.FloorPieces``, the venue's numbers), each reused from
     the cache when its grid and its POIs and portal ends are as before; the floors to
     compute go out as one stream of batches of their sources."""
-    keys = [cachemod.key("pieces", VERSIONS["pieces"], pieces.task_params(spec, layout, k),
+    keys = [cachemod.key("pieces", artefacts.VERSIONS["pieces"], pieces.task_params(spec, layout, k),
                          [grid_keys[f.id], _code_key("pieces")]) for k, f in enumerate(spec.floors)]
     out = [None] * len(spec.floors)
     for k, f in enumerate(spec.floors):

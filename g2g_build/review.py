@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from g2g_build import export, phrasebook, summary, wording
+from g2g_build import artefacts, export, phrasebook, summary, wording
 from g2g_build.errors import VenueError
 from g2g_build.model import Step
 from g2g_build.site import render, template_files
@@ -36,10 +36,10 @@ def patterns(vout: Path) -> list[dict]:
         floors_en = dict(zip(r.floors, r.floor_names))
         got: dict[str, dict] = {}
         f = r.f
-        if "pattern" not in f["phrasebook"]:
+        if artefacts.LINE_PATTERN not in f:
             raise VenueError(f"{r.path}: built before the review existed: rebuild the venue")
-        pats = f["phrasebook/pattern"].asstr()[()].tolist()
-        book = phrasebook.Phrasebook([tuple(k) for k in f["phrasebook/keys"][()].tolist()])
+        pats = f[artefacts.LINE_PATTERN].asstr()[()].tolist()
+        book = phrasebook.Phrasebook([tuple(k) for k in f[artefacts.LINE_KEYS][()].tolist()])
         for i, pat in enumerate(pats):
             if not pat:
                 continue
@@ -65,7 +65,7 @@ def _examples(r: export.Routes, sums: dict) -> None:
     (``/routes/<profile>/summary``) whose destination takes the book's entry."""
     plain = np.array([not said for said, _ in r.subjects["en"]])
     for profile in r.profiles:
-        table = r.f[f"routes/{profile}/summary"][()]
+        table = r.f[artefacts.route(profile, "summary")][()]
         for e in sums.values():
             hits = np.argwhere((table == e["sid"]) & plain[None, :]) if "example" not in e else ()
             if len(hits):

@@ -15,7 +15,8 @@ import cv2
 import h5py
 import numpy as np
 
-from g2g_build import limits, phrasing
+from g2g_build import artefacts, files, limits, phrasing
+from g2g_build.files import atomic_write
 from g2g_build.status import PATH as STATUS
 from g2g_build.errors import VenueError
 from g2g_build.phrasebook import TEXT_COLUMNS
@@ -60,36 +61,6 @@ def read_gray(path: Path, field: str) -> np.ndarray:
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
     return img
-
-
-def _read_umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-_UMASK = _read_umask()       # read once: setting it to read it is not thread-safe
-
-
-def _mode(bits: int = 0o666) -> int:
-    """``bits`` less the process umask: what ``open()`` would give (mkstemp gives 0600)."""
-    return bits & ~_UMASK
-
-
-def atomic_write(path: Path, data: bytes) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, _mode())
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def write_json(path: Path, obj, pretty: bool = False) -> None:
@@ -169,7 +140,7 @@ class Generation:
         prune(self.vout, keep)                     # what a crashed build left behind
         self.previous = committed(self.vout)
         self.dir = Path(tempfile.mkdtemp(dir=self.gens, prefix=".tmp-"))
-        os.chmod(self.dir, _mode(0o777))
+        os.chmod(self.dir, files.mode(0o777))
         self.site = self.dir / "site"
         self.site.mkdir()
         self.h5 = self.dir / f"{name}.h5"
@@ -336,7 +307,7 @@ def prune(vout: Path, keep: int, cache=None, auto: bool = False) -> dict:
                 except (OSError, ValueError, KeyError):
                     pass
         if auto:
-            used.update(f"{stage}/{p.name}" for stage in cachemod.COSTLY if (cache.root / stage).is_dir()
+            used.update(f"{stage}/{p.name}" for stage in artefacts.COSTLY if (cache.root / stage).is_dir()
                         for p in (cache.root / stage).iterdir())
         out["cache"] = cachemod.prune(cache.root, used)
     return out
@@ -371,11 +342,11 @@ class RouteFile:
 
     def layout(self, layout, rides: np.ndarray) -> None:
         for name, data in layout.arrays().items():
-            self._put(f"overlay/{name}", data)
-        self._put("overlay/rides", np.asarray(rides, np.int64).reshape(-1, 4))
+            self._put(artefacts.overlay(name), data)
+        self._put(artefacts.overlay("rides"), np.asarray(rides, np.int64).reshape(-1, 4))
 
     def pieces(self, floor: str, fp, lines: np.ndarray) -> None:
-        g = f"pieces/{floor}"
+        g = artefacts.pieces(floor)
         self._put(f"{g}/moves", fp.moves)
         self._put(f"{g}/turns", fp.turns)
         for grp, name, ptr, rows in (("paths", "corners", fp.corner_ptr, fp.corners), ("legs", "points", fp.point_ptr,
@@ -389,7 +360,7 @@ class RouteFile:
 
     def profile(self, profile: str, n: int, attrs: dict) -> None:
         """Start a profile's N x N tables (held here, written by ``end_profile``)."""
-        self.f.create_group(f"routes/{profile}").attrs.update(attrs)
+        self.f.create_group(artefacts.route(profile)).attrs.update(attrs)
         self.tables = {name: np.zeros((n, n), dtype) for name, dtype in self.TABLES}
 
     def origin(self, i: int, **rows) -> None:
@@ -398,7 +369,7 @@ class RouteFile:
             self.tables[name][i] = row
 
     def end_profile(self, profile: str) -> None:
-        g = self.f[f"routes/{profile}"]
+        g = self.f[artefacts.route(profile)]
         for name, table in self.tables.items():
             g.create_dataset(name, data=table)
         self.tables = {}
@@ -409,19 +380,19 @@ def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
     the venue's parameters as attributes of the root."""
     for fl in spec.floors:
         g = grids[fl.id]
-        ds = f.create_dataset(f"floors/{fl.id}/free", data=g.free.astype(np.uint8), compression="gzip")
+        ds = f.create_dataset(f"{artefacts.floor(fl.id)}/free", data=g.free.astype(np.uint8), compression="gzip")
         attrs = {"name": fl.name, "image": fl.image.name if fl.image else "", "ordinal": fl.ordinal,
                  "crop": np.array(g.crop, np.int64), "cell_px": np.array(g.cell_px, np.float64)}
         ds.attrs.update(attrs)
-        f[f"floors/{fl.id}"].attrs.update(attrs)
+        f[artefacts.floor(fl.id)].attrs.update(attrs)
     dt = np.dtype([("id", "S64"), ("name", h5py.string_dtype("utf-8")), ("category", "S32"), ("floor", "S64"),
                    ("row", "i4"), ("col", "i4"), ("anchor_row", "f8"), ("anchor_col", "f8")])
     pois = np.array([(p.id.encode(), p.name, p.category.encode()[:32], p.floor.encode(), p.cell[0], p.cell[1],
                       *(p.anchor or p.cell)) for p in spec.pois], dtype=dt)
-    f.create_dataset("pois", data=pois)
+    f.create_dataset(artefacts.POIS, data=pois)
     portals = [json.dumps({"id": p.id, "kind": p.kind, "name": p.name, "one_way": p.one_way, "cost_m": p.cost_m,
                            "cells": [list(c) for c in p.cells]}) for p in spec.portals]
-    f.create_dataset("portals", data=np.array(portals, dtype=h5py.string_dtype("utf-8")).reshape(-1))
+    f.create_dataset(artefacts.PORTALS, data=np.array(portals, dtype=h5py.string_dtype("utf-8")).reshape(-1))
     cell = spec.cell_size_m if spec.cell_shape == (1.0, 1.0) else list(spec.cell_m)     # as venue.toml gives it
     f.attrs.update({"venue": spec.name, "cell_size_m": cell, "languages": list(spec.languages),
                     "floor_order": [fl.id for fl in spec.floors],
@@ -438,11 +409,11 @@ def fill_summaries_h5(f: h5py.File, book, text: dict, source: list) -> None:
     {distance}, {minutes} kept; "" where unused) and ``/summaries/source`` (of the English
     entry, as ``/phrasebook/source``)."""
     strings = h5py.string_dtype("utf-8")
-    f.create_dataset("summaries/keys", data=np.array([json.dumps(k) for k in book.keys], dtype=object), dtype=strings)
-    f.create_dataset("summaries/used", data=book.used)
-    f.create_dataset("summaries/source", data=np.array(source, dtype=object), dtype=strings)
+    f.create_dataset(artefacts.SUMMARY_KEYS, data=np.array([json.dumps(k) for k in book.keys], dtype=object), dtype=strings)
+    f.create_dataset(artefacts.SUMMARY_USED, data=book.used)
+    f.create_dataset(artefacts.SUMMARY_SOURCE, data=np.array(source, dtype=object), dtype=strings)
     for lang, entries in text.items():
-        f.create_dataset(f"summaries/text/{lang}", data=np.array(entries, dtype=object), dtype=strings)
+        f.create_dataset(artefacts.summary_text(lang), data=np.array(entries, dtype=object), dtype=strings)
 
 
 def fill_phrasebook_h5(f: h5py.File, book, text: dict, parts: dict, source: list, pattern: list,
@@ -457,15 +428,15 @@ def fill_phrasebook_h5(f: h5py.File, book, text: dict, parts: dict, source: list
     JSON list; the digest of what they were made from in an attribute, so the next
     build reuses them)."""
     width = len(book.keys[0]) if len(book) else len(TEXT_COLUMNS)
-    f.create_dataset("phrasebook/keys", data=np.array(book.keys, np.int32).reshape(-1, width))
-    f.create_dataset("phrasebook/used", data=book.used)
+    f.create_dataset(artefacts.LINE_KEYS, data=np.array(book.keys, np.int32).reshape(-1, width))
+    f.create_dataset(artefacts.LINE_USED, data=book.used)
     strings = h5py.string_dtype("utf-8")
     for lang in text:
-        f.create_dataset(f"phrasebook/text/{lang}", data=np.array(text[lang], dtype=strings).reshape(-1))
-        f.create_dataset(f"phrasebook/template/{lang}", data=np.array([phrasing.joined(p) if p else "" for p in parts[lang]],
+        f.create_dataset(artefacts.line_text(lang), data=np.array(text[lang], dtype=strings).reshape(-1))
+        f.create_dataset(artefacts.line_template(lang), data=np.array([phrasing.joined(p) if p else "" for p in parts[lang]],
                                                                       dtype=strings).reshape(-1))
-        f.create_dataset(f"phrasebook/parts/{lang}", data=np.array([json.dumps(p, ensure_ascii=False) for p in parts[lang]],
+        f.create_dataset(artefacts.line_parts(lang), data=np.array([json.dumps(p, ensure_ascii=False) for p in parts[lang]],
                                                                    dtype=strings).reshape(-1))
-    f.create_dataset("phrasebook/source", data=np.array(source, dtype=strings).reshape(-1))
-    f.create_dataset("phrasebook/pattern", data=np.array(pattern, dtype=strings).reshape(-1))
-    f["phrasebook"].attrs["template_digest"] = digest      # what the templates were made from
+    f.create_dataset(artefacts.LINE_SOURCE, data=np.array(source, dtype=strings).reshape(-1))
+    f.create_dataset(artefacts.LINE_PATTERN, data=np.array(pattern, dtype=strings).reshape(-1))
+    f[artefacts.PHRASEBOOK].attrs[artefacts.TEMPLATE_DIGEST] = digest      # what the templates were made from

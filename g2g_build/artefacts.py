@@ -1,0 +1,59 @@
+"""One owner of the artefact layout: the HDF5 file's groups and datasets, the cache's stages,
+and what each costly stage's key covers (its version, the modules it runs, the libraries that
+shape its output). ``store`` writes by these names; ``export``, ``changes`` and ``review``
+read by them; ``cache`` and ``pipeline`` key by them. It imports nothing of the package."""
+
+# --- the HDF5 file (``<venue>.h5``; README, "Output layout") ------------------------------
+POIS = "pois"                               # compound rows: id, name, category, floor, cell, kiosk
+PORTALS = "portals"                         # JSON per portal
+ROUTES = "routes"                           # a group per profile
+PHRASEBOOK = "phrasebook"
+LINE_KEYS, LINE_USED = "phrasebook/keys", "phrasebook/used"
+LINE_SOURCE, LINE_PATTERN = "phrasebook/source", "phrasebook/pattern"
+LINE_PARTS = "phrasebook/parts"             # a dataset per language
+TEMPLATE_DIGEST = "template_digest"         # an attribute of PHRASEBOOK
+SUMMARY_KEYS, SUMMARY_USED, SUMMARY_SOURCE = "summaries/keys", "summaries/used", "summaries/source"
+
+
+def floor(fid: str) -> str:
+    return f"floors/{fid}"
+
+
+def pieces(fid: str) -> str:
+    return f"pieces/{fid}"
+
+
+def overlay(name: str) -> str:
+    return f"overlay/{name}"
+
+
+def route(profile: str, table: str = "") -> str:
+    return f"routes/{profile}/{table}" if table else f"routes/{profile}"
+
+
+def line_text(lang: str) -> str:
+    return f"phrasebook/text/{lang}"
+
+
+def line_template(lang: str) -> str:
+    return f"phrasebook/template/{lang}"
+
+
+def line_parts(lang: str) -> str:
+    return f"{LINE_PARTS}/{lang}"
+
+
+def summary_text(lang: str) -> str:
+    return f"summaries/text/{lang}"
+
+
+# --- the cache (``build/<venue>/cache/<stage>/``) ------------------------------------------
+STAGES = ("grid", "pieces", "patterns", "summaries", "files")
+COSTLY = ("patterns", "summaries")          # the model's work: kept by the prune after a build, used or not
+VERSIONS = {"grid": 1, "pieces": 1}
+# each stage's key also covers the source of the modules it runs, so an upgrade of the tool
+# never reuses an artefact made by older code ...
+CODE = {"grid": ("raster", "imdf", "store", "model"),
+        "pieces": ("pieces", "_pieces", "_kernels", "_sight", "routing", "model")}
+# ... and the versions of the libraries whose results shape its output
+LIBRARIES = {"grid": ("numpy", "opencv-python-headless"), "pieces": ("numpy", "numba")}
