@@ -88,14 +88,14 @@ def _lock(path: Path):
 
 
 class _Timer:
-    """Wall seconds per stage, which stages ran, and (``cpu``) the seconds the per-origin
+    """Wall seconds per stage, which stages ran, and (``kernel_seconds``) the seconds the per-origin
     kernels took summed over threads: {"search", "steps"}. A stage that cannot write names
     ``where`` (the build folder) when the error itself names no path."""
 
     def __init__(self, where: Path):
         self.where = where
         self.stages, self.seconds = {}, {}
-        self.cpu = {"search": 0.0, "steps": 0.0}
+        self.kernel_seconds = {"search": 0.0, "steps": 0.0}
 
     @contextmanager
     def __call__(self, stage):
@@ -189,7 +189,7 @@ def _build(venue_dir, name, vout, toml_path, render, model, runner):
                                        render, model, runner)
             report = {"venue": name, "bundle_key": bundle, **report, "stages": timer.stages,
                       "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)},
-                      "cpu_seconds": {k: round(v, 3) for k, v in timer.cpu.items()}}
+                      "cpu_seconds": {k: round(v, 3) for k, v in timer.kernel_seconds.items()}}
             with timer("write"):
                 hashes.save()
                 gen.commit(report, cache)
@@ -356,8 +356,8 @@ def _floor_pieces(spec, grids, grid_keys, layout, cache, timer, runner) -> list:
         return pieces.source_batch, (shared[k], a, b)
     with tqdm(total=len(work), desc="pieces", unit="batch", leave=False, disable=None) as bar:
         for i, (res, search_s, steps_s), _ in runner.in_order(len(work), lambda i: None, task, timer, stage="pieces"):
-            timer.cpu["search"] += search_s
-            timer.cpu["steps"] += steps_s
+            timer.kernel_seconds["search"] += search_s
+            timer.kernel_seconds["steps"] += steps_s
             k = work[i][0]
             done[k].append(res)
             left[k] -= 1
