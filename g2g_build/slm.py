@@ -116,7 +116,6 @@ class Model:
     def __init__(self, path: Path | None, cache_dir: Path, dtype: str | None = None, threads: int | None = None):
         """``dtype``: bfloat16, float32, or int8 (float32 weights quantised dynamically), by
         default ``default_dtype()``; ``threads`` for torch, else ``free_cores()``."""
-        os.environ.setdefault("HF_HUB_OFFLINE", "1")
         import torch
         from transformers import AutoModelForCausalLM, AutoTokenizer
         self.torch = torch
@@ -135,8 +134,8 @@ class Model:
             if not (local / "model.safetensors").is_file():
                 self._convert(src, local, tdtype)
             src = local
-        self.tok = AutoTokenizer.from_pretrained(str(src))
-        self.lm = AutoModelForCausalLM.from_pretrained(str(src), dtype=tdtype).eval()
+        self.tok = AutoTokenizer.from_pretrained(str(src), local_files_only=True)     # nothing is downloaded
+        self.lm = AutoModelForCausalLM.from_pretrained(str(src), dtype=tdtype, local_files_only=True).eval()
         if quantize:                           # dynamic int8 weights for the Linear layers
             self.lm = torch.ao.quantization.quantize_dynamic(self.lm, {torch.nn.Linear}, dtype=torch.qint8)
         self.load_s = time.perf_counter() - t
@@ -159,8 +158,9 @@ class Model:
         from safetensors.torch import save_file
         from transformers import AutoModelForCausalLM, AutoTokenizer
         log.info("converting %s to a safetensors copy in %s (once)", gguf, out)
-        tok = AutoTokenizer.from_pretrained(str(gguf.parent), gguf_file=gguf.name)
-        lm = AutoModelForCausalLM.from_pretrained(str(gguf.parent), gguf_file=gguf.name, dtype=tdtype)
+        tok = AutoTokenizer.from_pretrained(str(gguf.parent), gguf_file=gguf.name, local_files_only=True)
+        lm = AutoModelForCausalLM.from_pretrained(str(gguf.parent), gguf_file=gguf.name, dtype=tdtype,
+                                                  local_files_only=True)
         tmp = out.with_name(out.name + ".tmp")
         tmp.mkdir(parents=True, exist_ok=True)
         state = {k: v.contiguous() for k, v in lm.state_dict().items()}
