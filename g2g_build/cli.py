@@ -83,7 +83,7 @@ def route(build_dir, origin, target, profile, lang, as_json, closed):
     """Print one route of a built venue (build/<venue>); TARGET may be nearest:<kind>
     (restroom, exit, information, elevator, atm, food, first_aid, parking): the nearest of
     that kind, said on stderr."""
-    from g2g_build import export
+    from g2g_build import export, phrasing
     with export.Routes(build_dir) as routes:
         if target.startswith("nearest:"):
             kind = target.split(":", 1)[1]
@@ -94,7 +94,7 @@ def route(build_dir, origin, target, profile, lang, as_json, closed):
             click.echo(f"nearest {kind}: {target} ({routes.poi_names[routes.languages[0]][target]}), {metres:g} m"
                        + (f"; the next is {after:g} m" if after is not None else "; the only one"), err=True)
         r = routes.route(profile, origin, target, _ids(closed), as_json=as_json)
-        lang = lang or routes.languages[0]
+        lang = (phrasing.language_of(lang) or lang) if lang else routes.languages[0]     # "ar-SA" is ar
         if lang not in routes.languages:
             raise VenueError(f"--lang {lang!r}: not built (have {', '.join(routes.languages)})")
     if r is None:

@@ -48,7 +48,9 @@ def _names(value) -> tuple[tuple[str, str], ...]:
     if not isinstance(value, dict):
         return ()
     out = {}
-    for tag, v in sorted(value.items(), key=lambda kv: language_of(str(kv[0])) != kv[0]):   # exact keys first
+    traditional = {"hant", "tw", "hk", "mo"}               # exact keys first, simplified Chinese before traditional
+    for tag, v in sorted(value.items(), key=lambda kv: (language_of(str(kv[0])) != kv[0],
+                                                        bool(set(str(kv[0]).lower().split("-")) & traditional))):
         lang = language_of(str(tag))
         if lang and v and lang not in out:
             out[lang] = str(v)

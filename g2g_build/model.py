@@ -98,6 +98,7 @@ class PortalSpec:
     one_way: bool = False                      # only cells[i] -> cells[i+1]
     cost_m: float = 10.0                       # metres-equivalent per hop
     name: str = ""
+    names: tuple[tuple[str, str], ...] = ()   # (language, name): the closure banner's, per language
     same_floor: bool = False                   # may join two cells of one floor
 
 
@@ -124,8 +125,8 @@ class VenueSpec:
                                              # number), shown when no route is left
 
     def help_in(self, lang: str) -> str:
-        texts = dict(self.help)
-        return texts.get(lang) or texts.get("") or texts.get(self.languages[0], "")
+        texts = dict(self.help)       # a language without its own: the first's, or any (a phone number reads anyway)
+        return texts.get(lang) or texts.get("") or texts.get(self.languages[0]) or next(iter(texts.values()), "")
     categories: tuple[tuple[str, str], ...] = ()   # [categories]: (venue category, one of CATEGORIES)
     wording_mode: str = "verified"   # [wording] mode: "approved" publishes only approved model patterns
     wording_approve: frozenset = frozenset()   # wording.toml: pattern keys (wording.key) approved

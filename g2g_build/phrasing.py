@@ -13,6 +13,7 @@ primo piano"). A new language is one JSON file.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import re
 from functools import lru_cache
@@ -23,6 +24,7 @@ from g2g_build.errors import VenueError
 from g2g_build.model import Step
 
 _TOKEN = re.compile(r"\{(\w+)\}")
+log = logging.getLogger(__name__)
 
 
 # a folder of further language files (``<lang>.json``), searched after the package's own:
@@ -38,11 +40,13 @@ def _folders() -> list:
 @lru_cache(maxsize=None)
 def _files(extra: str | None) -> dict:
     out = {}
-    for folder in _folders():
+    for folder in _folders():                        # $G2G_LANGUAGES after the package's: it may replace one
         if folder.is_dir():
             for p in sorted(folder.iterdir(), key=lambda p: p.name):
                 if p.name.endswith(".json") and re.fullmatch(r"[A-Za-z]{2,3}(-[A-Za-z0-9]{2,8})*", p.name[:-5]):
-                    out.setdefault(p.name[:-5], p)
+                    if p.name[:-5] in out:
+                        log.warning("%s replaces the shipped %s (%s)", p, p.name, EXTRA)
+                    out[p.name[:-5]] = p
     return out
 
 
@@ -60,29 +64,44 @@ def available_languages() -> tuple[str, ...]:
 def language_of(tag: str) -> str | None:
     """The language file a BCP 47 tag (an IMDF name map's key) reads as: itself, else by its
     language subtag ("ar-SA" -> "ar", "EN-gb" -> "en"); Chinese by script ("zh", "zh-CN",
-    "zh-Hans-SG" -> "zh-Hans"; "zh-TW", "zh-Hant" only to a "zh-Hant" file). None if none.
+    "zh-Hans-SG" -> "zh-Hans"; "zh-TW", "zh-Hant" to a "zh-Hant" file, else zh-Hans). None if none.
 
     >>> [language_of(t) for t in ("it", "ar-SA", "zh-CN", "zh", "zh-TW", "pt-BR")]
-    ['it', 'ar', 'zh-Hans', 'zh-Hans', None, None]
+    ['it', 'ar', 'zh-Hans', 'zh-Hans', 'zh-Hans', None]
     """
     have = {lang.lower(): lang for lang in available_languages()}
     parts = tag.replace("_", "-").lower().split("-")
     if "-".join(parts) in have:
         return have["-".join(parts)]
-    if parts[0] == "zh":
-        return have.get("zh-hant" if set(parts[1:]) & {"hant", "tw", "hk", "mo"} else "zh-hans")
+    if parts[0] == "zh":                   # traditional reads simplified better than another language
+        return have.get("zh-hant" if set(parts[1:]) & {"hant", "tw", "hk", "mo"} else "zh-hans") or have.get("zh-hans")
     return have.get(parts[0])
 
 
 def load_phrases(lang: str) -> dict:
     if lang not in available_languages():           # a name, never a path
-        raise VenueError(f"languages = {lang!r}: no such language (have {', '.join(available_languages())})")
+        raise VenueError(f"languages = {lang!r}: no such language (have {', '.join(available_languages())}; "
+                         f"a language file of your own is read from ${EXTRA}, set for every command)")
     return _load(phrase_file(lang))
+
+
+# what a language file must have: the commands, and every word of the page that English has
+_SECTIONS = ("language", "depart", "depart_leave", "depart_screen", "continue", "turn", "portal", "arrive", "summary",
+             "clauses", "words", "kinds", "verify")
 
 
 @lru_cache(maxsize=None)
 def _load(path) -> dict:
-    return json.loads(path.read_text("utf-8"))
+    try:
+        doc = json.loads(path.read_text("utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise VenueError(f"{path}: not a language file: {exc}") from None
+    missing = [k for k in _SECTIONS if k not in doc]
+    if not missing and path.name != "en.json":
+        missing = [f"language.ui.{k}" for k in load_phrases("en")["language"]["ui"] if k not in doc["language"].get("ui", {})]
+    if missing:
+        raise VenueError(f"{path}: {missing[0]}: missing" + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
+    return doc
 
 
 def language(lang: str) -> dict:

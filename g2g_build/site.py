@@ -76,7 +76,7 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> 
                   "said": {lang: summary.subject(lang, p.name_in(lang), p.name_in(lang).grammar)
                            for lang in spec.languages if p.name_in(lang).grammar}}
                  for p in spec.pois],
-        "portals": [{"id": p.id, "kind": p.kind, "name": p.name, "one_way": p.one_way,
+        "portals": [{"id": p.id, "kind": p.kind, "name": p.name, "names": dict(p.names), "one_way": p.one_way,
                      "cells": [list(c) for c in p.cells]} for p in spec.portals],
         "overlay": overlay_json(ov, rides),
     }

@@ -40,7 +40,7 @@ _COLOUR = re.compile(r"^#[0-9a-fA-F]{3}([0-9a-fA-F]{3})?$")
 FLOOR_KEYS = {"id", "name", "names", "grammar", "short_name", "image", "grid", "rule", "threshold", "ink_below", "crop",
               "mask", "ordinal"}
 POI_KEYS = {"id", "name", "names", "grammar", "category", "floor", "cell", "px", "m", "aliases", "kiosk", "snap", "facing"}
-PORTAL_KEYS = {"id", "kind", "name", "cells", "px", "m", "one_way", "cost_m", "same_floor"}
+PORTAL_KEYS = {"id", "kind", "name", "names", "cells", "px", "m", "one_way", "cost_m", "same_floor"}
 
 
 # keys operators write for ours ("did you mean" beyond spelling)
@@ -140,14 +140,15 @@ class _Checker:
     def names(self, table: dict, where: str) -> tuple[tuple[str, str], ...]:
         """``names = {en = "First Floor", it = "Primo piano"}``: a name per language."""
         from g2g_build.phrasing import available_languages
-        value = self.get(table, "names", where, dict, {})
+        value, ok = self.get(table, "names", where, dict, {}), {}
         for lang, name in value.items():
-            if lang not in available_languages():
-                self.fail(f"{where}.names.{lang}", name, f"no such language (have {', '.join(available_languages())})")
-            if not isinstance(name, str) or not name.strip():
-                self.fail(f"{where}.names.{lang}", name, "expected a name")
-            self.text(f"{where}.names.{lang}", name)
-        return tuple(sorted(value.items()))
+            with self.each():                          # every entry's problem, not the first only
+                if lang not in available_languages():
+                    self.fail(f"{where}.names.{lang}", name, f"no such language (have {', '.join(available_languages())})")
+                if not isinstance(name, str) or not name.strip():
+                    self.fail(f"{where}.names.{lang}", name, "expected a name")
+                ok[lang] = self.text(f"{where}.names.{lang}", name)
+        return tuple(sorted(ok.items()))
 
     def help(self, doc: dict) -> tuple[tuple[str, str], ...]:
         """``help = "Ask at the Information Desk"`` ("" the language: every one), or one per
@@ -156,27 +157,31 @@ class _Checker:
         value = self.get(doc, "help", "", (str, dict), "")
         if isinstance(value, str):
             return (("", value),) if value else ()
+        ok = {}
         for lang, text in value.items():
-            if lang not in available_languages():
-                self.fail(f"help.{lang}", text, f"no such language (have {', '.join(available_languages())})")
-            if not isinstance(text, str):
-                self.fail(f"help.{lang}", text, "expected text")
-            self.text(f"help.{lang}", text, limits.MAX_NAME)
-        return tuple(sorted(value.items()))
+            with self.each():
+                if lang not in available_languages():
+                    self.fail(f"help.{lang}", text, f"no such language (have {', '.join(available_languages())})")
+                if not isinstance(text, str):
+                    self.fail(f"help.{lang}", text, "expected text")
+                ok[lang] = self.text(f"help.{lang}", text, limits.MAX_NAME)
+        return tuple(sorted(ok.items()))
 
     def grammar(self, table: dict, where: str) -> tuple[tuple[str, str], ...]:
         """``grammar = {it = "m.pl", en = "pl"}``: how each language's phrases treat the name
         (gender and number); a name without one is said as a proper name."""
         from g2g_build.phrasing import available_languages, load_phrases
-        value = self.get(table, "grammar", where, dict, {})
+        value, ok = self.get(table, "grammar", where, dict, {}), {}
         for lang, g in value.items():
-            forms = load_phrases(lang).get("grammar", []) if lang in available_languages() else []
-            if not forms:
-                have = [x for x in available_languages() if load_phrases(x).get("grammar")]
-                self.fail(f"{where}.grammar.{lang}", g, f"no grammar for this language (have {', '.join(have)})")
-            elif g not in forms:
-                self.fail(f"{where}.grammar.{lang}", g, f"expected one of {', '.join(forms)}")
-        return tuple(sorted(value.items()))
+            with self.each():
+                forms = load_phrases(lang).get("grammar", []) if lang in available_languages() else []
+                if not forms:
+                    have = [x for x in available_languages() if load_phrases(x).get("grammar")]
+                    self.fail(f"{where}.grammar.{lang}", g, f"no grammar for this language (have {', '.join(have)})")
+                elif g not in forms:
+                    self.fail(f"{where}.grammar.{lang}", g, f"expected one of {', '.join(forms)}")
+                ok[lang] = g
+        return tuple(sorted(ok.items()))
 
     def ident(self, table: dict, where: str) -> str:
         value = self.get(table, "id", where, str, required=True)
@@ -616,7 +621,7 @@ def _portal(ck: _Checker, t: dict, i: int, place) -> PortalSpec:
         ck.fail(f"{where}.cost_m", cost, "expected a positive number of metres")
     pid = ck.ident(t, where)
     return PortalSpec(id=pid, kind=kind, cells=tuple(cells), one_way=ck.get(t, "one_way", where, bool, False),
-                      cost_m=cost, name=ck.get(t, "name", where, str, ""),
+                      cost_m=cost, name=ck.get(t, "name", where, str, ""), names=ck.names(t, where),
                       same_floor=ck.get(t, "same_floor", where, bool, False))
 
 
@@ -636,16 +641,18 @@ def inside(ck: _Checker, field: str, rel: str, root: Path) -> Path:
 
 def _languages(ck: _Checker, langs: list) -> tuple[str, ...]:
     """Names of phrase files shipped with the tool (never a path)."""
-    from g2g_build.phrasing import available_languages
+    from g2g_build.phrasing import available_languages, load_phrases
     have = available_languages()
     if not langs:
         ck.fail("languages", langs, f"expected at least one of {', '.join(map(repr, have))}")
     for j, lang in enumerate(langs):
-        if not isinstance(lang, str) or lang not in have:
-            ck.fail(f"languages[{j}]", lang, f"no such language (have {', '.join(map(repr, have))})")
+        with ck.each():                                # every unknown one, and a broken file named now
+            if not isinstance(lang, str) or lang not in have:
+                ck.fail(f"languages[{j}]", lang, f"no such language (have {', '.join(map(repr, have))})")
+            load_phrases(lang)
     if len(set(langs)) != len(langs):
         ck.fail("languages", langs, "a language is listed twice")
-    return tuple(langs)
+    return tuple(lang for lang in langs if lang in have) or ("en",)
 
 
 def _public_url(ck: _Checker, url: str) -> str:

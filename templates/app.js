@@ -8,7 +8,8 @@
   var state = { origin: null, dest: null, profile: params.get("profile") === "step_free" ? "step_free" : "default",
                 lang: languageOf(params.get("lang") || ""), floor: null, route: null, closedShown: null, nearest: null,
                 views: viewsOf(params), reach: params.get("reach") === "low" ? "low" : "" };
-  var INITIAL_VIEWS = state.views.slice(), INITIAL_REACH = state.reach;
+  var INITIAL_VIEWS = state.views.slice(), INITIAL_REACH = state.reach, INITIAL_LANG = state.lang,
+      INITIAL_PROFILE = state.profile;
 
   function languageOf(tag) {
     /* &lang=: one of the venue's languages as phrasing.language_of reads a tag ("ar-SA" is ar,
@@ -18,7 +19,7 @@
     if (have[parts.join("-")]) return have[parts.join("-")];
     want = parts[0] !== "zh" ? parts[0]
       : parts.slice(1).some(function (p) { return ["hant", "tw", "hk", "mo"].indexOf(p) >= 0; }) ? "zh-hant" : "zh-hans";
-    return have[want] || V.languages[0];
+    return have[want] || (parts[0] === "zh" && have["zh-hans"]) || V.languages[0];
   }
   function viewsOf(p) {
     /* &view=large, &view=contrast, combinable (&view=large,contrast or twice). */
@@ -51,7 +52,9 @@
   function fold(s) {
     /* What search compares: NFKC (full-width forms, ligatures), case folded, accents and Arabic
        vowel marks dropped, so "cafe" finds "Café", "ＡＴＭ" finds "ATM", "ｃａｆé" too. */
-    return s.normalize("NFKD").replace(/\p{M}/gu, "").normalize("NFKC").toLowerCase();
+    return s.normalize("NFKD").replace(/\p{M}/gu, "").normalize("NFKC").toLowerCase()
+      .replace(/ß/g, "ss").replace(/ة/g, "ه").replace(/ى/g, "ي").replace(/[أإآ]/g, "ا")   // spellings that vary
+      .replace(/[\p{P}\p{S}]+/gu, " ").replace(/\s+/g, " ").trim();                    // "(Erdgeschoss)" as a word
   }
 
   function spoken(m) {
@@ -193,10 +196,7 @@
       if (state.origin !== origin || state.profile !== profile) return;
       state.nearest = { kind: kind, found: found };
       if (!found.length) {
-        state.dest = null; $("dest").value = ""; updateUrl(); showRoute();
-        say.hidden = false;
-        say.textContent = ui(profile === "step_free" ? "no_step_free" : "no_route", { name: kindWords(state.lang).labels[kind] }) +
-          "." + (helpText() ? " " + helpText() : "");
+        state.dest = null; $("dest").value = ""; updateUrl(); showRoute(); sayNearest();
         return;
       }
       $("dest").value = nm(found[0][0]);
@@ -206,12 +206,17 @@
 
   function sayNearest() {
     /* "Nearest: Restrooms (First), 40 m; the next is 65 m." for a route chosen by a kind. */
-    var say = $("nearest"), n = state.nearest;
+    var say = $("nearest"), n = state.nearest, w = kindWords(state.lang);
+    if (n && !n.found.length && !state.dest) {                 // none of the kind left: say so, with the help line
+      say.hidden = false;
+      say.textContent = ui(state.profile === "step_free" ? "no_step_free" : "no_route", { name: w.labels[n.kind] }) +
+        ui("stop") + (helpText() ? " " + helpText() : "");
+      return;
+    }
     if (!n || !n.found.length || !state.dest || n.found[0][0] !== state.dest) { say.hidden = true; return; }
-    var w = kindWords(state.lang);
     say.hidden = false;
     say.textContent = (n.found.length > 1 ? w.nearest : w.only).replace("{name}", nm(n.found[0][0]))
-      .replace("{distance}", Math.round(n.found[0][1])).replace("{next}", n.found.length > 1 ? Math.round(n.found[1][1]) : "");
+      .replace("{distance}", spoken(n.found[0][1])).replace("{next}", n.found.length > 1 ? spoken(n.found[1][1]) : "");
   }
 
   // --- the page's modes: large text, high contrast, low reach (deep links, kept until the idle reset)
@@ -292,16 +297,20 @@
     });
   }
 
+  function isolate(text) { return "\u2068" + text + "\u2069"; }   // a name keeps its own order in any line
   function portalName(p) {
-    var floors = [];
+    /* "Lift (Ground Floor – First Floor)": its name in the language shown, else the language's
+       word for its kind ("den Aufzug"), and the floors it joins. */
+    var floors = [], own = (p.names && p.names[state.lang]) || (state.lang === V.languages[0] && p.name);
     p.cells.forEach(function (c) { var f = nm(floorById.get(c[0])); if (floors.indexOf(f) < 0) floors.push(f); });
-    return (p.name ? p.name : ui("the_portal", { portal: kindWords(state.lang).portal[p.kind] })) + " (" + floors.join(" – ") + ")";
+    return ui("portal_at", { portal: isolate(own || ui("the_portal", { portal: kindWords(state.lang).portal[p.kind] })),
+                             floors: floors.map(isolate).join(" – ") });
   }
 
   function until(c) {
     if (!c.until) return "";
     var d = new Date(Date.parse(c.until));
-    return ui("until", { time: d.toLocaleString(state.lang, { dateStyle: "medium", timeStyle: "short" }) });
+    return ui("until", { time: d.toLocaleString(state.lang, { dateStyle: "medium", timeStyle: "short", numberingSystem: "latn" }) });
   }
 
   function showClosures(route) {
@@ -312,7 +321,7 @@
     active.forEach(function (c) {
       var p = el("p");
       p.textContent = ui("out_of_service", { portal: portalName(portalById.get(c.portal)), until: until(c) }) +
-        (c.reason ? " " + c.reason + (/[.!?]$/.test(c.reason) ? "" : ".") : "");
+        (c.reason ? " " + isolate(c.reason) + (/[.!?。！？]$/.test(c.reason) ? "" : ui("stop")) : "");
       box.appendChild(p);
     });
     if (active.length && route) {
@@ -352,7 +361,7 @@
         li.dataset.poi = p.id;
         li.appendChild(document.createTextNode(nm(p)));
         var small = document.createElement("small");
-        small.textContent = p.category + " · " + nm(floorById.get(p.floor));
+        small.textContent = (p.kind ? kindWords(state.lang).labels[p.kind] + " · " : "") + nm(floorById.get(p.floor));
         li.appendChild(small);
         li.addEventListener("mousedown", function (e) { e.preventDefault(); pick(i); });
         list.appendChild(li);
@@ -554,7 +563,7 @@
       state.route = route;
       showClosures(route);
       if (!route) return noRoute(origin, dest, profile, closed);
-      summary.textContent = ui("about", { distance: Math.round(route.distance_m), minutes: Math.max(1, Math.round(route.time_s / 60)) });
+      summary.textContent = ui("about", { distance: spoken(route.distance_m), minutes: Math.max(1, Math.round(route.time_s / 60)) });
       $("route-summary").textContent = routeSummary(route, state.lang);
       routeText(route, state.lang).forEach(function (line, i) {
         var li = el("li", { tabindex: "0", "data-floor": route.floors[i] });
@@ -567,7 +576,8 @@
       showFloor(route.legs[0].floor);
       if (kiosk && V.public_url) {             // a moment after the route: encoding it takes longer than drawing it
         var link = V.public_url.replace(/\/+$/, "") + "/index.html?from=" + encodeURIComponent(origin.id) + "&to=" +
-          encodeURIComponent(dest.id) + "&lang=" + encodeURIComponent(state.lang);   // the phone goes on in it
+          encodeURIComponent(dest.id) + "&lang=" + encodeURIComponent(state.lang) +   // the phone goes on in it,
+          (state.profile === "step_free" ? "&profile=step_free" : "");                 // step-free too
         qrTimer = setTimeout(function () { if (state.route === route) showQr(link); }, QR_AFTER_MS);
       }
       sayNearest();
@@ -585,7 +595,7 @@
     var what = profile === "step_free" ? "no_step_free" : "no_route";
     var help = helpText() ? " " + helpText() : (profile === "step_free" ? " " + ui("step_free_help") : "");
     if (!Object.keys(closed).length) {
-      warn.textContent = ui(what, { name: nm(dest) }) + "." + help;
+      warn.textContent = ui(what, { name: nm(dest) }) + ui("stop") + help;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
       return;
     }
@@ -594,7 +604,7 @@
       var seen = Object.create(null), names = [];
       blocking.forEach(function (id) { if (!seen[id]) { seen[id] = 1; names.push(portalName(portalById.get(id))); } });
       warn.textContent = ui(what, { name: nm(dest) }) + (names.length ? ui(names.length > 1 ? "closed_many" : "closed_one",
-        { portals: names.join(ui("and")) }) : "") + "." + help;
+        { portals: names.join(ui("and")) }) : "") + ui("stop") + help;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
     });
   }
@@ -648,7 +658,8 @@
     state.dest = null; state.nearest = null; $("dest").value = "";
     if (!kiosk) { state.origin = null; $("origin").value = ""; }
     state.views = INITIAL_VIEWS.slice(); state.reach = INITIAL_REACH; applyModes();
-    updateUrl(); showRoute();
+    state.lang = INITIAL_LANG; state.profile = INITIAL_PROFILE; $("stepfree").checked = state.profile === "step_free";
+    updateUrl(); relabel(); showRoute();       // the next visitor starts as the kiosk was set up
   }
 
   function init() {

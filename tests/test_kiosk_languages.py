@@ -149,3 +149,46 @@ def test_no_route_says_so_in_the_language_shown_with_its_help(browser, orio_site
         assert warn.startswith(start) and warn.endswith(help_), warn
         assert pg.locator("#steps li").count() == 0
         pg.close()
+
+
+def test_closures_reset_qr_and_search_speak_the_language_shown(browser, orio_site, tmp_path):
+    """The closure banner names the lift in the language shown (venue.toml's portal names, or
+    the language's word for its kind), isolated; the QR carries step-free; the search list
+    says the kind in the language, not the venue's category word; the nearest-kind "none
+    left" message survives a change of language; Start over brings back the kiosk's language
+    and profile."""
+    import shutil
+    from tests.test_live import status
+    vout = tmp_path / "orio"
+    shutil.copytree(orio_site, vout, symlinks=True)
+    assert status(vout, "--close", "lift", "--reason", "Wartung").returncode == 0
+    pg = open_page(browser, vout, "?kiosk=info&to=f-09&profile=step_free&lang=de")
+    poll(pg, "() => !document.querySelector('#closures').hidden")
+    banner = pg.inner_text("#closures")
+    assert f"Außer Betrieb: {FSI}Aufzug{PDI} ({FSI}Erdgeschoss{PDI} – {FSI}Obergeschoss{PDI})" in banner, banner
+    assert "Lift" not in banner and f"{FSI}Wartung{PDI}." in banner
+    pg.select_option("#lang", "zh-Hans")
+    poll(pg, "() => document.querySelector('#closures').innerText.includes('电梯')")
+    assert "（" in pg.inner_text("#closures") and "Lift" not in pg.inner_text("#closures")
+    pg.close()
+    pg = open_page(browser, vout, "?kiosk=kiosk-first&to=nearest:parking&profile=step_free")
+    poll(pg, "() => document.querySelector('#nearest').innerText.startsWith('No step-free route to Parking.')")
+    pg.select_option("#lang", "de")
+    poll(pg, "() => document.querySelector('#nearest').innerText.startsWith('Keine stufenlose Route zu Parken.')")
+    pg.close()
+    pg = open_page(browser, orio_site, "?kiosk=info&to=f-10&profile=step_free")
+    poll(pg, "() => !document.querySelector('#qr').hidden")
+    assert pg.evaluate("() => document.querySelector('#qr').dataset.url").endswith("&lang=en&profile=step_free")
+    pg.select_option("#lang", "ar")
+    pg.uncheck("#stepfree")
+    pg.click("#reset")
+    assert pg.evaluate("() => [document.documentElement.lang, document.querySelector('#stepfree').checked]") == ["en", True]
+    pg.close()
+    pg = open_page(browser, orio_site, "?from=g-00&lang=de")
+    pg.fill("#dest", "geldautomat")
+    poll(pg, "() => document.querySelectorAll('#dest-list li').length > 0")
+    first = pg.inner_text("#dest-list li >> nth=0")
+    assert first.startswith("Geldautomat") and "Geldautomat · Erdgeschoss" in first and "service" not in first, first
+    pg.fill("#dest", "toiletten erdgeschoss")               # brackets and case do not matter
+    poll(pg, "() => [...document.querySelectorAll('#dest-list li')].some(li => li.textContent.startsWith('Toiletten (Erdgeschoss)'))")
+    pg.close()

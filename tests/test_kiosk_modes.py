@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from g2g_build import export, pipeline
+from g2g_build import _pieces, export, pipeline
 from tests.conftest import CHROMIUM, ROOT, poll
 from tests.test_live import open_page, status
 from tests.test_site import url
@@ -49,7 +49,8 @@ def test_nearest_restroom_one_tap_as_the_cli_chooses(browser, sites, venue, kios
     pg.click("#kind-restroom")
     poll(pg, "(t) => document.body.dataset.routeShown === t", f"{kiosk}>{want['default'][0]}")
     said = pg.inner_text("#nearest")
-    assert f"{round(want['default'][1])} m" in said and f"the next is {round(want['default'][2])} m" in said, said
+    metres = [_pieces.spoken(m) for m in want["default"][1:]]          # as the steps and the summary say them
+    assert f"{metres[0]} m" in said and f"the next is {metres[1]} m" in said, said
     assert "to=nearest%3Arestroom" in pg.url or "to=nearest:restroom" in pg.url
     # the CLI makes the same choice, prints the same route, says the choice on stderr
     r = nearest_cli(vout, kiosk, "restroom")

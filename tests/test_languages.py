@@ -120,3 +120,26 @@ def test_imdf_name_maps_read_bcp47_tags():
     from g2g_build import imdf
     got = dict(imdf._names({"en": "Shop", "zh-CN": "商店", "ar-SA": "متجر", "ar": "المتجر", "pt": "Loja", "zh-TW": "商店"}))
     assert got == {"en": "Shop", "zh-Hans": "商店", "ar": "المتجر"}          # an exact key wins
+
+
+def test_a_broken_or_incomplete_language_file_is_exit_2_naming_it(tmp_path, monkeypatch):
+    """Before any routing: a language file that is not JSON, or that lacks a word of the page,
+    stops the build with its path and what is missing; a venue's every bad language is named."""
+    from g2g_build.errors import VenueError
+    folder = tmp_path / "languages"
+    folder.mkdir()
+    doc = json.loads(phrasing.phrase_file("en").read_text("utf-8"))
+    del doc["language"]["ui"]["avoids"]
+    (folder / "xy.json").write_text(json.dumps(doc), "utf-8")
+    (folder / "xz.json").write_text("{not json", "utf-8")
+    monkeypatch.setenv(phrasing.EXTRA, str(folder))
+    venue = tmp_path / "venues" / "mini"
+    shutil.copytree(MINI, venue)
+    toml = venue / "venue.toml"
+    for langs, match in (('["xy"]', r"xy.json: language.ui.avoids: missing"), ('["xz"]', r"xz.json: not a language file"),
+                         ('["en", "qq", "rr"]', r"languages\[1\] = 'qq'(.|\n)*languages\[2\] = 'rr'")):
+        toml.write_text(re.sub(r"(?m)^languages = .*\n", "", toml.read_text()).replace(
+            'cell_size_m = 1.0', f'cell_size_m = 1.0\nlanguages = {langs}'))
+        with pytest.raises(VenueError, match=match):
+            pipeline.build_venue(venue, tmp_path / "b", render="template")
+        assert not (tmp_path / "b" / "mini" / "current").exists()

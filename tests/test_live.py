@@ -101,7 +101,7 @@ def test_a_closed_escalator_reroutes_the_open_page_after_one_command(browser, or
     assert took < 5                                                     # (the bench times it: well under a second)
     pg.clock.fast_forward("01:01")                                      # the page reads status.js every 60 s
     poll(pg, "() => !document.querySelector('#closures').hidden")
-    banner = pg.locator("#closures").inner_text()
+    banner = pg.locator("#closures").inner_text().replace("\u2068", "").replace("\u2069", "")   # names isolated
     assert "Out of service: Escalator up (Ground Floor – First Floor) until " in banner and "Cleaning." in banner
     assert "The route shown avoids it." in banner
     poll(pg, "legs => G2G.route() && JSON.stringify(G2G.route().legs) !== legs", json.dumps(usual["legs"], separators=(",", ":")))
