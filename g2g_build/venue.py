@@ -650,9 +650,10 @@ def _languages(ck: _Checker, langs: list) -> tuple[str, ...]:
             if not isinstance(lang, str) or lang not in have:
                 ck.fail(f"languages[{j}]", lang, f"no such language (have {', '.join(map(repr, have))})")
             load_phrases(lang)
-    if len(set(langs)) != len(langs):
+    named = [lang for lang in langs if isinstance(lang, str)]
+    if len(set(named)) != len(named):
         ck.fail("languages", langs, "a language is listed twice")
-    return tuple(lang for lang in langs if lang in have) or ("en",)
+    return tuple(lang for lang in named if lang in have) or ("en",)
 
 
 def _public_url(ck: _Checker, url: str) -> str:
