@@ -103,7 +103,8 @@ def _floor_png(folder: Path, f, grid, img) -> dict:
     png = f"floor-{f.id}.png"
     cv2.imwrite(str(folder / png), img)
     scale = THUMB_PX / max(img.shape[:2])
-    cv2.imwrite(str(folder / f"thumb-{f.id}.png"), cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA))
+    thumb = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+    cv2.imwrite(str(folder / f"thumb-{f.id}.png"), thumb)
     return {"id": f.id, "name": f.name, "png": png, "thumb": f"thumb-{f.id}.png",
             "free": int(grid.free.sum()), "cells": int(grid.free.size)}
 

@@ -439,8 +439,8 @@ class Writer:
         key = self._keys[code]
         sid = self.r.summary_of.get(key)
         numbers = summary.numbers(distance, time_s)
-        return sid, self._text_format_str.format(*[self._summary(sid, key, lang, j).format(self._dest[lang][j], *numbers)
-                                                   for lang in self._langs])
+        said = [self._summary(sid, key, lang, j).format(self._dest[lang][j], *numbers) for lang in self._langs]
+        return sid, self._text_format_str.format(*said)
 
     def _summary_source(self, sid) -> str:
         if sid not in self._said_by:

@@ -287,7 +287,8 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
             if not name:
                 counters[cat] = counters.get(cat, 0) + 1
                 name = f"{cat.replace('_', ' ').capitalize()} {counters[cat]}"
-                log.debug("%s: unnamed %s %s on level %s named %r", path, f["feature_type"], f.get("id"), level.fid, name)
+                log.debug("%s: unnamed %s %s on level %s named %r", path, f["feature_type"], f.get("id"), level.fid,
+                          name)
             poi = level.place(f, _centre(anchor), f"{level.fid}-{len(pois)}", name, cat)
             if poi is None:
                 closed.append(f"{name} ({level.fid})")

@@ -98,9 +98,11 @@ def _load(path) -> dict:
         raise VenueError(f"{path}: not a language file: {exc}") from None
     missing = [k for k in _SECTIONS if k not in doc]
     if not missing and path.name != "en.json":
-        missing = [f"language.ui.{k}" for k in load_phrases("en")["language"]["ui"] if k not in doc["language"].get("ui", {})]
+        ui = doc["language"].get("ui", {})
+        missing = [f"language.ui.{k}" for k in load_phrases("en")["language"]["ui"] if k not in ui]
     if missing:
-        raise VenueError(f"{path}: {missing[0]}: missing" + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
+        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+        raise VenueError(f"{path}: {missing[0]}: missing{more}")
     return doc
 
 

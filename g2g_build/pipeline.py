@@ -25,7 +25,8 @@ import numpy as np
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
-from g2g_build import artefacts, changes, cluster, overlay, phrasebook, phrasing, pieces, raster, site, status, store, summary, venue
+from g2g_build import (artefacts, changes, cluster, overlay, phrasebook, phrasing, pieces, raster, site, status,
+                       store, summary, venue)
 from g2g_build.errors import BuildError, G2GError, VenueError
 from g2g_build.model import LINE_SOURCES, PORTAL_KINDS, PROFILES, Grid
 
@@ -433,9 +434,9 @@ def _summaries(spec, sbook, render, model, cache):
 
 def _phrase(spec, book, render, model, cache, before):
     """The phrasebook's text: every line in every language from the templates. Returns
-    ({"text", "template", "parts" (``phrasing.render_parts`` of the template), "source" (per English line: template, slm_rephrased, slm_copied or
-    fallback), "counts", "model", "used" (the ids of the lines in use)}, and the SLM's English
-    job or None)."""
+    ({"text", "template", "parts" (``phrasing.render_parts`` of the template), "source" (per
+    English line: template, slm_rephrased, slm_copied or fallback), "counts", "model", "used"
+    (the ids of the lines in use)}, and the SLM's English job or None)."""
     names = {"poi": [p.id for p in spec.pois], "floor": [f.id for f in spec.floors],
              "portal": [p.id for p in spec.portals]}
     poi_names = {lang: {p.id: p.name_in(lang) for p in spec.pois} for lang in spec.languages}

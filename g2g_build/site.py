@@ -54,7 +54,8 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> 
     """``data/venue.js``: the venue, its floors, POIs and portals, and the overlay the page
     searches (``overlay_json``)."""
     return {
-        "name": spec.name, "title": spec.title, "public_url": spec.public_url, "help": {lang: spec.help_in(lang) for lang in spec.languages},
+        "name": spec.name, "title": spec.title, "public_url": spec.public_url,
+        "help": {lang: spec.help_in(lang) for lang in spec.languages},
         "languages": list(spec.languages), "profiles": profiles, "idle_reset_s": 90,
         # each language's name in itself, direction, speech code and the page's own words
         "language": {lang: phrasing.language(lang) for lang in spec.languages},
@@ -198,8 +199,9 @@ TEMPLATE_FILES = ("index.html.j2", "app.js", "routes.js", "style.css", "vendor/q
 # the values each page template is rendered with, and a sample of each (``check_templates``
 # renders a venue's overrides with them before any routing)
 TEMPLATE_VALUES = {
-    "index.html.j2": {"title": "Venue", "lang": "en", "dir": "ltr", "language_names": [("en", "English"), ("ar", "العربية")],
-                      "ui": phrasing.language("en")["ui"], "theme": {"css": True, "logo": "theme/logo.png"}},
+    "index.html.j2": {"title": "Venue", "lang": "en", "dir": "ltr", "ui": phrasing.language("en")["ui"],
+                      "language_names": [("en", "English"), ("ar", "العربية")],
+                      "theme": {"css": True, "logo": "theme/logo.png"}},
     "check.html.j2": {"title": "Venue", "venue": "venue", "pois": 2, "main_pois": 1, "regions": 2,
                       "floors": [{"id": "L0", "name": "Ground", "png": "floor-L0.png", "thumb": "thumb-L0.png",
                                   "free": 10, "cells": 20}],
@@ -309,7 +311,8 @@ def _assigned(tree) -> set[str]:
 
 
 def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str], phrases: dict[str, list[str]],
-                 parts: dict[str, list], summaries: dict[str, list[str]], sbook, ov, rides, floors: list) -> dict[str, bytes]:
+                 parts: dict[str, list], summaries: dict[str, list[str]], sbook, ov, rides,
+                 floors: list) -> dict[str, bytes]:
     """Everything but the piece files: index.html, app.js, style.css (the venue's own where
     it overrides them), the vendored QR encoder and its license, the theme (theme.css, the
     logo), data/venue.js, data/overlay.js, data/phrases.js, data/summaries.js and
