@@ -199,9 +199,12 @@ def chains(ends, ids, via, pred, how, origin):
 
 
 @numba.njit(cache=True)
-def _portal_step(steps, nst, first, hop_portal, portal_kind, ordinal, from_floor, to_floor, pt0, pt1):
-    """Append the step of a hop, or extend the one before (of this route: from ``first``)
-    when it is the same portal's (one lift ride over several floors)."""
+def _portal_step(steps, nst, first, hop_portal, portal_kind, ordinal, floors, pts):
+    """Append the step of a hop from ``floors`` (from, to) at its points ``pts`` (the drawn
+    points before and after), or extend the one before (of this route: from ``first``) when
+    it is the same portal's (one lift ride over several floors)."""
+    from_floor, to_floor = floors
+    pt0, pt1 = pts
     if nst > first and steps[nst - 1, KIND] == PORTAL_STEP and steps[nst - 1, PORTAL] == hop_portal:
         nst -= 1
         from_floor, pt0 = steps[nst, FROM], steps[nst, PT0]
@@ -249,8 +252,8 @@ def assemble(pieces, ends, hops, portal_kind, ordinal, items, ptr):
                 points = grow(points, npt + 1)
                 points[npt, 0], points[npt, 1], points[npt, 2], points[npt, 3] = leg, ends.floor[e], ends.r[e], ends.c[e]
                 steps, nst = _portal_step(steps, nst, first_st, hops.portal[hop], portal_kind, ordinal,
-                                          ends.floor[ends.pe_end[hops.src[hop]]], ends.floor[e], npt - 1 - base_pt,
-                                          npt - base_pt)
+                                          (ends.floor[ends.pe_end[hops.src[hop]]], ends.floor[e]),
+                                          (npt - 1 - base_pt, npt - base_pt))
                 npt += 1
                 leg += 1
                 hop = -1 - item
@@ -269,7 +272,7 @@ def assemble(pieces, ends, hops, portal_kind, ordinal, items, ptr):
                 npt += 1
             if hop >= 0:
                 steps, nst = _portal_step(steps, nst, first_st, hops.portal[hop], portal_kind, ordinal,
-                                          ends.floor[ends.pe_end[hops.src[hop]]], f, start - 1, start)
+                                          (ends.floor[ends.pe_end[hops.src[hop]]], f), (start - 1, start))
                 hop = -1
             a, b = pieces.step_ptr[item], pieces.step_ptr[item + 1]
             steps = grow(steps, nst + b - a)

@@ -238,7 +238,7 @@ def rides(ov: Overlay, portals) -> np.ndarray:
                 if a == b or (p.one_way and b < a):
                     continue
                 steps, _ = _overlay._portal_step(np.full((1, _overlay.NCOL), -1, np.int32), 0, 0, i, ov.portal_kind,
-                                                 ov.ordinal, floors[a], floors[b], -1, -1)
+                                                 ov.ordinal, (floors[a], floors[b]), (-1, -1))
                 out.append([i, a, b, *steps[0].tolist()])
     return np.array(out, np.int64).reshape(-1, 3 + _overlay.NCOL)
 
