@@ -34,8 +34,12 @@ class Lexicon:
         self.nouns_capitalised = v["nouns_capitalised"]
         self.sentence_end, self.sentence_break = v["sentence_end"], v["sentence_break"]
         self.sides, self.updown, self.portals = v["sides"], v["updown"], v["portals"]
-        self.compass = sorted(((form, h) for h, forms in v["compass"].items() for form in forms),
-                              key=lambda fh: -len(fh[0]))
+        # (word, key) pairs, longest first (``found``): compass points, portal kinds, up and down
+        self.compass, self.portal_forms, self.updown_forms = (
+            sorted(((w, k) for k, ws in table.items() for w in ws), key=lambda wk: -len(wk[0]))
+            for table in (v["compass"], self.portals, self.updown))
+        self.compass_words = {form.lower() for form, _ in self.compass}
+        self.compass_parts = {p for w in self.compass_words for p in w.split("-")}
         self.screen = set(v["screen"])
         self.verbs = {k: re.compile(p, re.I) for k, p in v["verbs"].items()}
         self.roles = v["roles"]
@@ -60,6 +64,7 @@ class Lexicon:
         walk([a.split("|")[0] for table in ("forms", "bare") for pairs in rules.get(table, {}).values()
               for _, a in pairs] + [a for table in rules.get("contract", {}).values() for a in table.values()])
         self.vocabulary = frozenset(words)
+        self.summary_vocabulary = self.vocabulary | set(self.words(" ".join(v["summary"]["words"])))
 
     def words(self, text: str) -> list[str]:
         """The words of ``text``, lower case: runs of letters, or each letter of a script
@@ -158,9 +163,8 @@ def _words(lex, text, residue, step, names, floor_names, is_last):
     if step.kind != "portal" and lex.take.search(residue):
         return ("tells the visitor to take the portal they are leaving" if step.kind == "continue"
                 else "tells the visitor to take something on a walk")
-    parts = {p for form, _ in lex.compass for p in form.lower().split("-")}
     odd = [w for w in re.findall(r"[^\W\d_]+(?:-[^\W\d_]+)+", residue.lower())
-           if set(w.split("-")) & parts and w not in {form.lower() for form, _ in lex.compass}]
+           if set(w.split("-")) & lex.compass_parts and w not in lex.compass_words]
     if odd:
         return f"says {odd[0]!r}, which is not one of the eight compass words"
     if step.kind == "continue" and step.portal_kind and not lex.leave.search(residue):
@@ -220,7 +224,7 @@ def _portal(lex, text, residue, step, names, floor_names, is_last):
     """The portal's kind, up or down and floor."""
     if not (step.portal_kind and step.kind in ("portal", "continue")):
         return None
-    kinds = lex.found(text, sorted(((w, k) for k, ws in lex.portals.items() for w in ws), key=lambda wk: -len(wk[0])))
+    kinds = lex.found(text, lex.portal_forms)
     if step.portal_kind not in kinds:
         return f"does not name the {step.portal_kind}"
     if set(kinds) - {step.portal_kind}:
@@ -279,11 +283,11 @@ def _summary_facts(lex, text, residue, found, portals, side, distance, minutes):
     s = lex.summary
     if sorted(_NUM.findall(residue)) != sorted([distance, minutes]):
         return f"numbers {_NUM.findall(residue)} but the route is {distance} m and {minutes} min"
-    got = lex.found(residue, sorted(((w, k) for k, ws in lex.portals.items() for w in ws), key=lambda wk: -len(wk[0])))
+    got = lex.found(residue, lex.portal_forms)
     want = [p[0] for p in portals]
     if got != want:
         return f"portals {got} but the route takes {want}"
-    updown = lex.found(residue, sorted(((w, k) for k, ws in lex.updown.items() for w in ws), key=lambda wk: -len(wk[0])))
+    updown = lex.found(residue, lex.updown_forms)
     if updown != [p[1] for p in portals]:
         return "up and down are not the route's"
     if not s["minutes"].search(residue):
@@ -303,7 +307,7 @@ def _summary_facts(lex, text, residue, found, portals, side, distance, minutes):
     near = s["near"].search(tail)
     if near:
         return f"says {near.group(0)!r} of the destination, which the turns after the last portal may belie"
-    extra = sorted({w for w in lex.words(residue) if w not in lex.vocabulary | set(lex.words(" ".join(s["words"])))})
+    extra = sorted({w for w in lex.words(residue) if w not in lex.summary_vocabulary})
     if extra:
         return f"says {extra[0]!r}, which is not a fact of the route"
     return None
