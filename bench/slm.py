@@ -145,7 +145,7 @@ def run(quick=False):
     for v in venues:
         dst = ROOT / "build" / f"bench-slm-cold-{v}"
         shutil.rmtree(dst, ignore_errors=True)
-        slm._WORKER_MODELS.clear()              # loaded afresh, as by an operator's new process
+        slm.jobs._MODELS.clear()              # loaded afresh, as by an operator's new process
         t = time.perf_counter()
         report = pipeline.build_venue(ROOT / "venues" / v, dst, render="slm")
         secs = time.perf_counter() - t

@@ -46,6 +46,12 @@ class Runner:
             return obj
         return self.client.scatter(obj, broadcast=True, hash=False)
 
+    def install(self, plugin) -> None:
+        """A Dask ``WorkerPlugin`` on every worker, now and as workers join; in-process, nothing
+        (a task sets up what it needs in this process)."""
+        if self.client is not None:
+            self.client.register_plugin(plugin)
+
     @contextmanager
     def _submitter(self):
         if self.client is None:
@@ -54,28 +60,19 @@ class Runner:
         else:
             yield lambda fn, args: self.client.submit(fn, *args, pure=False)
 
-    def in_order(self, n, cached, task, timer, stage="routes"):
-        """``(i, result, ran)`` for i in 0..n-1, in order.
-
-        ``cached(i)`` is tried first (here, where the cache is); otherwise ``task(i)`` gives
-        (function, arguments) to run, and ``ran`` is True. At most ``IN_FLIGHT_PER_WORKER``
-        tasks per slot are ahead of the one being written. The time spent waiting for a
-        result is ``stage``'s.
-        """
+    def in_order(self, n, task):
+        """``(i, result)`` for i in 0..n-1, in order, ``task(i)`` giving the (function,
+        arguments) to run. At most ``IN_FLIGHT_PER_WORKER`` tasks per slot are ahead of the
+        one being taken."""
         window = IN_FLIGHT_PER_WORKER * self.slots
-        ahead: dict[int, tuple] = {}
+        ahead: dict = {}
         with self._submitter() as submit:
             nxt = 0
             for i in range(n):
                 while nxt < n and len(ahead) < window:
-                    hit = cached(nxt)
-                    ahead[nxt] = (hit, False) if hit is not None else (submit(*task(nxt)), True)
+                    ahead[nxt] = submit(*task(nxt))
                     nxt += 1
-                value, ran = ahead.pop(i)
-                if ran:
-                    with timer(stage):
-                        value = value.result()
-                yield i, value, ran
+                yield i, ahead.pop(i).result()
 
     def map_unordered(self, fn, items):
         """``(i, fn(*items[i]))`` for every task, yielded as they complete (any order), in

@@ -53,9 +53,9 @@ def venue_lengths(spec, grids, profile, closed=()):
 def load(venue_dir):
     """A venue's spec (POIs placed) and grids, as the build makes them."""
     from pathlib import Path
-    from g2g_build import pipeline, store, venue
+    from g2g_build import stages, store, venue
     toml = Path(venue_dir) / "venue.toml"
     spec = venue.parse_venue(store.read_text(toml), toml, Path(venue_dir))
     images = {f.id: store.read_gray(f.image, f.id) if f.image else None for f in spec.floors}
-    grids = {f.id: pipeline.make_grid(spec, f, images[f.id]) for f in spec.floors}
+    grids = {f.id: stages.make_grid(spec, f, images[f.id]) for f in spec.floors}
     return venue.place_pois(spec, grids, toml, images), grids

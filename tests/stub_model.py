@@ -21,7 +21,7 @@ class RewritingModel:
         self.id = "stub@1"
         self.load_s = 0.0
 
-    def complete(self, prompts, shots, max_new_tokens, temperature=0.0, top_p=1.0, seed=0):
+    def complete(self, prompts, shots, max_new_tokens, temperature=0.0, top_p=1.0, seed=0, top_k=0):
         RewritingModel.calls.append(len(prompts))
         first_try = temperature == slm.DECODING["rounds"][0][0]
         out = [self.summary(p) if "\ntime: " in p else self.write(_facts(p), first_try) for p in prompts]

@@ -176,14 +176,14 @@ def test_a_client_killed_mid_build_leaves_the_published_site(venue, in_process, 
 def test_slm_batches_run_on_workers_and_merge_into_the_line_cache(tmp_path, mini, monkeypatch):
     from distributed import Client, LocalCluster
     RewritingModel.loads = 0
-    monkeypatch.setattr(slm, "Model", RewritingModel)
+    monkeypatch.setattr(slm.decode, "Model", RewritingModel)
     monkeypatch.setitem(slm.DECODING, "task", 4)               # several tasks for two workers
-    slm._WORKER_MODELS.clear()
+    slm.jobs._MODELS.clear()
     # threads, not processes, so the workers see the stub (in-process "inproc://" comms)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as lc, \
             Client(lc) as client:
         r = pipeline.build_venue(mini, tmp_path / "b", render="slm", runner=cluster.Runner(client))
-        assert RewritingModel.loads <= 2 and len(slm._WORKER_MODELS) == 1      # once per worker process
+        assert RewritingModel.loads <= 2 and len(slm.jobs._MODELS) == 1      # once per worker process
     assert r["model"] == "stub@1" and r["lines"]["rendered"] == r["lines"]["patterns"] > 8
     assert r["lines"]["en"]["slm_rephrased"] > 0
     assert r["summaries"]["en"]["slm_rephrased"] == r["summaries"]["requested"] > 0    # summary tasks too

@@ -14,7 +14,7 @@ import pytest
 from click.testing import CliRunner
 
 from bench.common import tree_digest
-from g2g_build import cli, pipeline, site, store, venue
+from g2g_build import cli, pipeline, site, stages, store, venue
 from tests.conftest import MINI, ROOT, refused, routes_of
 from tests.stub_model import RewritingModel
 from tests.test_incremental import _edit
@@ -59,7 +59,7 @@ def test_template_mistakes_are_exit_2_with_file_and_line_before_routing(good, tm
     (mini / "templates").mkdir()
     page = mini / "templates" / "index.html.j2"
     ran = []
-    monkeypatch.setattr(pipeline, "_build_generation", lambda *a, **k: ran.append(1))
+    monkeypatch.setattr(pipeline, "_run", lambda *a, **k: ran.append(1))
     for text, match in (("<p>\n{% include '/etc/passwd' %}\n", r"index.html.j2:2: no such template '/etc/passwd'"),
                         ("<p>\n\n{{ tilte }}\n", r"index.html.j2:3: unknown name 'tilte'"),
                         ("<p>{% if %}\n", r"index.html.j2:1: template syntax error"),
@@ -247,7 +247,7 @@ def test_a_full_disk_names_the_path(tmp_path, monkeypatch):
 def test_template_builds_keep_the_models_work(tmp_path, mini, monkeypatch):
     RewritingModel.calls = []
     from g2g_build import slm
-    monkeypatch.setattr(slm, "Model", RewritingModel)
+    monkeypatch.setattr(slm.decode, "Model", RewritingModel)
     pipeline.build_venue(mini, tmp_path / "b", render="slm")
     assert RewritingModel.calls
     for cell in ("[11, 3]", "[12, 3]"):                                # two template builds of edits
@@ -261,13 +261,13 @@ def test_template_builds_keep_the_models_work(tmp_path, mini, monkeypatch):
 
 def test_the_grid_key_covers_the_image_reader(tmp_path, mini, monkeypatch):
     pipeline.build_venue(mini, tmp_path / "b", render="template")
-    source = pipeline._module_source
-    monkeypatch.setattr(pipeline, "_module_source",
+    source = stages.module_source
+    monkeypatch.setattr(stages, "module_source",
                         lambda m: source(m) + (b"\n# read_gray changed\n" if m == "store" else b""))
-    pipeline._code_key.cache_clear()
+    stages.code_key.cache_clear()
     try:
         _edit(mini, 'title = "Mini Mall"', 'title = "Mini Mall 2"')
         r = pipeline.build_venue(mini, tmp_path / "b", render="template")
     finally:
-        pipeline._code_key.cache_clear()
+        stages.code_key.cache_clear()
     assert r["stages"]["grid"] == "run"

@@ -7,7 +7,7 @@ import random
 import numpy as np
 import pytest
 
-from g2g_build import export, movingai, pipeline
+from g2g_build import export, movingai, overlay, pipeline, summary
 from tests.conftest import MINI, ROOT, shared
 from tests.reference import load, venue_lengths
 from tests.test_routing import venue_routes
@@ -32,7 +32,7 @@ def test_lengths_equal_a_search_over_the_whole_venue(builds, name):
                 ref = venue_lengths(spec, grids, profile, shut)
                 open_hops = routes._open(profile, shut)
                 for i in range(len(spec.pois)):
-                    got = pipeline.overlay.origin_routes(routes.overlay, open_hops, i).dist
+                    got = overlay.origin_routes(routes.overlay, open_hops, i).dist
                     assert np.array_equal(np.isfinite(got), np.isfinite(ref[i])), (profile, shut, i)
                     both = np.isfinite(got)
                     np.testing.assert_allclose(got[both], ref[i][both], rtol=0, atol=1e-9)
@@ -47,7 +47,7 @@ def test_the_tables_say_what_the_routes_say(builds):
         for profile in routes.profiles:
             table = f[f"routes/{profile}/dist_m"][()]
             for i in range(0, len(routes.ids), 5):
-                got = pipeline.overlay.origin_routes(routes.overlay, routes._open(profile), i).dist
+                got = overlay.origin_routes(routes.overlay, routes._open(profile), i).dist
                 np.testing.assert_allclose(table[i], (got * routes.cell_size_m).astype(np.float32), rtol=1e-6)
 
 
@@ -76,16 +76,16 @@ def test_every_single_closure_shape_is_in_the_summary_book(tmp_path, monkeypatch
     page writes for a shape it lacks.)"""
     from g2g_build import slm
     from tests.stub_model import RewritingModel
-    monkeypatch.setattr(slm, "Model", RewritingModel)
+    monkeypatch.setattr(slm.decode, "Model", RewritingModel)
     pipeline.build_venue(VENUES["orio"], tmp_path, render="slm")
     with export.Routes(tmp_path / "orio") as routes:
         for profile in routes.profiles:
             for closed in routes.portal_ids:
                 for i, origin in enumerate(routes.ids):
-                    r = pipeline.overlay.origin_routes(routes.overlay, routes._open(profile, (closed,)), i)
+                    r = overlay.origin_routes(routes.overlay, routes._open(profile, (closed,)), i)
                     for j in np.flatnonzero(np.isfinite(r.dist)):
                         if j != i:
-                            key = pipeline.summary.key_of(r.steps[r.step_ptr[j]:r.step_ptr[j + 1]])
+                            key = summary.key_of(r.steps[r.step_ptr[j]:r.step_ptr[j + 1]])
                             assert key in routes.summary_of, (profile, closed, origin, routes.ids[j], key)
         alt = routes.route("default", "info", "f-09", ("esc-up",))
         assert alt["summary_source"]["en"] == "slm"

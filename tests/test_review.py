@@ -16,7 +16,7 @@ from tests.stub_model import RewritingModel
 
 @pytest.fixture
 def orio(tmp_path, monkeypatch):
-    monkeypatch.setattr(slm, "Model", RewritingModel)
+    monkeypatch.setattr(slm.decode, "Model", RewritingModel)
     venue = tmp_path / "venues" / "orio"
     shutil.copytree(ROOT / "venues" / "orio", venue)
     return venue, tmp_path / "build"

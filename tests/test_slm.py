@@ -16,7 +16,7 @@ from tests.stub_model import RewritingModel
 @pytest.fixture
 def stub(monkeypatch):
     RewritingModel.calls = []
-    monkeypatch.setattr(slm, "Model", RewritingModel)
+    monkeypatch.setattr(slm.decode, "Model", RewritingModel)
     return RewritingModel
 
 

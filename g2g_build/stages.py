@@ -1,0 +1,369 @@
+"""The build's stages, declared doit-style.
+
+Each ``Stage`` names what it takes (the results of earlier stages, by name), what it writes
+besides its result (cache stages, groups of the staged HDF5 file, site files: each of those
+is written by one stage only), and its compute, which returns a frozen result. A stage
+reads the results it takes and never changes them. ``pipeline`` runs ``STAGES`` in order and
+publishes what they wrote.
+
+A cached stage keys its work by its inputs (``cache.key``) and reuses it when the key
+exists, so a rebuild recomputes only what an edit touched: a floor's grid by its image and
+parameters, a floor's pieces by its cells and its POIs and portal ends, a model pattern by
+the pattern, the model and the code. The rest is cheap and runs whenever the bundle changed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass, replace
+from functools import lru_cache, partial
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from tqdm import tqdm
+
+from g2g_build import artefacts, overlay, phrasebook, phrasing, pieces, raster, site, status, store, summary, venue
+from g2g_build import cache as cachemod
+from g2g_build.model import LINE_SOURCES, PORTAL_KINDS, PROFILES, Grid
+from g2g_build.wording import Decisions
+
+
+@dataclass(frozen=True)
+class Build:
+    """What every stage may read: the parsed venue, the options, and where it writes (the
+    cache, the staged generation and its open HDF5 file) and reports (``timer``)."""
+    spec: Any
+    toml_path: Path
+    cache: Any
+    hashes: Any
+    timer: Any
+    before: Any                        # changes.Previous of the published generation, or None
+    gen: Any
+    h5: Any
+    render: str
+    model: str | None
+    runner: Any
+
+
+@dataclass(frozen=True)
+class Stage:
+    name: str
+    takes: tuple[str, ...]             # earlier stages' results, by name
+    writes: tuple[str, ...]            # cache stages, HDF5 groups and site files it writes
+    compute: Callable                  # (build, *taken results) -> frozen result
+
+
+@dataclass(frozen=True)
+class Grids:
+    grids: dict                        # floor id -> Grid
+    images: dict                       # floor id -> grey image (None for an IMDF floor)
+    keys: dict                         # floor id -> digest of its cells
+
+
+@dataclass(frozen=True)
+class Pieces:
+    spec: Any                          # the venue with each POI placed on its grid
+    layout: Any
+    floors: tuple                      # pieces.FloorPieces per floor, the venue's numbers
+    recomputed: tuple                  # ids of the floors whose searches ran
+    kernel_seconds: dict               # {"search", "steps"}: summed over threads
+
+
+@dataclass(frozen=True)
+class Overlay:
+    ov: Any
+    book: Any                          # phrasebook.Phrasebook: ids of every piece's lines
+    piece_lines: tuple                 # per floor, its pieces' line ids
+    rides: np.ndarray                  # portal hops: (from, to, portal, line id)
+
+
+@dataclass(frozen=True)
+class Routes:
+    sbook: Any                         # summary.SummaryBook of every route's (and alternative's) shape
+    changed: int
+    newly_unreachable: dict
+    unreachable: dict
+
+
+@dataclass(frozen=True)
+class Phrases:
+    """The phrasebook's lines and the summary book's entries: text per language, the
+    template parts of each line, the English sources, model patterns and model, counts."""
+    text: dict
+    parts: dict
+    source: tuple
+    pattern: tuple
+    digest: str
+    used: tuple
+    model: str
+    counts: dict
+    summaries: dict
+    summary_sources: tuple
+    summary_counts: dict
+
+
+@dataclass(frozen=True)
+class Site:
+    status: Callable                   # the published site -> the status file this one carries
+
+
+@lru_cache(maxsize=None)
+def code_key(stage: str) -> str:
+    """Hash of the source a cached stage runs and of its libraries' versions (once per process)."""
+    blob = b"".join(module_source(m) for m in artefacts.CODE[stage])
+    blob += "\n".join(cachemod.library_versions(artefacts.LIBRARIES[stage])).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]
+
+
+def module_source(module: str) -> bytes:
+    """The source of one of the package's modules."""
+    return (Path(__file__).parent / f"{module}.py").read_bytes()
+
+
+def grids(b: Build) -> Grids:
+    """Grid per floor, reused when the floor's image (or IMDF file) and parameters are the
+    same; and a digest of each floor's cells."""
+    spec, out, images, keys = b.spec, {}, {}, {}
+    for f in spec.floors:
+        if f.image is not None:
+            images[f.id] = store.read_gray(f.image, f"floors '{f.id}'.image")
+            src = b.hashes(f.image)
+        else:
+            images[f.id] = None
+            src = b.hashes(spec.imdf)
+        params = {k: v for k, v in asdict(f).items() if k not in ("image", "name")}
+        k = cachemod.key("grid", artefacts.VERSIONS["grid"], params, [src, code_key("grid")])
+        hit = b.cache.get_npz("grid", k, ("free", "crop", "cell_px"))
+        if hit is None:
+            g = make_grid(spec, f, images[f.id])
+            b.cache.put_npz("grid", k, {"free": g.free, "crop": np.array(g.crop), "cell_px": np.array(g.cell_px)})
+        else:
+            g = Grid(f.id, hit["free"].astype(bool), tuple(int(v) for v in hit["crop"]),
+                     tuple(float(v) for v in hit["cell_px"]))
+        b.timer.mark("grid", hit is None)
+        b.timer.mark(f"grid:{f.id}", hit is None)
+        # what the floor's pieces are keyed by: its cells, so an edit that changes none reruns nothing
+        out[f.id], keys[f.id] = g, hashlib.sha256(np.packbits(g.free).tobytes()
+                                                  + str(g.free.shape).encode()).hexdigest()[:32]
+    return Grids(out, images, keys)
+
+
+def make_grid(spec, f, image):
+    if image is not None:
+        return raster.build_grid(image, f)
+    from g2g_build import imdf
+    return imdf.build_grid(spec, f)
+
+
+def floor_pieces(b: Build, g: Grids) -> Pieces:
+    """The venue with its POIs placed, and every floor's pieces, each reused from the cache
+    when its grid and its POIs and portal ends are as before; the floors to compute go out
+    as one stream of batches of their sources."""
+    spec = venue.place_pois(b.spec, g.grids, b.toml_path, g.images)
+    layout = overlay.make_layout(spec)
+    keys = [cachemod.key("pieces", artefacts.VERSIONS["pieces"], pieces.task_params(spec, layout, k),
+                         [g.keys[f.id], code_key("pieces")]) for k, f in enumerate(spec.floors)]
+    out = [None] * len(spec.floors)
+    for k, f in enumerate(spec.floors):
+        hit = b.cache.get_npz("pieces", keys[k], pieces.FloorPieces.FIELDS)
+        out[k] = None if hit is None else pieces.FloorPieces(**hit)
+        b.timer.mark(f"pieces:{f.id}", hit is None)
+    todo = [k for k in range(len(spec.floors)) if out[k] is None]
+    b.timer.mark("pieces", bool(todo))
+    tasks = {k: pieces.floor_task(g.grids[spec.floors[k].id], spec, layout, k) for k in todo}
+    seconds = {"search": 0.0, "steps": 0.0}
+    for k, fp, search_s, steps_s in _searches(b.runner, tasks):
+        out[k] = fp
+        seconds["search"] += search_s
+        seconds["steps"] += steps_s
+        b.cache.put_npz("pieces", keys[k], fp.arrays())
+    return Pieces(spec, layout, tuple(pieces.globalize(fp, layout.floor_pois[k], k) for k, fp in enumerate(out)),
+                  tuple(spec.floors[k].id for k in todo), seconds)
+
+
+def _searches(runner, tasks: dict):
+    """(floor, its pieces, search seconds, steps seconds) for each floor of ``tasks``, as its
+    last batch of sources comes back from the runner (seconds summed over its batches)."""
+    work = [(k, a, c) for k in tasks for a, c in pieces.batches(len(tasks[k].source_cells), runner.slots)]
+    left = {k: sum(w[0] == k for w in work) for k in tasks}
+    for k in tasks:                             # a floor with no sources
+        if not left[k]:
+            yield k, pieces.join([pieces.source_batch(tasks[k], 0, 0)[0]]), 0.0, 0.0
+    shared, done, seconds = {}, {k: [] for k in tasks}, {k: [0.0, 0.0] for k in tasks}
+
+    def task(i):
+        k, a, c = work[i]
+        if k not in shared:
+            shared[k] = runner.share(tasks[k])
+        return pieces.source_batch, (shared[k], a, c)
+    with tqdm(total=len(work), desc="pieces", unit="batch", leave=False, disable=None) as bar:
+        for i, (res, search_s, steps_s) in runner.in_order(len(work), task):
+            k = work[i][0]
+            done[k].append(res)
+            seconds[k][0] += search_s
+            seconds[k][1] += steps_s
+            left[k] -= 1
+            bar.update(1)
+            if not left[k]:
+                yield k, pieces.join(done.pop(k)), *seconds[k]
+
+
+def venue_overlay(b: Build, g: Grids, p: Pieces) -> Overlay:
+    """The overlay of every floor's pieces and the portal hops, the phrasebook ids of the
+    pieces' lines, and the venue, its floors' pieces and the overlay in the HDF5 file."""
+    spec = p.spec
+    book = phrasebook.Phrasebook(b.before.keys if b.before else ())
+    ov = overlay.make_overlay(p.layout, list(p.floors), [PORTAL_KINDS.index(q.kind) for q in spec.portals],
+                              [f.ordinal for f in spec.floors], spec.cell_shape)
+    piece_lines = tuple(book.ids_of(fp.line_keys, fp.line_of) for fp in p.floors)
+    ride_rows = overlay.rides(ov, spec.portals)
+    rides = np.column_stack([ride_rows[:, :3], book.ids(ride_rows[:, 3:])]) if len(ride_rows) else \
+        np.zeros((0, 4), np.int64)
+    store.fill_venue_h5(b.h5.f, spec, g.grids)
+    b.h5.layout(p.layout, rides)
+    for f, fp, lines in zip(spec.floors, p.floors, piece_lines):
+        b.h5.pieces(f.id, fp, lines)
+    return Overlay(ov, book, piece_lines, rides)
+
+
+def routes(b: Build, p: Pieces, o: Overlay) -> Routes:
+    """Every origin's routes of each profile over the overlay, on every core: their N x N
+    rows in the HDF5 file, their summaries in the book and their change counts against the
+    last build; then, when the model writes the summaries, the summary shapes of each
+    profile's routes with any one portal closed (only origins whose routes take that portal
+    can change: the others' routes stay as they are), so the model writes those too (the
+    book's template entries are what the page writes for a shape it lacks)."""
+    spec, ov, before, h5 = p.spec, o.ov, b.before, b.h5
+    sbook = summary.SummaryBook(before.summary_keys if before else ())
+    n = len(spec.pois)
+    ids, portal_ids = [q.id for q in spec.pois], [q.id for q in spec.portals]
+    piece_hash = overlay._overlay.piece_hashes(ov.pieces)
+    changed, lost, unreachable, takes = 0, {}, {}, {}
+    with ThreadPoolExecutor(b.runner.threads) as pool:
+        for profile in PROFILES:
+            h5.profile(profile, n, {"speed_mps": site.speed(spec, profile)})
+            open_hops = overlay.hop_open(ov, portal_ids, profile)
+            lost[profile], unreachable[profile], takes[profile] = [], 0, []
+            rows = pool.map(partial(overlay.rows, ov, open_hops, piece_hash=piece_hash, cell_size_m=spec.cell_size_m),
+                            range(n))
+            for i, r in enumerate(rows):
+                reached = np.isfinite(r.dist) & (np.arange(n) != i)
+                h5.origin(i, dist_m=r.dist * spec.cell_size_m,
+                          distance_m=np.where(np.isfinite(r.dist), np.round(r.dist * spec.cell_size_m, 1), np.inf),
+                          turns=r.turns, hash=r.hashes, summary=sbook.ids_of(r.codes, partial(r.key_of, ov)))
+                c, gone = before.origin(profile, ids, i, r.hashes, reached) if before else (int(reached.sum()), [])
+                changed += c
+                lost[profile] += gone
+                unreachable[profile] += int((~np.isfinite(r.dist)).sum())   # the origin is 0
+                takes[profile].append(set(r.portals.tolist()))
+            h5.end_profile(profile)
+            if before is not None:
+                changed += before.gone(profile, ids)
+        closures = b.render == "slm" and "en" in spec.languages
+        for profile in PROFILES if closures else ():      # a closed portal's alternatives: their summaries
+            for c, closed in enumerate(portal_ids):
+                open_hops = overlay.hop_open(ov, portal_ids, profile, (closed,))
+                origins = [i for i in range(n) if c in takes[profile][i]]
+                for r in pool.map(partial(overlay.rows, ov, open_hops, piece_hash=None, cell_size_m=spec.cell_size_m),
+                                  origins):
+                    sbook.add(r.codes, partial(r.key_of, ov))
+    b.timer.mark("routes", True)
+    return Routes(sbook, changed, {q: v for q, v in lost.items() if v}, unreachable)
+
+
+def phrases(b: Build, p: Pieces, o: Overlay, r: Routes) -> Phrases:
+    """Every line of the phrasebook and every entry of the summary book in every language,
+    from the templates (the model's English comes after, ``english``)."""
+    spec, book, before = p.spec, o.book, b.before
+    names = {"poi": [q.id for q in spec.pois], "floor": [f.id for f in spec.floors],
+             "portal": [q.id for q in spec.portals]}
+    poi_names = {lang: {q.id: q.name_in(lang) for q in spec.pois} for lang in spec.languages}
+    floor_names = {lang: {f.id: f.name_in(lang) for f in spec.floors} for lang in spec.languages}
+    digest = phrasebook.template_digest(spec.languages, poi_names, floor_names, names)
+    known = before.templates.get(digest, {}) if before else {}
+    parts = {lang: book.templates(lang, names, poi_names[lang], floor_names[lang], known.get(lang, ()))
+             for lang in spec.languages}
+    used = tuple(np.flatnonzero(book.used).tolist())
+    n = int(r.sbook.used.sum())
+    b.timer.mark("phrases", True)
+    return Phrases(text={lang: tuple(phrasing.joined(q) if q else "" for q in lines) for lang, lines in parts.items()},
+                   parts=parts, source=("template",) * len(book), pattern=("",) * len(book), digest=digest, used=used,
+                   model="template", counts={"requested": len(used), "patterns": 0, "cached": 0, "rendered": 0,
+                                             **{lang: _all_template(len(used)) for lang in spec.languages}},
+                   summaries={lang: tuple(r.sbook.templates(lang, floor_names[lang], names["floor"]))
+                              for lang in spec.languages},
+                   summary_sources=("template",) * len(r.sbook),
+                   summary_counts={"requested": n, **{lang: _all_template(n) for lang in spec.languages}})
+
+
+def _all_template(n: int) -> dict:
+    return {s: n if s == "template" else 0 for s in LINE_SOURCES}
+
+
+def english(b: Build, p: Pieces, o: Overlay, r: Routes, t: Phrases) -> Phrases:
+    """The template phrases, with the English lines and summaries the model wrote where they
+    verify and the operator's review allows (``slm``); the same phrases with templates only,
+    or for a venue without English (the model writes English only)."""
+    spec = p.spec
+    if b.render != "slm" or "en" not in spec.languages:
+        return t
+    from g2g_build import slm
+    decisions = Decisions(spec.wording_mode, spec.wording_approve, spec.wording_reject)
+    poi_names, floor_names = {q.id: q.name_in("en") for q in spec.pois}, {f.id: f.name_in("en") for f in spec.floors}
+    names = {"poi": [q.id for q in spec.pois], "floor": [f.id for f in spec.floors],
+             "portal": [q.id for q in spec.portals]}
+    line_job = slm.line_job([t.text["en"][i] for i in t.used], [o.book.step(i, names) for i in t.used], poi_names,
+                            floor_names, b.model, b.cache, decisions)
+    summary_job = slm.summary_job(t.summaries["en"], r.sbook.keys, poi_names, floor_names, names["floor"], b.model,
+                                  b.cache, decisions) if t.summary_counts["requested"] else None
+    jobs = [job for job in (summary_job, line_job) if job is not None]    # summaries first: theirs are the longest
+    todo = [job for job in jobs if job.todo]
+    b.timer.mark("slm", bool(todo))
+    if todo:
+        slm.write(todo, b.model, b.runner)
+    lines = line_job.result()
+    text, source, pattern = list(t.text["en"]), list(t.source), list(t.pattern)
+    for i, line, src, pat in zip(t.used, lines.texts, lines.sources, lines.patterns):
+        text[i], source[i], pattern[i] = line, src, pat
+    out = {"text": {**t.text, "en": tuple(text)}, "source": tuple(source), "pattern": tuple(pattern),
+           "model": lines.model, "counts": {**t.counts, **lines.counts}}
+    if summary_job is not None:
+        sums = summary_job.result()
+        out.update(summaries={**t.summaries, "en": sums.texts}, summary_sources=sums.sources,
+                   summary_counts={**t.summary_counts, **sums.counts})
+    return replace(t, **out)
+
+
+def phrasebook_h5(b: Build, r: Routes, o: Overlay, t: Phrases) -> None:
+    """The phrasebook and the summary book into the HDF5 file."""
+    store.fill_phrasebook_h5(b.h5.f, o.book, t.text, t.parts, t.source, t.pattern, t.digest)
+    store.fill_summaries_h5(b.h5.f, r.sbook, t.summaries, t.summary_sources)
+
+
+def site_files(b: Build, g: Grids, p: Pieces, o: Overlay, r: Routes, t: Phrases) -> Site:
+    """The kiosk site: its static files, and the pieces' files (kept from the last
+    generation where a floor's are unchanged)."""
+    spec = p.spec
+    for rel, data in site.static_files(spec, g.grids, g.images, list(PROFILES), t.text, t.parts, t.summaries,
+                                       r.sbook, o.ov, o.rides, list(p.floors)).items():
+        b.gen.write(rel, data)
+    for rel, data in site.piece_files(spec, o.ov, list(p.floors), list(o.piece_lines)):
+        b.gen.write(rel, data, reuse=True)
+    portal_ids = [q.id for q in spec.portals]
+    b.timer.mark("site", True)
+    return Site(lambda published: status.carried(published, portal_ids))
+
+
+STAGES = (
+    Stage("grid", (), ("cache/grid",), grids),
+    Stage("pieces", ("grid",), ("cache/pieces",), floor_pieces),
+    Stage("overlay", ("grid", "pieces"), ("h5:pois", "h5:portals", "h5:floors", "h5:pieces", "h5:overlay"),
+          venue_overlay),
+    Stage("routes", ("pieces", "overlay"), ("h5:routes",), routes),
+    Stage("phrases", ("pieces", "overlay", "routes"), (), phrases),
+    Stage("slm", ("pieces", "overlay", "routes", "phrases"), ("cache/patterns", "cache/summaries"), english),
+    Stage("phrasebook", ("routes", "overlay", "slm"), ("h5:phrasebook", "h5:summaries"), phrasebook_h5),
+    Stage("site", ("grid", "pieces", "overlay", "routes", "slm"), ("site/",), site_files),
+)
