@@ -2,6 +2,7 @@
 batch, and cold SLM builds of orio, the hospital and vegalsa with what the model wrote."""
 
 import shutil
+import statistics
 import time
 
 from bench.common import ROOT, table
@@ -38,7 +39,7 @@ def _names(routes):
 
 
 def _step(s):
-    from g2g_build.model import Step
+    from g2g_build.schema import Step
     return Step(**{k: (tuple(v) if k == "span" and v else v) for k, v in s.items()})
 
 
@@ -112,6 +113,64 @@ def model_cost(cache):
                  ["model", "parameters", "batch 1", "batch 16"], rows)
 
 
+def _generate(model, prompts, shots, temperature):
+    """The same completion as ``Model.complete`` by transformers' own ``generate``: the
+    shared prefixes' KV caches left-padded into one batch cache, the rows' prompts after
+    them, ``GenerationConfig`` for the sampling and the stop tokens, torch's global RNG."""
+    import copy
+    import torch
+    from transformers import GenerationConfig
+    with torch.inference_mode():
+        prefixes, which, suffixes = model._encode(prompts, shots)
+        lens = [model._prefix[t][0] for t in prefixes]
+        p_max, width, b = max(lens), max(len(x) for x in suffixes), len(prompts)
+        cache = copy.deepcopy(model._prefix[prefixes[0]][1])
+        pick = torch.tensor(which)
+        for layer, *parts in zip(cache.layers, *(model._prefix[t][1].layers for t in prefixes)):
+            for attr in ("keys", "values"):
+                padded = [torch.nn.functional.pad(getattr(x, attr), (0, 0, p_max - n, 0)) for x, n in zip(parts, lens)]
+                setattr(layer, attr, torch.cat(padded).index_select(0, pick))
+        ids = torch.full((b, p_max + width), model.pad, dtype=torch.long)
+        mask = torch.zeros((b, p_max + width), dtype=torch.long)
+        for i, (w, x) in enumerate(zip(which, suffixes)):
+            pre = model.tok(prefixes[w], return_tensors="pt", add_special_tokens=False).input_ids[0]
+            ids[i, p_max - len(pre):p_max], mask[i, p_max - len(pre):p_max] = pre, 1
+            ids[i, p_max + width - len(x):], mask[i, p_max + width - len(x):] = torch.tensor(x), 1
+        stop = model.stop.nonzero().squeeze(1).tolist()
+        sampling = {"temperature": temperature, "top_k": slm.DECODING["top_k"], "top_p": slm.DECODING["top_p"]}
+        cfg = GenerationConfig(max_new_tokens=slm.DECODING["max_new_tokens"], do_sample=temperature > 0,
+                               eos_token_id=stop, pad_token_id=model.pad, **(sampling if temperature > 0 else {}))
+        torch.manual_seed(slm.DECODING["seed"])
+        out = model.lm.generate(input_ids=ids, attention_mask=mask, cache=cache, generation_config=cfg)
+    stops = set(stop)
+    return sum(next((j for j, t in enumerate(r) if t in stops), len(r)) for r in out[:, p_max + width:].tolist())
+
+
+def decode_loops(model, batch):
+    """Generated tok/s of ``Model.complete`` (our loop) and of ``generate`` on the same rows:
+    orio's first 12 patterns 8 samples each at the first round's temperature (a first-round
+    model call), and every pattern once greedy (the last round); medians of 3, same run."""
+    rows = []
+    t0, n0 = slm.DECODING["rounds"][0]
+    for label, items, n, temp in ((f"sampled, T={t0}", batch[:96 // n0], n0, t0), ("greedy", batch, 1, 0.0)):
+        prompts = [it[2] for it in items for _ in range(n)]
+        shots = [slm.shots_for(it[3].kind, it[2]) for it in items for _ in range(n)]
+        hand = lambda: model.complete(prompts, shots, slm.DECODING["max_new_tokens"], temp, slm.DECODING["top_p"],
+                                      slm.DECODING["seed"], slm.DECODING["top_k"])[1]
+        gen = lambda: _generate(model, prompts, shots, temp)
+        rates = {"ours": [], "generate": []}
+        for _ in range(3):
+            for name, fn in (("ours", hand), ("generate", gen)):
+                t = time.perf_counter()
+                tokens = fn()
+                rates[name].append(tokens / (time.perf_counter() - t))
+        ours, theirs = (statistics.median(rates[k]) for k in ("ours", "generate"))
+        rows.append([label, len(prompts), f"{ours:.0f}", f"{theirs:.0f}", f"**{ours / theirs:.2f}x**"])
+    return table("Decoding loops: generated tok/s of our loop (`decode.Model.complete`) and of transformers' "
+                 "`generate(cache=…)` with the same shared prefixes, one torch thread, same run",
+                 ["rows", "rows a call", "ours", "generate", "ours / generate"], rows)
+
+
 def run(quick=False):
     batch, names, floors = patterns("orio")
     batch = batch[:16] if quick else batch
@@ -139,6 +198,12 @@ def run(quick=False):
                  f"{threads} torch threads, samples a pattern: {rounds} (a round for those still without a variant)",
                  ["dtype", "rows a model call", "examples' KV", "patterns", "generated tok/s", "patterns/s",
                   "patterns with a variant", "load"], rows)]
+    import torch
+    saved = torch.get_num_threads()
+    try:                                         # one torch thread, as a build's tasks run
+        out.append(decode_loops(slm.Model(None, cache, threads=1), batch))
+    finally:
+        torch.set_num_threads(saved)
     out.append(model_cost(cache))
     venues = ("orio",) if quick else ("orio", "hospital", "vegalsa")
     vrows = []

@@ -10,7 +10,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from g2g_build.model import STEP_COLUMNS, STEP_ENUMS
+from g2g_build.schema import STEP_COLUMNS, STEP_ENUMS
 
 ALPHABET = np.frombuffer(b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_", np.uint8)
 KIND_COLUMN, SIDE_COLUMN = STEP_COLUMNS.index("kind"), STEP_COLUMNS.index("side")

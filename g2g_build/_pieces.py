@@ -28,8 +28,8 @@ A piece that leaves a POI starts with the departure; one that leaves a portal en
 with the walk out of the portal (its kind is the piece's ``into_kind``); one that reaches a
 POI ends with the arrival; one that reaches a portal end just stops (the portal step is the
 route's). Turn grades follow Valhalla: ``< 45`` slight, ``45-135`` plain, ``135-170`` sharp,
-``>= 170`` u-turn. Step rows have the columns of ``model.STEP_COLUMNS`` and the enum values
-of ``model.STEP_ENUMS``; their spans index the piece's own points.
+``>= 170`` u-turn. Step rows have the columns of ``schema.STEP_COLUMNS`` and the enum values
+of ``schema.STEP_ENUMS``; their spans index the piece's own points.
 
 Cells are ``ky`` x ``kx`` units of ``cell_m`` metres (both 1 but for oblong cells); every
 length and angle here is measured in those units, not in cells. The floor is one padded
@@ -43,7 +43,7 @@ import numba
 import numpy as np
 
 from g2g_build._sight import line_of_sight, string_pull
-from g2g_build.model import STEP_COLUMNS, STEP_ENUMS
+from g2g_build.schema import STEP_COLUMNS, STEP_ENUMS
 
 _C = {c: i for i, c in enumerate(STEP_COLUMNS)}
 KIND, TURN, HEADING, DIST, EXACT, LANDMARK = (_C[c] for c in ("kind", "turn", "heading", "distance_m", "exact_cm",
@@ -61,7 +61,7 @@ SIDE_LEFT, SIDE_RIGHT, SIDE_AHEAD = (STEP_ENUMS["side"].index(s) for s in ("left
 REF_LEAVE, REF_SCREEN = (STEP_ENUMS["ref"].index(r) for r in ("leave", "screen"))
 # compass words are 45-degree sectors anticlockwise from east, as _compass numbers them
 if STEP_ENUMS["heading"][:3] != ("east", "north-east", "north"):      # the kernels count headings so
-    raise ImportError("model.STEP_ENUMS['heading'] must start east, north-east, north (the kernels' order)")
+    raise ImportError("schema.STEP_ENUMS['heading'] must start east, north-east, north (the kernels' order)")
 
 BEND_DEG = 40.0        # heading change since the last announced one that makes a turn
 LOCAL_DEG = 45.0       # ... or between two pieces of at least LOCAL_M in a row, however the bends net out
@@ -145,11 +145,11 @@ def _turn(delta):
 
 
 @numba.njit(cache=True)
-def _nearest_in_sight(grid, pois, r, c, h, cone, leg, reach, params):
-    """The nearest POI (venue index) within ``reach`` units, in sight of padded cell (r, c)
+def _nearest_in_sight(grid, pois, r, c, h, cone, leg, radius, params):
+    """The nearest POI (venue index) within ``radius`` units, in sight of padded cell (r, c)
     and within ``cone`` degrees of heading ``h`` (180: any way), or -1; the leg's own POIs
     are skipped, and the first in POI order wins on equal distance."""
-    best, best_d = -1, reach
+    best, best_d = -1, radius
     for q in range(pois.index.size):
         p = pois.index[q]
         if p == leg.origin or p == leg.target:
@@ -295,13 +295,13 @@ def arrive_side(poly, anchor_r, anchor_c, min_len, ky, kx):
 
 
 @numba.njit(cache=True)
-def _fork(grid, r, c, h, reach, params):
-    """Is the way straight on from padded cell (r, c) at heading ``h`` open for ``reach``
+def _fork(grid, r, c, h, radius, params):
+    """Is the way straight on from padded cell (r, c) at heading ``h`` open for ``radius``
     units? Then a slight bend there is a choice worth announcing; otherwise the walk just
     follows the corridor."""
     a = math.radians(h)
-    return line_of_sight(grid, r, c, int(round(r - math.sin(a) * reach / params.ky)),
-                         int(round(c + math.cos(a) * reach / params.kx)))
+    return line_of_sight(grid, r, c, int(round(r - math.sin(a) * radius / params.ky)),
+                         int(round(c + math.cos(a) * radius / params.kx)))
 
 
 @numba.njit(cache=True)
@@ -359,7 +359,7 @@ def walk(grid, pois, poly, leg, params):
         cum[q] = cum[q - 1] + math.hypot(scaled[q, 0] - scaled[q - 1, 0], scaled[q, 1] - scaled[q - 1, 1]) * cell_m
     long_h, bends = _long_pieces(poly, cum, ky, kx)
     keep = np.union1d(_simplify(scaled, SIMPLIFY * min_seg / cell_m), bends)
-    nst, cur, ref, walked, longest, run_h = 0, -1, 0.0, 0.0, 0.0, np.nan
+    nst, cur, held, walked, longest, run_h = 0, -1, 0.0, 0.0, 0.0, np.nan
     pending, pend_at, door_h = 0.0, -1, np.nan
     end_m = END_FOLD * min_seg
     for s in range(keep.size - 1):
@@ -388,16 +388,16 @@ def walk(grid, pois, poly, leg, params):
                                                      params)
             walked, longest, run_h = pending + length, length, _first_last(long_h, i0, i1)[1]
             steps[nst, PT0], steps[nst, PT1] = 0, i1
-            cur, ref, pending = nst, h, 0.0
+            cur, held, pending = nst, h, 0.0
             _set_length(steps, cur, walked)
             nst += 1
             continue
-        d = _delta(ref, h)
+        d = _delta(held, h)
         if last and last_leg and length < end_m and (abs(d) >= BEND_DEG or pend_at >= 0):
             _name_past(steps, cur, grid, pois, poly, leg, params)
             at = pend_at if pend_at >= 0 else i0
             return steps[:nst], _turn(d) if abs(d) >= BEND_DEG else -1, pending + length, at
-        slight = abs(d) < 45 and not _fork(grid, poly[i0, 0], poly[i0, 1], ref, FORK * min_seg / cell_m, params)
+        slight = abs(d) < 45 and not _fork(grid, poly[i0, 0], poly[i0, 1], held, FORK * min_seg / cell_m, params)
         first_h, last_h = _first_last(long_h, i0, i1)
         local = not np.isnan(run_h) and not np.isnan(first_h) and abs(_delta(run_h, first_h)) >= LOCAL_DEG
         if local:
@@ -430,7 +430,7 @@ def walk(grid, pois, poly, leg, params):
                                      steps[nst, LANDMARK], params)
         walked, longest, run_h = pending + length, length, last_h
         steps[nst, PT0], steps[nst, PT1] = at, i1
-        cur, ref, pending, pend_at = nst, h, 0.0, -1
+        cur, held, pending, pend_at = nst, h, 0.0, -1
         _set_length(steps, cur, walked)
         nst += 1
     _name_past(steps, cur, grid, pois, poly, leg, params)

@@ -1,7 +1,8 @@
 """One owner of the artefact layout: the HDF5 file's groups and datasets, the cache's stages,
-and what each costly stage's key covers (its version, the modules it runs, the libraries that
+and what each costly stage's key covers (its version, the files it runs, the libraries that
 shape its output). ``store`` writes by these names; ``export``, ``changes`` and ``review``
-read by them; ``cache`` and ``pipeline`` key by them. It imports nothing of the package."""
+read by them; ``cache`` (``code_key``), ``stages``, ``slm`` and ``phrasebook`` key by them.
+It imports nothing of the package."""
 
 # --- the HDF5 file (``<venue>.h5``; README, "Output layout") ------------------------------
 POIS = "pois"                               # compound rows: id, name, category, floor, cell, kiosk
@@ -48,12 +49,19 @@ def summary_text(lang: str) -> str:
 
 
 # --- the cache (``build/<venue>/cache/<stage>/``) ------------------------------------------
-STAGES = ("grid", "pieces", "patterns", "summaries", "files")
-COSTLY = ("patterns", "summaries")          # the model's work: kept by the prune after a build, used or not
-VERSIONS = {"grid": 1, "pieces": 1}
-# each stage's key also covers the source of the modules it runs, so an upgrade of the tool
-# never reuses an artefact made by older code ...
-CODE = {"grid": ("raster", "imdf", "store", "model"),
-        "pieces": ("pieces", "_pieces", "_kernels", "_sight", "routing", "model")}
+GRID, PIECES, PATTERNS, SUMMARIES, FILES = STAGES = ("grid", "pieces", "patterns", "summaries", "files")
+COSTLY = (PATTERNS, SUMMARIES)              # the model's work: kept by the prune after a build, used or not
+VERSIONS = {GRID: 1, PIECES: 1}
+TEMPLATES = "templates"                     # not a cache stage: the template text the HDF5 file keeps
+# each stage's key also covers the files (paths inside the package) that make it, so an
+# upgrade of the tool never reuses an artefact made by older code ...
+_WRITING = ("verify.py", "wording.py", "phrasing.py", "slm/prompts.py", "slm/decode.py", "slm/jobs.py",
+            "prompts/en.json", "phrases/en.json")
+CODE = {GRID: ("raster.py", "imdf.py", "store.py", "schema.py"),
+        PIECES: ("pieces.py", "_pieces.py", "_kernels.py", "_sight.py", "routing.py", "schema.py"),
+        PATTERNS: _WRITING, SUMMARIES: _WRITING,
+        TEMPLATES: ("phrasing.py", "phrasebook.py", "schema.py")}
 # ... and the versions of the libraries whose results shape its output
-LIBRARIES = {"grid": ("numpy", "opencv-python-headless"), "pieces": ("numpy", "numba")}
+_MODEL = ("torch", "transformers", "tokenizers", "gguf")
+LIBRARIES = {GRID: ("numpy", "opencv-python-headless"), PIECES: ("numpy", "numba"), PATTERNS: _MODEL,
+             SUMMARIES: _MODEL, TEMPLATES: ()}

@@ -17,10 +17,12 @@ import logging
 import os
 import re
 import shutil
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from g2g_build import artefacts
 from g2g_build.artefacts import STAGES   # cache/<stage>/ folders, the tool's own
 from g2g_build.files import atomic_write
 
@@ -47,6 +49,20 @@ def library_versions(names) -> list[str]:
         except metadata.PackageNotFoundError:
             out.append(f"{name} missing")
     return out
+
+
+def source(rel: str) -> bytes:
+    """A file of the package, by its path inside it."""
+    return (Path(__file__).parent / rel).read_bytes()
+
+
+@lru_cache(maxsize=None)
+def code_key(stage: str) -> str:
+    """Hash of the files a cached stage's output depends on (``artefacts.CODE``) and of its
+    libraries' versions (``artefacts.LIBRARIES``), once per process."""
+    blob = b"".join(source(rel) for rel in artefacts.CODE[stage])
+    blob += "\n".join(library_versions(artefacts.LIBRARIES[stage])).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]
 
 
 class FileHashes:

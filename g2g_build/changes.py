@@ -49,11 +49,11 @@ class Previous:
             keys, templates = [], {}      # mostly unused lines, or an older key layout: number afresh
         return cls(ids, profiles, keys, summary_keys, templates)
 
-    def origin(self, profile: str, ids: list[str], i: int, hashes: np.ndarray, reach: np.ndarray):
+    def origin(self, profile: str, ids: list[str], i: int, hashes: np.ndarray, reached: np.ndarray):
         """(routes changed, [origin, target] pairs newly unreachable) of origin ``i``."""
         prof = self.profiles.get(profile)
         if prof is None or ids[i] not in self.pos:
-            return int(reach.sum()), []
+            return int(reached.sum()), []
         oi = self.pos[ids[i]]
         js = self._positions(ids)
         known = js >= 0
@@ -61,7 +61,7 @@ class Previous:
         old[known] = prof["hash"][oi, js[known]]
         was = np.zeros(len(ids), bool)
         was[known] = prof["reachable"][oi, js[known]] & (js[known] != oi)
-        return int((old != hashes).sum()), [[ids[i], ids[j]] for j in np.flatnonzero(was & ~reach)]
+        return int((old != hashes).sum()), [[ids[i], ids[j]] for j in np.flatnonzero(was & ~reached)]
 
     def _positions(self, ids: list[str]) -> np.ndarray:
         """Each POI's index in the published generation, -1 for a new one (once a build)."""

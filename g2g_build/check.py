@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from g2g_build import pipeline, site, store, venue
+from g2g_build import pipeline, site, stages, store, venue
 
 log = logging.getLogger(__name__)
 MAIN = (60, 170, 60)                                  # BGR: the main region
@@ -91,7 +91,7 @@ def _read(venue_dir: Path):
         spec = venue.parse_venue(store.read_text(toml), toml, venue_dir)
         images = {f.id: store.read_gray(f.image, f"floors '{f.id}'.image") for f in spec.floors
                   if f.image is not None}
-        grids = {f.id: pipeline.make_grid(spec, f, images.get(f.id)) for f in spec.floors}
+        grids = {f.id: stages.make_grid(spec, f, images.get(f.id)) for f in spec.floors}
         placed = venue.place_pois(spec, grids, toml, images)
     finally:
         root.removeHandler(caught)

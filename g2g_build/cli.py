@@ -38,12 +38,12 @@ def cli(verbose):
 @click.option("--out", type=click.Path(path_type=Path), default=Path("build"), show_default=True)
 @click.option("--render", type=click.Choice(["slm", "template"]), default="slm", show_default=True,
               help="Phrase instructions with the bundled small language model, or templates only.")
-@click.option("--model", default=None, help="Path of a local chat model (default: bundled SmolLM2).")
+@click.option("--model", "model_path", default=None, help="Path of a local chat model (default: bundled SmolLM2).")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Run the per-origin tasks and SLM batches on this Dask scheduler (or $G2G_SCHEDULER).")
 @click.option("--workers", type=click.IntRange(1), default=None,
               help="Start a LocalCluster of N worker processes on this machine (at most one a core).")
-def build(venue_dirs, out, render, model, scheduler, workers):
+def build(venue_dirs, out, render, model_path, scheduler, workers):
     """Build venues' kiosk sites (several share one cluster; a report each, then a summary)."""
     from g2g_build import cluster, pipeline
     if scheduler and workers:
@@ -53,7 +53,7 @@ def build(venue_dirs, out, render, model, scheduler, workers):
     with cluster.runner(scheduler, workers) as run:
         for venue_dir in venue_dirs:
             try:
-                reports.append(pipeline.build_venue(venue_dir, out, render=render, model=model, runner=run))
+                reports.append(pipeline.build_venue(venue_dir, out, render=render, model_path=model_path, runner=run))
             except G2GError as exc:
                 if len(venue_dirs) == 1:
                     raise

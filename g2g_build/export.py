@@ -19,7 +19,7 @@ import numpy as np
 
 from g2g_build import _kernels, artefacts, commands, overlay, phrasebook, pieces, site, summary
 from g2g_build.errors import VenueError
-from g2g_build.model import PORTAL_KINDS, STEP_COLUMNS, STEP_ENUMS, STEP_IDS, step_from_row
+from g2g_build.schema import PORTAL_KINDS, STEP_COLUMNS, STEP_ENUMS, STEP_IDS, step_from_row
 
 
 class Routes:
@@ -69,7 +69,7 @@ class Routes:
         self.summary_parts = {lang: summary.parts(lang, dict(zip(self.floors, self.floor_names_in(lang))),
                                                   self.floors) for lang in self.languages}
         self.poi_names = {lang: dict(zip(self.ids, json.loads(f.attrs["poi_names"])[lang])) for lang in self.languages}
-        self.kinds = json.loads(f.attrs["poi_kinds"])             # each POI's kind (model.CATEGORIES) or ""
+        self.kinds = json.loads(f.attrs["poi_kinds"])             # each POI's kind (schema.CATEGORIES) or ""
         grammar = json.loads(f.attrs["poi_grammar"])
         # a destination with grammar: (its subject form, its number) per language (summary.subject)
         self.subjects = {lang: [summary.subject(lang, self.poi_names[lang][pid], g) for pid, g in
@@ -138,7 +138,7 @@ class Routes:
         """The POI of ``kind`` nearest ``origin`` on the open routes of ``profile``: (its id,
         its distance in metres, the next one's or None), or None when none can be reached.
         Ties go to the first in POI order (the kiosk chooses so too)."""
-        from g2g_build.model import CATEGORIES
+        from g2g_build.schema import CATEGORIES
         if kind not in CATEGORIES:
             raise VenueError(f"nearest:{kind}: no such kind (have {', '.join(CATEGORIES)})")
         i = self.index(origin)
@@ -180,7 +180,7 @@ class Routes:
             if not legs or legs[-1][0] != leg_no:
                 legs.append((leg_no, {"floor": self.floors[k], "polyline": []}))
             legs[-1][1]["polyline"].append([rr, cc])
-        ids = [self.line_of[tuple(k)] for k in phrasebook.spoken(rows).tolist()]
+        ids = [self.line_of[tuple(k)] for k in phrasebook.line_keys(rows).tolist()]
         key = summary.key_of(rows)
         sid = self.summary_of.get(key)
         target = self.poi_names
@@ -258,8 +258,8 @@ class Writer:
         self._keys: dict = {}                  # summary code -> key
         self._tokens = _step_tokens(routes.names)
         self._columns = {c: np.array(v, dtype=object) for c, v in self._tokens.items()}
-        self._text = {lang: [_STR(t)[1:-1] for t in book] for lang, book in sorted(routes.text.items())}
-        self._template = {lang: [_STR(t)[1:-1] for t in book] for lang, book in sorted(routes.template.items())}
+        self._text = {lang: [_STR(t)[1:-1] for t in lines] for lang, lines in sorted(routes.text.items())}
+        self._template = {lang: [_STR(t)[1:-1] for t in lines] for lang, lines in sorted(routes.template.items())}
         self._source = [_STR(src) for src in routes.source]
 
     def _step(self, row) -> tuple[str, str]:
@@ -340,7 +340,7 @@ class Writer:
     def _portal_row(self, row: list):
         key = tuple(row[:-2])
         if key not in self._rows:
-            self._rows[key] = (*self._step(row), self.r.line_of[tuple(phrasebook.spoken(np.array([row]))[0].tolist())])
+            self._rows[key] = (*self._step(row), self.r.line_of[tuple(phrasebook.line_keys(np.array([row]))[0].tolist())])
         return self._rows[key]
 
     def _hop(self, hop: int) -> str:
@@ -457,8 +457,8 @@ def _step_tokens(names: dict) -> dict:
     return {_COL[col]: [f'"{col}": null'] + [f'"{col}": {_STR(v)}' for v in vals] for col, vals in values.items()}
 
 
-def _numbered(book: dict, ids: list) -> dict:
-    return {lang: [f"{n + 1}. {lines[k]}" for n, k in enumerate(ids)] for lang, lines in book.items()}
+def _numbered(texts: dict, ids: list) -> dict:
+    return {lang: [f"{n + 1}. {lines[k]}" for n, k in enumerate(ids)] for lang, lines in texts.items()}
 
 
 def as_text(route: dict, lang: str) -> str:

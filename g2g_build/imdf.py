@@ -26,7 +26,7 @@ import numpy as np
 
 from g2g_build import limits, store
 from g2g_build.errors import VenueError
-from g2g_build.model import FloorSpec, Grid, PoiSpec, PortalSpec, VenueSpec
+from g2g_build.schema import FloorSpec, Grid, PoiSpec, PortalSpec, VenueSpec
 
 log = logging.getLogger(__name__)
 BLOCKED = {"structure", "nonpublic", "opentobelow", "shell", "void", "column", "wall"}

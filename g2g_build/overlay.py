@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from g2g_build import _overlay
-from g2g_build.model import PORTAL_KINDS, PROFILES, VenueSpec
+from g2g_build.schema import PORTAL_KINDS, PROFILES, VenueSpec
 from g2g_build.routing import step_costs
 
 

@@ -13,8 +13,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from g2g_build import phrasing
-from g2g_build.model import STEP_COLUMNS, STEP_ENUMS, Step, step_from_row
+from g2g_build import artefacts, phrasing
+from g2g_build.schema import STEP_COLUMNS, STEP_ENUMS, Step, step_from_row
 
 _C = {c: i for i, c in enumerate(STEP_COLUMNS)}
 # the columns a line's wording depends on (exact metres, the points, the portal's id and the
@@ -34,7 +34,7 @@ def says_heading(kind, ref, landmark):
     return ((kind == _DEPART) & (ref != _SCREEN)) | ((kind == _CONTINUE) & (landmark < 0))
 
 
-def spoken(steps: np.ndarray) -> np.ndarray:
+def line_keys(steps: np.ndarray) -> np.ndarray:
     """The text columns of step rows, the compass word dropped where the line does not say it."""
     keys = steps[:, _TEXT].astype(np.int64)
     keys[:, TEXT_COLUMNS.index("heading")] = np.where(
@@ -49,7 +49,7 @@ POI_COLUMNS = tuple(i for i, c in enumerate(TEXT_COLUMNS) if c in ("landmark", "
 def distinct(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(the distinct line keys of step rows (U, len(TEXT_COLUMNS)) int64, the key of each
     row (R,) int32), by one sort of whole rows."""
-    keys = np.ascontiguousarray(spoken(steps))
+    keys = np.ascontiguousarray(line_keys(steps))
     if not len(keys):
         return np.zeros((0, len(TEXT_COLUMNS)), np.int64), np.zeros(0, np.int32)
     rows = keys.view(np.dtype((np.void, keys.dtype.itemsize * keys.shape[1]))).reshape(-1)
@@ -58,7 +58,7 @@ def distinct(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def said(step: Step) -> Step:
-    """``step`` as its line states it (``spoken`` for one Step)."""
+    """``step`` as its line states it (``line_keys`` for one Step)."""
     kind = STEP_ENUMS["kind"].index(step.kind)
     ref = STEP_ENUMS["ref"].index(step.ref) if step.ref else -1
     keep = says_heading(kind, ref, 0 if step.landmark else -1)
@@ -130,9 +130,8 @@ def template_digest(languages, poi_names: dict, floor_names: dict, names: dict) 
     """What the template text of a line depends on besides its key: the phrase files, the
     names in every language, the ids lines name, and the code that renders them."""
     from hashlib import sha256
-    from importlib import resources
-    here = resources.files("g2g_build")
+    from g2g_build import cache
     blob = [phrasing.phrase_file(lang).read_bytes() for lang in languages]
-    blob += [here.joinpath(f"{m}.py").read_bytes() for m in ("phrasing", "phrasebook", "model")]
+    blob.append(cache.code_key(artefacts.TEMPLATES).encode())
     blob.append(repr((sorted(poi_names.items()), sorted(floor_names.items()), sorted(names.items()))).encode())
     return sha256(b"\0".join(blob)).hexdigest()[:32]

@@ -21,7 +21,7 @@ from importlib import resources
 from pathlib import Path
 
 from g2g_build.errors import VenueError
-from g2g_build.model import Step
+from g2g_build.schema import Step
 
 _TOKEN = re.compile(r"\{(\w+)\}")
 log = logging.getLogger(__name__)
@@ -123,7 +123,7 @@ def with_article(phrases: dict, preposition: str, name: str, default: str | None
     >>> it = load_phrases("it")
     >>> [with_article(it, "a", n) for n in ("Primo piano", "Ingresso", "Seminterrato", "Zoo")]
     ['al Primo piano', "all'Ingresso", 'al Seminterrato', 'allo Zoo']
-    >>> from g2g_build.model import Name
+    >>> from g2g_build.schema import Name
     >>> [with_article(it, p, Name("Servizi igienici", "m.pl"), None) for p in ("da", "a", "")]
     ['dai Servizi igienici', 'ai Servizi igienici', 'i Servizi igienici']
     >>> [with_article(it, "a", n, None) for n in (Name("Area ristorazione", "f.sg"), "Armani", "Zara")]
@@ -263,7 +263,7 @@ def awkward(text: str, lang: str, names=()) -> str | None:
     'stairs and ramps are walked, not ridden'
     >>> awkward("Bora Bora is on your left.", "en", ["Bora Bora"]) is None
     True
-    >>> from g2g_build.model import Name
+    >>> from g2g_build.schema import Name
     >>> awkward("Restrooms is here, on your left.", "en", [Name("Restrooms", "pl")])
     "the verb does not agree with 'Restrooms' (pl)"
     """

@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from g2g_build import _kernels, _pieces, phrasebook
-from g2g_build.model import Grid, VenueSpec
+from g2g_build.schema import Grid, VenueSpec
 from g2g_build.routing import floor_grid
 
 
@@ -35,8 +35,8 @@ class FloorPieces:
     point_ptr     (S*T+1,) int64    into points
     points        (M, 2) int16      the drawn leg (row, col)
     step_ptr      (S*T+1,) int64    into steps
-    steps         (R, NCOL) int32   structured steps (``model.STEP_COLUMNS``), spans within the piece
-    line_keys     (U, 12) int64     the distinct lines the steps say (``phrasebook.spoken``)
+    steps         (R, NCOL) int32   structured steps (``schema.STEP_COLUMNS``), spans within the piece
+    line_keys     (U, 12) int64     the distinct lines the steps say (``phrasebook.line_keys``)
     line_of       (R,) int32        the line of each step, into line_keys
     ============  ================  ==========================================================
     """

@@ -106,7 +106,7 @@ def venue_name(venue_dir: Path, need_toml: bool = True) -> str:
 
 
 def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "template",
-                model: str | None = None, runner: "cluster.Runner | None" = None) -> dict:
+                model_path: str | None = None, runner: "cluster.Runner | None" = None) -> dict:
     """Build one venue's HDF5 file and kiosk site; returns the report (also report.json).
 
     The site, the HDF5 file and the report are staged as one generation and committed
@@ -118,7 +118,7 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
     vout = Path(out) / name
     toml_path = venue_dir / "venue.toml"
     try:
-        return _build(venue_dir, name, vout, toml_path, render, model, runner or cluster.Runner())
+        return _build(venue_dir, name, vout, toml_path, render, model_path, runner or cluster.Runner())
     except G2GError:
         raise
     except Exception as exc:
@@ -127,7 +127,7 @@ def build_venue(venue_dir: Path, out: Path = Path("build"), render: str = "templ
         raise
 
 
-def _build(venue_dir, name, vout, toml_path, render, model, runner):
+def _build(venue_dir, name, vout, toml_path, render, model_path, runner):
     with _lock(vout / ".lock"):
         store.mark(vout, name)
         t0 = time.perf_counter()
@@ -138,7 +138,7 @@ def _build(venue_dir, name, vout, toml_path, render, model, runner):
         cache = cachemod.Cache(vout / "cache")
         cachemod.remove_temp_files(cache.root)         # writes a crash cut short
         hashes = cachemod.FileHashes(cache)
-        bundle = _bundle_key(toml_path, spec, hashes, render, model)
+        bundle = _bundle_key(toml_path, spec, hashes, render, model_path)
         current = store.committed(vout)
         previous = store.read_json(current / "report.json") if current else None
         if previous and previous.get("bundle_key") == bundle and store.verify(current, name):
@@ -151,7 +151,7 @@ def _build(venue_dir, name, vout, toml_path, render, model, runner):
         gen = store.Generation(vout, name)
         try:
             results = _run(stages.Build(spec, toml_path, cache, hashes, timer, before, gen, store.RouteFile(gen.h5),
-                                        render, model, runner))
+                                        render, model_path, runner))
             report = {"venue": name, "bundle_key": bundle, **_figures(results, gen), "stages": timer.stages,
                       "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)},
                       "cpu_seconds": {k: round(v, 3) for k, v in results["pieces"].kernel_seconds.items()}}
@@ -201,7 +201,7 @@ def _figures(results: dict, gen) -> dict:
                        "recomputed": sum(len(fp.turns) for f, fp in zip(p.spec.floors, p.floors) if f.id in recomputed),
                        "total": sum(len(fp.turns) for fp in p.floors)},
             "piece_files": {"written": gen.rewritten, "kept": gen.kept},
-            "lines": t.counts, "model": t.model, "summaries": t.summary_counts}
+            "lines": t.counts, "model": t.model_id, "summaries": t.summary_counts}
 
 
 def clean(vout: Path, keep: int = 2) -> dict:
@@ -222,7 +222,7 @@ def clean(vout: Path, keep: int = 2) -> dict:
         return store.prune(vout, max(keep, 1), cachemod.Cache(vout / "cache"))
 
 
-def _bundle_key(toml_path: Path, spec, hashes, render: str, model: str | None) -> str:
+def _bundle_key(toml_path: Path, spec, hashes, render: str, model_path: str | None) -> str:
     """Everything the site and HDF5 file depend on: the venue's files, the options, the code."""
     here = Path(__file__).parent
     code = sorted(p for p in here.rglob("*") if p.is_file() and p.suffix in (".py", ".json"))
@@ -235,9 +235,9 @@ def _bundle_key(toml_path: Path, spec, hashes, render: str, model: str | None) -
     inputs.append(sorted(spec.wording_approve) + ["|"] + sorted(spec.wording_reject))   # the operator's review
     if render == "slm":
         from g2g_build import slm
-        src = Path(model) if model else slm.bundled_gguf()
+        src = Path(model_path) if model_path else slm.bundled_gguf()
         inputs.append(f"{src}:{slm.file_id(src) if src.exists() else 'missing'}")
     inputs += [hashlib.sha256(p.read_bytes()).hexdigest()[:16] for p in code]
     inputs += [hashlib.sha256(phrasing.phrase_file(lang).read_bytes()).hexdigest()[:16] for lang in spec.languages]
     inputs += cachemod.library_versions(BUNDLE_LIBRARIES)
-    return cachemod.key("bundle", 1, {"render": render, "model": model}, inputs)
+    return cachemod.key("bundle", 1, {"render": render, "model": model_path}, inputs)

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 
 from g2g_build.errors import VenueError
-from g2g_build.model import FloorSpec, Grid
+from g2g_build.schema import FloorSpec, Grid
 
 
 def blocked_fraction(ink: np.ndarray, rows: int, cols: int) -> np.ndarray:
@@ -72,7 +72,7 @@ def build_grid(image: np.ndarray, floor: FloorSpec) -> Grid:
 
     Examples
     --------
-    >>> from g2g_build.model import FloorSpec
+    >>> from g2g_build.schema import FloorSpec
     >>> img = np.full((4, 4), 255, np.uint8); img[:, 1] = 0     # a 1-px wall
     >>> build_grid(img, FloorSpec("L0", "G", None, (2, 2), rule="any")).free
     array([[False,  True],

@@ -19,7 +19,7 @@ import numpy as np
 
 from g2g_build import artefacts, export, phrasebook, summary, wording
 from g2g_build.errors import VenueError
-from g2g_build.model import Step
+from g2g_build.schema import Step
 from g2g_build.site import render, template_files
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from g2g_build import pipeline, raster, store
 from g2g_build.errors import VenueError
-from g2g_build.model import FloorSpec
+from g2g_build.schema import FloorSpec
 
 DEFAULT_CELL_PX = 8
 

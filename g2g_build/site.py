@@ -22,7 +22,7 @@ from jinja2.sandbox import SandboxedEnvironment
 
 from g2g_build import _encode, phrasing, summary
 from g2g_build.errors import VenueError
-from g2g_build.model import CATEGORIES, PROFILES, VenueSpec
+from g2g_build.schema import CATEGORIES, PROFILES, VenueSpec
 
 MAX_IMAGE_PX = 2000
 
@@ -63,7 +63,7 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> 
         "profile_kinds": {p: list(PROFILES[p]) for p in profiles},
         "cell_size_m": spec.cell_size_m,
         "cell_shape": list(spec.cell_shape),          # a cell's height and width (the map's units)
-        # the one-tap kinds the venue has, in model.CATEGORIES order, and their words per language
+        # the one-tap kinds the venue has, in schema.CATEGORIES order, and their words per language
         "kinds": [k for k in CATEGORIES if any(spec.kind(p) == k for p in spec.pois)],
         "kind_words": {lang: _kind_words(lang) for lang in spec.languages},
         "floors": [{"id": f.id, "name": f.name, "names": _names(spec, f), "short_name": f.short_name,
@@ -184,11 +184,11 @@ def overlay_file(ov, floors: list) -> bytes:
     return f"window.G2G_OVERLAY={_js_literal([text for _, text in sorted(rows)])};\n".encode()
 
 
-def summaries_file(spec: VenueSpec, texts: dict[str, list[str]], book) -> bytes:
-    """``data/summaries.js``: the book's entries per language (placeholders kept), the id of
-    each key as the page spells it, and the words to write a summary the book lacks."""
+def summaries_file(spec: VenueSpec, texts: dict[str, list[str]], sbook) -> bytes:
+    """``data/summaries.js``: the summary book's entries per language (placeholders kept), the id of
+    each key as the page spells it, and the words to write a summary the summary book lacks."""
     floors = [f.id for f in spec.floors]
-    doc = {"text": texts, "ids": {summary.key_text(k): i for i, k in enumerate(book.keys) if book.used[i]},
+    doc = {"text": texts, "ids": {summary.key_text(k): i for i, k in enumerate(sbook.keys) if sbook.used[i]},
            "parts": {lang: summary.parts(lang, {f.id: f.name_in(lang) for f in spec.floors}, floors)
                      for lang in spec.languages}}
     return f"window.G2G_SUMMARIES={_js_literal(doc)};\n".encode()

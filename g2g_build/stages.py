@@ -17,7 +17,7 @@ from __future__ import annotations
 import hashlib
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, replace
-from functools import lru_cache, partial
+from functools import partial
 from pathlib import Path
 from typing import Any, Callable
 
@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from g2g_build import artefacts, overlay, phrasebook, phrasing, pieces, raster, site, status, store, summary, venue
 from g2g_build import cache as cachemod
-from g2g_build.model import LINE_SOURCES, PORTAL_KINDS, PROFILES, Grid
+from g2g_build.schema import LINE_SOURCES, PORTAL_KINDS, PROFILES, Grid
 from g2g_build.wording import Decisions
 
 
@@ -43,7 +43,7 @@ class Build:
     gen: Any
     h5: Any
     render: str
-    model: str | None
+    model_path: str | None
     runner: Any
 
 
@@ -97,7 +97,7 @@ class Phrases:
     pattern: tuple
     digest: str
     used: tuple
-    model: str
+    model_id: str
     counts: dict
     summaries: dict
     summary_sources: tuple
@@ -107,19 +107,6 @@ class Phrases:
 @dataclass(frozen=True)
 class Site:
     status: Callable                   # the published site -> the status file this one carries
-
-
-@lru_cache(maxsize=None)
-def code_key(stage: str) -> str:
-    """Hash of the source a cached stage runs and of its libraries' versions (once per process)."""
-    blob = b"".join(module_source(m) for m in artefacts.CODE[stage])
-    blob += "\n".join(cachemod.library_versions(artefacts.LIBRARIES[stage])).encode()
-    return hashlib.sha256(blob).hexdigest()[:16]
-
-
-def module_source(module: str) -> bytes:
-    """The source of one of the package's modules."""
-    return (Path(__file__).parent / f"{module}.py").read_bytes()
 
 
 def grids(b: Build) -> Grids:
@@ -134,11 +121,12 @@ def grids(b: Build) -> Grids:
             images[f.id] = None
             src = b.hashes(spec.imdf)
         params = {k: v for k, v in asdict(f).items() if k not in ("image", "name")}
-        k = cachemod.key("grid", artefacts.VERSIONS["grid"], params, [src, code_key("grid")])
-        hit = b.cache.get_npz("grid", k, ("free", "crop", "cell_px"))
+        k = cachemod.key(artefacts.GRID, artefacts.VERSIONS[artefacts.GRID], params,
+                         [src, cachemod.code_key(artefacts.GRID)])
+        hit = b.cache.get_npz(artefacts.GRID, k, ("free", "crop", "cell_px"))
         if hit is None:
             g = make_grid(spec, f, images[f.id])
-            b.cache.put_npz("grid", k, {"free": g.free, "crop": np.array(g.crop), "cell_px": np.array(g.cell_px)})
+            b.cache.put_npz(artefacts.GRID, k, {"free": g.free, "crop": np.array(g.crop), "cell_px": np.array(g.cell_px)})
         else:
             g = Grid(f.id, hit["free"].astype(bool), tuple(int(v) for v in hit["crop"]),
                      tuple(float(v) for v in hit["cell_px"]))
@@ -163,11 +151,11 @@ def floor_pieces(b: Build, g: Grids) -> Pieces:
     as one stream of batches of their sources."""
     spec = venue.place_pois(b.spec, g.grids, b.toml_path, g.images)
     layout = overlay.make_layout(spec)
-    keys = [cachemod.key("pieces", artefacts.VERSIONS["pieces"], pieces.task_params(spec, layout, k),
-                         [g.keys[f.id], code_key("pieces")]) for k, f in enumerate(spec.floors)]
+    keys = [cachemod.key(artefacts.PIECES, artefacts.VERSIONS[artefacts.PIECES], pieces.task_params(spec, layout, k),
+                         [g.keys[f.id], cachemod.code_key(artefacts.PIECES)]) for k, f in enumerate(spec.floors)]
     out = [None] * len(spec.floors)
     for k, f in enumerate(spec.floors):
-        hit = b.cache.get_npz("pieces", keys[k], pieces.FloorPieces.FIELDS)
+        hit = b.cache.get_npz(artefacts.PIECES, keys[k], pieces.FloorPieces.FIELDS)
         out[k] = None if hit is None else pieces.FloorPieces(**hit)
         b.timer.mark(f"pieces:{f.id}", hit is None)
     todo = [k for k in range(len(spec.floors)) if out[k] is None]
@@ -178,7 +166,7 @@ def floor_pieces(b: Build, g: Grids) -> Pieces:
         out[k] = fp
         seconds["search"] += search_s
         seconds["steps"] += steps_s
-        b.cache.put_npz("pieces", keys[k], fp.arrays())
+        b.cache.put_npz(artefacts.PIECES, keys[k], fp.arrays())
     return Pieces(spec, layout, tuple(pieces.globalize(fp, layout.floor_pois[k], k) for k, fp in enumerate(out)),
                   tuple(spec.floors[k].id for k in todo), seconds)
 
@@ -290,7 +278,7 @@ def phrases(b: Build, p: Pieces, o: Overlay, r: Routes) -> Phrases:
     b.timer.mark("phrases", True)
     return Phrases(text={lang: tuple(phrasing.joined(q) if q else "" for q in lines) for lang, lines in parts.items()},
                    parts=parts, source=("template",) * len(book), pattern=("",) * len(book), digest=digest, used=used,
-                   model="template", counts={"requested": len(used), "patterns": 0, "cached": 0, "rendered": 0,
+                   model_id="template", counts={"requested": len(used), "patterns": 0, "cached": 0, "rendered": 0,
                                              **{lang: _all_template(len(used)) for lang in spec.languages}},
                    summaries={lang: tuple(r.sbook.templates(lang, floor_names[lang], names["floor"]))
                               for lang in spec.languages},
@@ -315,20 +303,20 @@ def english(b: Build, p: Pieces, o: Overlay, r: Routes, t: Phrases) -> Phrases:
     names = {"poi": [q.id for q in spec.pois], "floor": [f.id for f in spec.floors],
              "portal": [q.id for q in spec.portals]}
     line_job = slm.line_job([t.text["en"][i] for i in t.used], [o.book.step(i, names) for i in t.used], poi_names,
-                            floor_names, b.model, b.cache, decisions)
-    summary_job = slm.summary_job(t.summaries["en"], r.sbook.keys, poi_names, floor_names, names["floor"], b.model,
+                            floor_names, b.model_path, b.cache, decisions)
+    summary_job = slm.summary_job(t.summaries["en"], r.sbook.keys, poi_names, floor_names, names["floor"], b.model_path,
                                   b.cache, decisions) if t.summary_counts["requested"] else None
     jobs = [job for job in (summary_job, line_job) if job is not None]    # summaries first: theirs are the longest
     todo = [job for job in jobs if job.todo]
     b.timer.mark("slm", bool(todo))
     if todo:
-        slm.write(todo, b.model, b.runner)
+        slm.write(todo, b.model_path, b.runner)
     lines = line_job.result()
     text, source, pattern = list(t.text["en"]), list(t.source), list(t.pattern)
     for i, line, src, pat in zip(t.used, lines.texts, lines.sources, lines.patterns):
         text[i], source[i], pattern[i] = line, src, pat
     out = {"text": {**t.text, "en": tuple(text)}, "source": tuple(source), "pattern": tuple(pattern),
-           "model": lines.model, "counts": {**t.counts, **lines.counts}}
+           "model_id": lines.model_id, "counts": {**t.counts, **lines.counts}}
     if summary_job is not None:
         sums = summary_job.result()
         out.update(summaries={**t.summaries, "en": sums.texts}, summary_sources=sums.sources,

@@ -18,7 +18,7 @@ import numpy as np
 
 from g2g_build import _pieces, phrasing
 from g2g_build.phrasebook import KeyBook
-from g2g_build.model import STEP_COLUMNS, STEP_ENUMS, Name
+from g2g_build.schema import STEP_COLUMNS, STEP_ENUMS, Name
 
 _C = {c: i for i, c in enumerate(STEP_COLUMNS)}
 _PORTAL, _ARRIVE = STEP_ENUMS["kind"].index("portal"), STEP_ENUMS["kind"].index("arrive")

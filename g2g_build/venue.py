@@ -23,7 +23,7 @@ import numpy as np
 
 from g2g_build import limits, raster
 from g2g_build.errors import VenueError
-from g2g_build.model import PORTAL_KINDS, FloorSpec, Grid, PoiSpec, PortalSpec, VenueSpec
+from g2g_build.schema import PORTAL_KINDS, FloorSpec, Grid, PoiSpec, PortalSpec, VenueSpec
 
 log = logging.getLogger(__name__)
 
@@ -255,8 +255,8 @@ def parse_venue(text: str, path: Path, root: Path) -> VenueSpec:
 
 def _categories(ck: _Checker, doc: dict) -> dict:
     """``[categories] wc = "restroom"``: the venue's own category names as the kiosk's kinds
-    (``model.CATEGORIES``), for its one-tap "nearest" buttons."""
-    from g2g_build.model import CATEGORIES
+    (``schema.CATEGORIES``), for its one-tap "nearest" buttons."""
+    from g2g_build.schema import CATEGORIES
     table = ck.get(doc, "categories", "", dict, {})
     for own, kind in table.items():
         if kind not in CATEGORIES:

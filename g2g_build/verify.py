@@ -11,7 +11,7 @@ from __future__ import annotations
 import re
 from functools import lru_cache
 
-from g2g_build.model import Step
+from g2g_build.schema import Step
 
 _NUM = re.compile(r"\d+(?:[.,]\d+)?")
 _CAPITAL = re.compile(r"(?<![:.!?]\s)(?<!^)\b[A-Z][\w'-]*")

@@ -18,7 +18,7 @@ import re
 from importlib import resources
 from typing import NamedTuple
 
-from g2g_build.model import Step
+from g2g_build.schema import Step
 
 # placeholder -> what it holds; names first (longest values are replaced first anyway)
 FACTS = ("origin", "landmark", "past", "destination", "to_floor", "heading", "distance")

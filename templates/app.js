@@ -145,7 +145,7 @@
     });
   }
 
-  // --- one tap: the nearest of a kind (model.CATEGORIES), by walking distance on the open routes
+  // --- one tap: the nearest of a kind (schema.CATEGORIES), by walking distance on the open routes
   var ICONS = {            // 24 x 24 pictograms drawn for this page
     restroom: "M7 3a2 2 0 1 1 0 4 2 2 0 0 1 0-4zm10 0a2 2 0 1 1 0 4 2 2 0 0 1 0-4zM5 8h4l1 7H8v6H6v-6H4zm9 0h6l-1.5 6H18v7h-2v-7h-1.5z",
     exit: "M4 3h9v4h-2V5H6v14h5v-2h2v4H4zm11 4l5 5-5 5v-3h-6v-4h6z",

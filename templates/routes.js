@@ -6,7 +6,7 @@
   "use strict";
   var V = window.G2G_VENUE, O = V.overlay;
   var EPS = 1e-9;
-  var KINDS = ["stairs", "escalator", "elevator", "ramp"];             // model.PORTAL_KINDS
+  var KINDS = ["stairs", "escalator", "elevator", "ramp"];             // schema.PORTAL_KINDS
   var ALPHABET = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
   var DIGIT = Object.create(null);
   for (var a = 0; a < ALPHABET.length; a++) DIGIT[ALPHABET[a]] = a;

@@ -109,7 +109,7 @@ def unverified(vout, routes):
     target, route) of the build in ``vout``) that the verifier refuses in its own language:
     the templates of every language must say what their steps say, by the language's data."""
     from g2g_build import export, summary
-    from g2g_build.model import Step
+    from g2g_build.schema import Step
     from g2g_build.verify import check_line, check_summary
     with export.Routes(vout) as r:
         names = {lang: dict(r.poi_names[lang]) for lang in r.languages}

@@ -19,7 +19,7 @@ def test_build_parses_options_and_calls_the_library():
         r = CliRunner().invoke(cli.cli, ["build", "venues/orio", "--out", "o", "--render", "template",
                                          "--model", "/models/tiny"])
     assert r.exit_code == 0, r.output
-    build.assert_called_once_with(Path("venues/orio"), Path("o"), render="template", model="/models/tiny",
+    build.assert_called_once_with(Path("venues/orio"), Path("o"), render="template", model_path="/models/tiny",
                                   runner=mock.ANY)
     assert build.call_args.kwargs["runner"].client is None           # in-process: no cluster
     assert "3 routes changed" in r.output and "step_free: 2" in r.output
@@ -30,7 +30,7 @@ def test_build_parses_options_and_calls_the_library():
 def test_defaults_are_slm_and_build():
     with mock.patch.object(pipeline, "build_venue", autospec=True, return_value=REPORT) as build:
         CliRunner().invoke(cli.cli, ["build", "venues/orio"])
-    build.assert_called_once_with(Path("venues/orio"), Path("build"), render="slm", model=None, runner=mock.ANY)
+    build.assert_called_once_with(Path("venues/orio"), Path("build"), render="slm", model_path=None, runner=mock.ANY)
 
 
 def test_bad_render_choice_is_a_usage_error():

@@ -14,7 +14,8 @@ import pytest
 from click.testing import CliRunner
 
 from bench.common import tree_digest
-from g2g_build import cli, pipeline, site, stages, store, venue
+from g2g_build import cache as cachemod
+from g2g_build import cli, pipeline, site, store, venue
 from tests.conftest import MINI, ROOT, refused, routes_of
 from tests.stub_model import RewritingModel
 from tests.test_incremental import _edit
@@ -261,13 +262,13 @@ def test_template_builds_keep_the_models_work(tmp_path, mini, monkeypatch):
 
 def test_the_grid_key_covers_the_image_reader(tmp_path, mini, monkeypatch):
     pipeline.build_venue(mini, tmp_path / "b", render="template")
-    source = stages.module_source
-    monkeypatch.setattr(stages, "module_source",
-                        lambda m: source(m) + (b"\n# read_gray changed\n" if m == "store" else b""))
-    stages.code_key.cache_clear()
+    source = cachemod.source
+    monkeypatch.setattr(cachemod, "source",
+                        lambda rel: source(rel) + (b"\n# read_gray changed\n" if rel == "store.py" else b""))
+    cachemod.code_key.cache_clear()
     try:
         _edit(mini, 'title = "Mini Mall"', 'title = "Mini Mall 2"')
         r = pipeline.build_venue(mini, tmp_path / "b", render="template")
     finally:
-        stages.code_key.cache_clear()
+        cachemod.code_key.cache_clear()
     assert r["stages"]["grid"] == "run"

@@ -13,7 +13,7 @@ import shutil
 import pytest
 
 from g2g_build import phrasing, pipeline
-from g2g_build.model import Name, Step
+from g2g_build.schema import Name, Step
 from g2g_build.verify import check_line, check_summary
 from tests.conftest import MINI, read_venue, routes_of
 from tests.instructions import unverified

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from g2g_build.model import Name, Step
+from g2g_build.schema import Name, Step
 from g2g_build.phrasing import load_phrases, render_step, template_lines
 
 GOLDEN = Path(__file__).parent / "golden"

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from g2g_build import pipeline
-from g2g_build.model import LINE_SOURCES, STEP_COLUMNS, STEP_ENUMS
+from g2g_build.schema import LINE_SOURCES, STEP_COLUMNS, STEP_ENUMS
 from tests.conftest import ROOT, routes_of, site_pieces
 from tests.instructions import check_route
 from tests.test_commands import exact_segment_clear
@@ -227,3 +227,35 @@ def test_same_floor_portals_are_steps(mini, tmp_path):
     toml.write_text(toml.read_text().replace("same_floor = true\n", ""))
     with pytest.raises(Exception, match=r"portals\[2\]\.cells\[1\].*joins two cells of floor 'A'.*same_floor = true"):
         pipeline.build_venue(mini, tmp_path / "again", render="template")
+
+
+def test_stages_take_only_earlier_results_write_their_own_and_change_none_they_take(tmp_path, mini, monkeypatch):
+    """The declared stages: each takes only the results of stages before it, no two write
+    the same thing, each returns a frozen result (or nothing), and no stage changes a result
+    it was given: every result pickles to the same bytes after the last stage as right
+    after its own (the stub model writes the English, so the slm stage runs too)."""
+    import dataclasses
+    import pickle
+    from g2g_build import slm, stages
+    from tests.stub_model import RewritingModel
+    names = [s.name for s in stages.STAGES]
+    for i, s in enumerate(stages.STAGES):
+        assert set(s.takes) <= set(names[:i]), s.name
+    writes = [w for s in stages.STAGES for w in s.writes]
+    assert len(writes) == len(set(writes))
+    monkeypatch.setattr(slm.decode, "Model", RewritingModel)
+    seen = {}
+
+    def recorded(stage):
+        def compute(build, *taken):
+            out = stage.compute(build, *taken)
+            assert out is None or dataclasses.is_dataclass(out) and out.__dataclass_params__.frozen, stage.name
+            if stage.name != "site":                       # (its result is a function)
+                seen[stage.name] = (out, pickle.dumps(out))
+            return out
+        return dataclasses.replace(stage, compute=compute)
+    monkeypatch.setattr(stages, "STAGES", tuple(recorded(s) for s in stages.STAGES))
+    report = pipeline.build_venue(mini, tmp_path / "b", render="slm")
+    assert report["lines"]["en"]["slm_rephrased"] > 0 and set(seen) == set(names) - {"site"}
+    for name, (out, then) in seen.items():
+        assert pickle.dumps(out) == then, f"a later stage changed {name}'s result"

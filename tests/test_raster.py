@@ -3,7 +3,7 @@ import pytest
 
 from g2g_build import raster
 from g2g_build.errors import VenueError
-from g2g_build.model import FloorSpec
+from g2g_build.schema import FloorSpec
 
 
 def floor(**kw):

@@ -7,7 +7,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path as sp_shortest
 
 from g2g_build import movingai, overlay, routing
-from g2g_build.model import FloorSpec, Grid, PoiSpec, PortalSpec, VenueSpec
+from g2g_build.schema import FloorSpec, Grid, PoiSpec, PortalSpec, VenueSpec
 from tests.conftest import shared
 
 S2 = math.sqrt(2)

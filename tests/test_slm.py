@@ -5,9 +5,9 @@ import math
 import pytest
 
 from g2g_build import pipeline, slm
-from g2g_build.model import Step
+from g2g_build.schema import Step
 from g2g_build.verify import check_line
-from g2g_build.model import LINE_SOURCES
+from g2g_build.schema import LINE_SOURCES
 from g2g_build.phrasebook import said
 from tests.conftest import read_venue, routes_of
 from tests.stub_model import RewritingModel
@@ -224,7 +224,7 @@ def test_a_llama_checkpoint_by_path_runs_the_whole_way(tmp_path, mini):
     assert prompt.startswith("<|system|>\n") and "<|user|>\nturn: turn left</s>\n<|assistant|>" in prompt
     texts, produced = model.complete(["turn: turn left\ndistance: about 20 m"] * 3, [slm.shots_for("turn", "turn: turn left")] * 3, 8, 0.7, 0.9, 1)
     assert len(texts) == 3 and produced > 0
-    report = pipeline.build_venue(mini, tmp_path / "out", render="slm", model=str(folder))
+    report = pipeline.build_venue(mini, tmp_path / "out", render="slm", model_path=str(folder))
     en = report["lines"]["en"]
     assert report["model"].startswith("tiny-llama@")
     assert en["fallback"] == report["lines"]["requested"] > 0 and en["slm_rephrased"] == 0

@@ -52,7 +52,7 @@ def test_bad_input_names_file_field_and_value(edit, message):
 
 def test_poi_in_a_wall_fails_or_snaps(caplog):
     import numpy as np
-    from g2g_build.model import Grid
+    from g2g_build.schema import Grid
     spec = parse(TEXT.replace("cell = [16, 3]", "cell = [10, 3]"))   # row 10 of A is a wall
     grids = {f: Grid(f, np.ones((20, 20), bool), (0, 0, 20, 20), (1, 1)) for f in "AB"}
     wall = np.ones((20, 20), bool)

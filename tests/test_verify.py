@@ -1,6 +1,6 @@
 import pytest
 
-from g2g_build.model import Step
+from g2g_build.schema import Step
 from g2g_build.verify import check_line
 
 NAMES = {"zara": "Zara", "cafe": "Caffè Centrale", "h&m": "H&M", "gate12": "Gate 12"}

@@ -6,7 +6,6 @@ verifies. A job's ``result()`` is a frozen value: the texts, their sources and i
 from __future__ import annotations
 
 import hashlib
-import inspect
 import json
 import logging
 import threading
@@ -18,10 +17,10 @@ from distributed import WorkerPlugin
 from tqdm import tqdm
 
 from g2g_build import cache as cachemod
-from g2g_build import phrasing, verify, wording
-from g2g_build.model import LINE_SOURCES
+from g2g_build import artefacts, phrasing, wording
+from g2g_build.schema import LINE_SOURCES
 from g2g_build.slm import decode, load, prompts
-from g2g_build.slm.prompts import SHOTS, SUMMARY_VALUES, shots_for
+from g2g_build.slm.prompts import SUMMARY_VALUES, shots_for
 from g2g_build.verify import check_line, check_summary
 
 log = logging.getLogger(__name__)
@@ -40,7 +39,7 @@ class LineResult(NamedTuple):
     texts: tuple
     sources: tuple
     patterns: tuple
-    model: str
+    model_id: str
     counts: dict
 
 
@@ -116,7 +115,7 @@ def line_job(lines, steps, names, floor_names, model_path, cache,
         if _for_model(step):
             requests.setdefault(pat, (pat, wording.describe(step, wording.stand_in(v), words), step, v))
     model_key = _cache_key(model_path)
-    known = cache.get_json("patterns", model_key) or {}
+    known = cache.get_json(artefacts.PATTERNS, model_key) or {}
     # by kind, the examples shown and length, so that a model call's rows are alike
     todo = sorted((p for p in requests if p not in known),
                   key=lambda p: (requests[p][2].kind, shots_for(requests[p][2].kind, requests[p][1]), len(requests[p][1])))
@@ -124,7 +123,7 @@ def line_job(lines, steps, names, floor_names, model_path, cache,
     def save():
         if job.model_id:
             known["__model__"] = {"id": job.model_id}
-        cache.put_json("patterns", model_key, known)
+        cache.put_json(artefacts.PATTERNS, model_key, known)
 
     def result():
         texts, sources, chosen = [], [], []
@@ -170,8 +169,8 @@ def summary_job(entries, keys, names, floor_names, floors, model_path, cache,
         if entry:
             portals, side = prompts.summary_portals(key, floor_names, floors)
             requests.setdefault(entry, (entry, prompts.summary_facts(portals, side), portals, side))
-    key = _cache_key(model_path, "summaries")
-    known = cache.get_json("summaries", key) or {}
+    key = _cache_key(model_path, artefacts.SUMMARIES)
+    known = cache.get_json(artefacts.SUMMARIES, key) or {}
     todo = [r for e, r in requests.items() if e not in known]
 
     def result():
@@ -188,7 +187,7 @@ def summary_job(entries, keys, names, floor_names, floors, model_path, cache,
                 by_source[sources[i]] += 1
         return SummaryResult(tuple(out), tuple(sources), {"en": by_source, "review": review})
     return Job(summary_batch, todo, known, (names, floor_names), DECODING["summary_task"],
-               lambda: cache.put_json("summaries", key, known), result)
+               lambda: cache.put_json(artefacts.SUMMARIES, key, known), result)
 
 
 def tidy(text: str) -> str:
@@ -199,22 +198,16 @@ def tidy(text: str) -> str:
     return text
 
 
-def code_version() -> str:
-    """The source of what prompts, decodes, renders and verifies: a change to any regenerates."""
-    src = "".join(inspect.getsource(m) for m in (verify, wording, phrasing, prompts, decode)) + "".join(
-        inspect.getsource(f) for f in (_sample, render_batch, summary_batch, _check)) \
-        + json.dumps([wording.PROMPTS, SHOTS, SUMMARY_VALUES, phrasing.load_phrases("en")])
-    return hashlib.sha256(src.encode()).hexdigest()[:16]
-
-
-def _cache_key(model_path, *extra) -> str:
-    """What model-written text depends on: the model file, the decoding settings, the code
-    that renders and verifies, the libraries that run the model, and ``extra``."""
+def _cache_key(model_path, stage: str = artefacts.PATTERNS) -> str:
+    """What model-written text depends on: the model file, the decoding settings, the files
+    that prompt, decode, render and verify (``artefacts.CODE``), the libraries that run the
+    model, the English phrases as loaded (an operator's own file included) and the dtype."""
     src = Path(model_path) if model_path else load.bundled_gguf()
     return hashlib.sha256(json.dumps([str(src), load.file_id(src) if src.exists() else "missing", DECODING,
-                                      code_version(),
-                                      cachemod.library_versions(("torch", "transformers", "tokenizers", "gguf")),
-                                      load.default_dtype(), *extra]).encode()).hexdigest()[:16]
+                                      cachemod.code_key(stage), phrasing.load_phrases("en"), load.default_dtype(),
+                                      stage]).encode()).hexdigest()[:16]
+
+
 def _for_model(step) -> bool:
     """A kiosk's screen-relative departure keeps its template: the small model turned it into
     walking at the screen more often than not."""
