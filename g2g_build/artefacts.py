@@ -52,7 +52,9 @@ def summary_text(lang: str) -> str:
 GRID, PIECES, PATTERNS, SUMMARIES, FILES = STAGES = ("grid", "pieces", "patterns", "summaries", "files")
 COSTLY = (PATTERNS, SUMMARIES)              # the model's work: kept by the prune after a build, used or not
 VERSIONS = {GRID: 1, PIECES: 1}
-TEMPLATES = "templates"                     # not a cache stage: the template text the HDF5 file keeps
+# not cache stages: the template text the HDF5 file keeps, and the published bundle (whose
+# key covers every file of the package)
+TEMPLATES, BUNDLE = "templates", "bundle"
 # each stage's key also covers the files (paths inside the package) that make it, so an
 # upgrade of the tool never reuses an artefact made by older code ...
 _WRITING = ("verify.py", "wording.py", "phrasing.py", "slm/prompts.py", "slm/decode.py", "slm/jobs.py",
@@ -64,4 +66,5 @@ CODE = {GRID: ("raster.py", "imdf.py", "store.py", "schema.py"),
 # ... and the versions of the libraries whose results shape its output
 _MODEL = ("torch", "transformers", "tokenizers", "gguf")
 LIBRARIES = {GRID: ("numpy", "opencv-python-headless"), PIECES: ("numpy", "numba"), PATTERNS: _MODEL,
-             SUMMARIES: _MODEL, TEMPLATES: ()}
+             SUMMARIES: _MODEL, TEMPLATES: (),
+             BUNDLE: ("numpy", "numba", "opencv-python-headless", "h5py", "jinja2", *_MODEL)}

@@ -18,14 +18,10 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from g2g_build import cache as cachemod
-from g2g_build import changes, cluster, phrasing, site, stages, store, venue
+from g2g_build import artefacts, changes, cluster, phrasing, site, stages, store, venue
 from g2g_build.errors import BuildError, G2GError, VenueError
 
 log = logging.getLogger(__name__)
-BUNDLE_LIBRARIES = ("numpy", "numba", "opencv-python-headless", "h5py", "jinja2", "torch", "transformers",
-                    "tokenizers", "gguf")
-
-
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
 
 
@@ -239,5 +235,5 @@ def _bundle_key(toml_path: Path, spec, hashes, render: str, model_path: str | No
         inputs.append(f"{src}:{slm.file_id(src) if src.exists() else 'missing'}")
     inputs += [hashlib.sha256(p.read_bytes()).hexdigest()[:16] for p in code]
     inputs += [hashlib.sha256(phrasing.phrase_file(lang).read_bytes()).hexdigest()[:16] for lang in spec.languages]
-    inputs += cachemod.library_versions(BUNDLE_LIBRARIES)
-    return cachemod.key("bundle", 1, {"render": render, "model": model_path}, inputs)
+    inputs += cachemod.library_versions(artefacts.LIBRARIES[artefacts.BUNDLE])
+    return cachemod.key(artefacts.BUNDLE, 1, {"render": render, "model": model_path}, inputs)
