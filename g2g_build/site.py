@@ -310,7 +310,7 @@ def _assigned(tree) -> set[str]:
     return names | {m.name for m in tree.find_all(jinja2.nodes.Macro)} | {"loop", "caller", "varargs", "kwargs"}
 
 
-def static_files(spec: VenueSpec, grids: dict, images: dict, profiles: list[str], phrases: dict[str, list[str]],
+def static_files(spec: VenueSpec, *, grids: dict, images: dict, profiles: list[str], phrases: dict[str, list[str]],
                  parts: dict[str, list], summaries: dict[str, list[str]], sbook, ov, rides,
                  floors: list) -> dict[str, bytes]:
     """Everything but the piece files: index.html, app.js, style.css (the venue's own where

@@ -6,6 +6,7 @@ is written by one stage only), and its compute, which returns a frozen result. A
 reads the results it takes and never changes them. ``pipeline`` runs ``STAGES`` in order and
 publishes what they wrote.
 
+Each compute says in the report whether its stage ran or reused its work (``timer.mark``).
 A cached stage keys its work by its inputs (``cache.key``) and reuses it when the key
 exists, so a rebuild recomputes only what an edit touched: a floor's grid by its image and
 parameters, a floor's pieces by its cells and its POIs and portal ends, a model pattern by
@@ -213,6 +214,7 @@ def venue_overlay(b: Build, g: Grids, p: Pieces) -> Overlay:
     b.h5.layout(p.layout, rides)
     for f, fp, lines in zip(spec.floors, p.floors, piece_lines):
         b.h5.pieces(f.id, fp, lines)
+    b.timer.mark("overlay", True)
     return Overlay(ov, book, piece_lines, rides)
 
 
@@ -265,8 +267,7 @@ def phrases(b: Build, p: Pieces, o: Overlay, r: Routes) -> Phrases:
     """Every line of the phrasebook and every entry of the summary book in every language,
     from the templates (the model's English comes after, ``english``)."""
     spec, book, before = p.spec, o.book, b.before
-    names = {"poi": [q.id for q in spec.pois], "floor": [f.id for f in spec.floors],
-             "portal": [q.id for q in spec.portals]}
+    names = _ids(spec)
     poi_names = {lang: {q.id: q.name_in(lang) for q in spec.pois} for lang in spec.languages}
     floor_names = {lang: {f.id: f.name_in(lang) for f in spec.floors} for lang in spec.languages}
     digest = phrasebook.template_digest(spec.languages, poi_names, floor_names, names)
@@ -286,6 +287,12 @@ def phrases(b: Build, p: Pieces, o: Overlay, r: Routes) -> Phrases:
                    summary_counts={"requested": n, **{lang: _all_template(n) for lang in spec.languages}})
 
 
+def _ids(spec) -> dict:
+    """The ids a line may name, by kind, in the venue's order (what line keys index)."""
+    return {"poi": [q.id for q in spec.pois], "floor": [f.id for f in spec.floors],
+            "portal": [q.id for q in spec.portals]}
+
+
 def _all_template(n: int) -> dict:
     return {s: n if s == "template" else 0 for s in LINE_SOURCES}
 
@@ -300,8 +307,7 @@ def english(b: Build, p: Pieces, o: Overlay, r: Routes, t: Phrases) -> Phrases:
     from g2g_build import slm
     decisions = Decisions(spec.wording_mode, spec.wording_approve, spec.wording_reject)
     poi_names, floor_names = {q.id: q.name_in("en") for q in spec.pois}, {f.id: f.name_in("en") for f in spec.floors}
-    names = {"poi": [q.id for q in spec.pois], "floor": [f.id for f in spec.floors],
-             "portal": [q.id for q in spec.portals]}
+    names = _ids(spec)
     line_job = slm.line_job([t.text["en"][i] for i in t.used], [o.book.step(i, names) for i in t.used], poi_names,
                             floor_names, b.model_path, b.cache, decisions)
     summary_job = slm.summary_job(t.summaries["en"], r.sbook.keys, poi_names, floor_names, names["floor"], b.model_path,
@@ -328,14 +334,16 @@ def phrasebook_h5(b: Build, r: Routes, o: Overlay, t: Phrases) -> None:
     """The phrasebook and the summary book into the HDF5 file."""
     store.fill_phrasebook_h5(b.h5.f, o.book, t.text, t.parts, t.source, t.pattern, t.digest)
     store.fill_summaries_h5(b.h5.f, r.sbook, t.summaries, t.summary_sources)
+    b.timer.mark("phrasebook", True)
 
 
 def site_files(b: Build, g: Grids, p: Pieces, o: Overlay, r: Routes, t: Phrases) -> Site:
     """The kiosk site: its static files, and the pieces' files (kept from the last
     generation where a floor's are unchanged)."""
     spec = p.spec
-    for rel, data in site.static_files(spec, g.grids, g.images, list(PROFILES), t.text, t.parts, t.summaries,
-                                       r.sbook, o.ov, o.rides, list(p.floors)).items():
+    for rel, data in site.static_files(spec, grids=g.grids, images=g.images, profiles=list(PROFILES), phrases=t.text,
+                                       parts=t.parts, summaries=t.summaries, sbook=r.sbook, ov=o.ov, rides=o.rides,
+                                       floors=list(p.floors)).items():
         b.gen.write(rel, data)
     for rel, data in site.piece_files(spec, o.ov, list(p.floors), list(o.piece_lines)):
         b.gen.write(rel, data, reuse=True)

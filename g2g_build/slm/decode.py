@@ -1,10 +1,11 @@
 """Decoding: many prompts at once after shared worked examples, greedy or sampled.
 
 The loop is written here rather than ``generate``: measured on this machine (``bench slm``,
-"decoding loops"), 96 sampled rows of orio's patterns ran 2.3x faster by this loop than by
-``generate(cache=…)`` with the same shared prefix, because rows sampling one prompt share
-its prefill, finished rows leave the batch, and only the top k logits are sorted. It also
-samples from a private generator, so threads decoding at once do not share the global RNG.
+"Decoding loops"), 96 sampled rows of orio's patterns ran 2.5x faster by this loop than by
+``generate(cache=…)`` with the same shared prefixes, and 31 greedy rows 1.2x: rows sampling
+one prompt share its prefill, finished rows leave the batch, and only the top k logits are
+sorted. It also samples from a private generator, so threads decoding at once do not share
+torch's global one.
 """
 
 from __future__ import annotations
