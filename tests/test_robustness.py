@@ -178,7 +178,7 @@ def test_a_failed_build_keeps_the_change_records(good, monkeypatch):
     mini, out, want = good
     _edit(mini, 'cell = [10, 3]', 'cell = [11, 3]')
     with monkeypatch.context() as m:
-        m.setattr(site, "static_files", lambda *a: (_ for _ in ()).throw(RuntimeError("disk on fire")))
+        m.setattr(site, "static_files", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("disk on fire")))
         with pytest.raises(BuildError, match="stage site failed: RuntimeError: disk on fire"):
             pipeline.build_venue(mini, out, render="template")
     assert tree_digest(out / "mini" / "site") == want
