@@ -145,10 +145,11 @@ def _turn(delta):
 
 
 @numba.njit(cache=True)
-def _nearest_in_sight(grid, pois, r, c, h, cone, leg, radius, params):
-    """The nearest POI (venue index) within ``radius`` units, in sight of padded cell (r, c)
-    and within ``cone`` degrees of heading ``h`` (180: any way), or -1; the leg's own POIs
+def _nearest_in_sight(grid, pois, at, h, cone, leg, radius, params):
+    """The nearest POI (venue index) within ``radius`` units, in sight of padded cell ``at``
+    (row, column) and within ``cone`` degrees of heading ``h`` (180: any way), or -1; the leg's own POIs
     are skipped, and the first in POI order wins on equal distance."""
+    r, c = at
     best, best_d = -1, radius
     for q in range(pois.index.size):
         p = pois.index[q]
@@ -166,10 +167,13 @@ def _nearest_in_sight(grid, pois, r, c, h, cone, leg, radius, params):
 
 
 @numba.njit(cache=True)
-def _past(grid, pois, poly, i0, i1, leg, landmark, skip, params):
-    """The POI in sight of the walk poly[i0..i1] (padded cells) and closest to it, within
-    the landmark radius, or -1; not ``landmark`` (the step's own) nor ``skip`` (the next
-    turn's). The walk is sampled at its vertices and every radius / 4 units between them."""
+def _past(grid, pois, poly, span, leg, others, params):
+    """The POI in sight of the walk poly[i0..i1] (``span``, padded cells) and closest to it,
+    within the landmark radius, or -1; not one of ``others`` (the step's own landmark and the
+    next turn's, -1 for none). The walk is sampled at its vertices and every radius / 4 units
+    between them."""
+    i0, i1 = span
+    landmark, skip = others
     ky, kx, radius = params.ky, params.kx, params.radius
     spacing = max(1.0, radius / 4)
     rmin, rmax = poly[i0:i1 + 1, 0].min(), poly[i0:i1 + 1, 0].max()     # every sample lies in this box
@@ -308,8 +312,8 @@ def _fork(grid, r, c, h, radius, params):
 def _name_past(steps, cur, grid, pois, poly, leg, params):
     """Name the POI a finished walking step passes, when it is long enough to need one."""
     if cur >= 0 and steps[cur, EXACT] >= PAST_M * 100:
-        steps[cur, PAST] = _past(grid, pois, poly, steps[cur, PT0], steps[cur, PT1], leg, steps[cur, LANDMARK], -1,
-                                 params)
+        steps[cur, PAST] = _past(grid, pois, poly, (steps[cur, PT0], steps[cur, PT1]), leg,
+                                 (int(steps[cur, LANDMARK]), -1), params)
 
 
 @numba.njit(cache=True)
@@ -384,7 +388,7 @@ def walk(grid, pois, poly, leg, params):
                 steps[nst, REF], steps[nst, TURN], steps[nst, ORIGIN] = REF_LEAVE, _turn(_delta(door_h, h)), leg.origin
             elif not first_leg:
                 steps[nst, PKIND] = leg.into_kind
-            steps[nst, LANDMARK] = _nearest_in_sight(grid, pois, p0, p1, h, TOWARDS_DEG, leg, 2 * params.radius,
+            steps[nst, LANDMARK] = _nearest_in_sight(grid, pois, (p0, p1), h, TOWARDS_DEG, leg, 2 * params.radius,
                                                      params)
             walked, longest, run_h = pending + length, length, _first_last(long_h, i0, i1)[1]
             steps[nst, PT0], steps[nst, PT1] = 0, i1
@@ -422,12 +426,12 @@ def walk(grid, pois, poly, leg, params):
         at = pend_at if pend_at >= 0 else i0
         steps = new_step(steps, nst, TURN_STEP, k)
         steps[nst, TURN], steps[nst, HEADING] = _turn(d), _compass(h)
-        steps[nst, LANDMARK] = _nearest_in_sight(grid, pois, poly[at, 0], poly[at, 1], 0.0, 180.0, leg,
+        steps[nst, LANDMARK] = _nearest_in_sight(grid, pois, (poly[at, 0], poly[at, 1]), 0.0, 180.0, leg,
                                                  params.radius, params)
         if steps[nst, LANDMARK] >= 0 and steps[cur, PAST] == steps[nst, LANDMARK]:
             # not "passing X" and then "at X, turn": X is where it turns; the next closest, if any
-            steps[cur, PAST] = _past(grid, pois, poly, steps[cur, PT0], steps[cur, PT1], leg, steps[cur, LANDMARK],
-                                     steps[nst, LANDMARK], params)
+            steps[cur, PAST] = _past(grid, pois, poly, (steps[cur, PT0], steps[cur, PT1]), leg,
+                                     (int(steps[cur, LANDMARK]), int(steps[nst, LANDMARK])), params)
         walked, longest, run_h = pending + length, length, last_h
         steps[nst, PT0], steps[nst, PT1] = at, i1
         cur, held, pending, pend_at = nst, h, 0.0, -1
