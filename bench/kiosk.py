@@ -88,18 +88,21 @@ def modes_screenshots(vout):
 
 
 def tap_times(site, kiosk, targets, screenshot=None):
-    """Milliseconds from choosing each target to the frame that paints its route."""
+    """Milliseconds from choosing each target to the frame that paints its route, the first
+    once the kiosk page says it is ready (``body[data-ready]``: its files read and its search
+    done, as a kiosk is between visitors); and the milliseconds from navigation to ready."""
     with chromium() as browser:
         page = browser.new_page(viewport={"width": 1280, "height": 900})
         page.goto(f"file://{site}/index.html?kiosk={kiosk}")
-        page.wait_for_selector("#dest")
+        page.wait_for_selector("body[data-ready]", state="attached")
+        ready = page.evaluate("performance.now()")
         times = page.evaluate(TAPS_JS, targets)
         if screenshot:
             target, path = screenshot
             page.evaluate(f"window.G2G.setDest({json.dumps(target)})")
             page.wait_for_selector(f"body[data-route-shown='{kiosk}>{target}']")
             page.screenshot(path=str(path))
-    return times
+    return times, ready
 
 
 def closures_screenshot(vout, path):
@@ -122,10 +125,10 @@ def closures_screenshot(vout, path):
 
 
 def browser_taps(site, kiosk, n):
-    """(first tap, median of the next ``n``) in ms for a built site."""
+    """(first tap, median of the next ``n``, navigation to ready) in ms for a built site."""
     pois = [p["id"] for p in read_js(site / "data" / "venue.js", "G2G_VENUE")["pois"]]
-    times = tap_times(site.resolve(), kiosk, [t for t in pois if t != kiosk][:n + 1])
-    return times[0], statistics.median(times[1:])
+    times, ready = tap_times(site.resolve(), kiosk, [t for t in pois if t != kiosk][:n + 1])
+    return times[0], statistics.median(times[1:]), ready
 
 
 def run(quick=False):
@@ -143,17 +146,18 @@ def run(quick=False):
         size_rows.append([name, len(pois), f"{total / 1e6:.2f} MB", f"{total / routes:.0f} B",
                           f"{statistics.median(per_origin) / 1e3:.1f} kB"])
         shot = ("f-03", ROOT / "docs" / "kiosk.png") if name == "orio" else None
-        times = tap_times(site, kiosk, [t for t in pois if t != kiosk][:40], shot)
+        times, ready = tap_times(site, kiosk, [t for t in pois if t != kiosk][:40], shot)
         if name == "orio":
             closures_screenshot(out / name, ROOT / "docs" / "closures.png")
             modes_screenshots(out / name)
         kinds = kind_taps(site, kiosk)
-        rows.append([name, len(times), f"{times[0]:.1f} ms", f"{statistics.median(times[1:]):.1f} ms",
+        rows.append([name, len(times), f"{ready:.0f} ms", f"{times[0]:.1f} ms", f"{statistics.median(times[1:]):.1f} ms",
                      f"{sorted(times)[int(len(times) * 0.95) - 1]:.1f} ms", f"{max(times[1:]):.1f} ms",
                      f"{sum(t < 50 for t in times[1:])} / {len(times) - 1}",
                      f"{statistics.median(kinds):.1f} ms ({len(kinds)})" if kinds else "none"])
     return [table("Kiosk: destination chosen -> instructions and route painted (headless Chromium, file://)",
-                  ["venue", "taps", "first (loads the origin's data)", "median", "p95", "max", "under 50 ms",
+                  ["venue", "taps", "load to ready (files read, search done)", "first tap, once ready", "median",
+                   "p95", "max", "under 50 ms",
                    "a 'nearest' button: median (taps)"], rows),
             table("Bundle size", ["venue", "POIs", "site", "per route (both profiles, all languages)",
                                   "per POI's piece file (median)"], size_rows)]

@@ -91,7 +91,7 @@ def run(quick=False):
         wall(venue, f"floor{k}.png")
         edits.append(build(venue, root / "new"))
     from bench.kiosk import browser_taps
-    first, median = browser_taps(vout / "site", "p0", 20)
+    first, median, ready = browser_taps(vout / "site", "p0", 20)
     status_s = timed_cmd(["status", vout, "--close", "lift0", "--reason", "Maintenance"])
     timed_cmd(["status", vout, "--open", "lift0"], 1)
     t = time.perf_counter()
@@ -119,11 +119,11 @@ def run(quick=False):
     rows += [
             [f"vegalsa, one level edited ({', '.join(veg_edit['pieces']['floors_recomputed'])})", "-",
              f"{veg_edit_s:.1f} s (full {veg_s:.1f} s)", f"**{100 * veg_edit_s / veg_s:.0f} %** (target <= 35 %)"]]
-    kiosk = [[n, routes, f"{size / 1e6:.1f} MB", f"**{size / routes:.1f}** (<= 40)", f"**{first:.0f} ms** (<= 100)",
+    kiosk = [[n, routes, f"{size / 1e6:.1f} MB", f"**{size / routes:.1f}** (<= 40)", f"**{first:.0f} ms** (<= 100; {ready:.0f} ms load to ready)",
               f"**{median:.1f} ms** (<= 20)", f"**{1000 * status_s:.0f} ms**",
               f"{export_s:.0f} s, **{routes / export_s:,.0f} routes/s** (>= 10,000)"]]
     return [table("Live: builds before pieces (c7af1fa, same run) and now, and one-floor edits",
                   ["build", "before (seconds, peak RSS)", "now", "ratio"], rows),
             table("Live: the bundle of pieces, closures and the export",
-                  ["POIs", "routes (both profiles)", "site", "bytes / route", "first tap", "tap-to-route (median)",
+                  ["POIs", "routes (both profiles)", "site", "bytes / route", "first tap, once ready", "tap-to-route (median)",
                    "status --close", "export (every route, to /dev/null)"], kiosk)]

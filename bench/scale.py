@@ -113,7 +113,8 @@ def build(n, quiet=True, languages=("en", "it"), clean=True):
 
 
 def kiosk_taps(vout, taps=15):
-    """First tap (loads the origin's file) and tap-to-route, headless Chromium, file://."""
+    """First tap once the kiosk page is ready, tap-to-route and load to ready, headless
+    Chromium, file://."""
     from bench.kiosk import browser_taps
     return browser_taps(vout / "site", "p0", taps)
 
@@ -127,15 +128,15 @@ def run(quick=False):
         site = sum(p.stat().st_size for p in (vout / "site").resolve().rglob("*") if p.is_file())
         pairs = n * (n - 1)
         routes = 2 * pairs - sum(rep["unreachable"].values())
-        first, med = kiosk_taps(vout)
+        first, med, ready = kiosk_taps(vout)
         from bench.kiosk import kind_taps
         kinds = kind_taps((vout / "site").resolve(), "p0")
         stages = ", ".join(f"{k} {v:.0f} s" for k, v in rep["seconds"].items() if v >= 1 and k != "total")
         rows.append([n, routes, f"{secs:.0f} s", f"{peak:.0f} MB", f"{site / 1e6:.1f} MB",
-                     f"{site / routes:.0f}", f"{site / pairs:.0f}", f"{first:.0f} ms", f"{med:.1f} ms",
+                     f"{site / routes:.0f}", f"{site / pairs:.0f}", f"{first:.0f} ms ({ready:.0f} ms to ready)", f"{med:.1f} ms",
                      f"{statistics.median(kinds):.1f} ms", stages])
     return [table(f"Scale: generated {FLOORS} floors of 1024 x 1024 cells, 8 elevators, 8 escalators, 4 stairs, "
                   "--render template",
                   ["POIs", "routes (both profiles)", "wall time", "peak RSS", "site", "bytes / route",
-                   "bytes / pair (both profiles)", "first tap", "tap-to-route (median)",
+                   "bytes / pair (both profiles)", "first tap, once ready (load to ready)", "tap-to-route (median)",
                    "nearest restroom tap (median, target 16.7 ms)", "stages"], rows)]

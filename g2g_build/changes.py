@@ -24,7 +24,7 @@ class Previous:
 
     def __init__(self, ids: list[str], profiles: dict, keys: list, summary_keys: list, templates: dict | None = None):
         self.ids, self.profiles, self.keys, self.summary_keys = ids, profiles, keys, summary_keys
-        self.templates = templates or {}       # {digest: {lang: [line's template parts by id]}}
+        self.templates = templates or {}       # {digest: {lang: {line's signature: its template parts}}}
         self.pos = {pid: k for k, pid in enumerate(ids)}
 
     @classmethod
@@ -39,14 +39,11 @@ class Previous:
                 keys = f[artefacts.LINE_KEYS][()].tolist()
                 used = int(f[artefacts.LINE_USED][()].sum())
                 summary_keys = [json.loads(k) for k in f[artefacts.SUMMARY_KEYS].asstr()[()]]
-                digest = f[artefacts.PHRASEBOOK].attrs.get(artefacts.TEMPLATE_DIGEST, "")
-                templates = {digest: {lang: [json.loads(x) for x in ds.asstr()[()].tolist()]
-                                      for lang, ds in f[artefacts.LINE_PARTS].items()}} \
-                    if artefacts.LINE_PARTS in f else {}
+                templates = _templates(f)
         except (OSError, KeyError):
             return None
         if used * 2 < len(keys) or any(len(k) != len(TEXT_COLUMNS) for k in keys[:1]):
-            keys, templates = [], {}      # mostly unused lines, or an older key layout: number afresh
+            keys = []                      # mostly unused lines, or an older key layout: number afresh
         return cls(ids, profiles, keys, summary_keys, templates)
 
     def origin(self, profile: str, ids: list[str], i: int, hashes: np.ndarray, reached: np.ndarray):
@@ -77,3 +74,13 @@ class Previous:
             return 0
         r = prof["reachable"] & ~np.eye(len(self.ids), dtype=bool)
         return int(r[gone, :].sum() + r[:, gone].sum() - r[np.ix_(gone, gone)].sum())
+
+
+def _templates(f) -> dict:
+    """{digest: {lang: {signature: template parts}}} of a build's HDF5 file (``store``)."""
+    if artefacts.LINE_PARTS not in f or artefacts.LINE_SIGNATURE not in f:
+        return {}
+    sigs = f[artefacts.LINE_SIGNATURE].asstr()[()].tolist()
+    return {f[artefacts.PHRASEBOOK].attrs.get(artefacts.TEMPLATE_DIGEST, ""):
+            {lang: {sig: json.loads(x) for sig, x in zip(sigs, ds.asstr()[()].tolist()) if sig}
+             for lang, ds in f[artefacts.LINE_PARTS].items()}}

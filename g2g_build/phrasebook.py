@@ -9,7 +9,8 @@ more than half of the book.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import fields, replace
+from hashlib import sha256
 
 import numpy as np
 
@@ -113,25 +114,53 @@ class Phrasebook(KeyBook):
             row[c] = v
         return step_from_row(row, names)
 
-    def templates(self, lang: str, names: dict, poi_names: dict, floor_names: dict, known=()) -> list[list[str]]:
-        """Every line this build uses as the templates of ``lang`` write it (no number), as
-        ``phrasing.render_parts``; [] for the lines of earlier builds that no route uses now.
-        ``poi_names`` and ``floor_names`` are in ``lang``; ``known`` are the previous build's
-        parts by id, when they were made from the same phrases and names
-        (``template_digest``)."""
-        out = [[] for _ in self.keys]
+    def templates(self, langs, names: dict, poi_names: dict, floor_names: dict, known: dict) -> tuple[dict, list, int]:
+        """Every line this build uses as the templates of each language of ``langs`` write it
+        (no number), as ``phrasing.render_parts``, [] for the lines of earlier builds that no
+        route uses now; each line's signature (``signatures``; "" where unused); and how many
+        (line, language) parts were reused. ``poi_names`` and ``floor_names`` are by language;
+        ``known`` is the previous build's parts by language and signature, when they were
+        made from the same phrases and code (``template_digest``)."""
+        parts = {lang: [[] for _ in self.keys] for lang in langs}
+        sigs, reused = [""] * len(self.keys), 0
+        named = _name_keys(langs, poi_names, floor_names)
         for i in sorted(self._used):
-            out[i] = known[i] if i < len(known) and known[i] else \
-                phrasing.parts(self.step(i, names), lang, poi_names, floor_names)
-        return out
+            step = self.step(i, names)
+            sig = sigs[i] = _signature(step, named)
+            for lang in langs:
+                got = known.get(lang, {}).get(sig)
+                reused += got is not None
+                parts[lang][i] = got if got is not None else phrasing.parts(step, lang, poi_names[lang],
+                                                                            floor_names[lang])
+        return parts, sigs, reused
 
 
-def template_digest(languages, poi_names: dict, floor_names: dict, names: dict) -> str:
-    """What the template text of a line depends on besides its key: the phrase files, the
-    names in every language, the ids lines name, and the code that renders them."""
-    from hashlib import sha256
+def template_digest(languages) -> str:
+    """What the template text of every line depends on besides its ``signature``: the phrase
+    files and the code that renders them."""
     from g2g_build import cache
     blob = [phrasing.phrase_file(lang).read_bytes() for lang in languages]
     blob.append(cache.code_key(artefacts.TEMPLATES).encode())
-    blob.append(repr((sorted(poi_names.items()), sorted(floor_names.items()), sorted(names.items()))).encode())
     return sha256(b"\0".join(blob)).hexdigest()[:32]
+
+
+_FIELDS = tuple(f.name for f in fields(Step))
+
+
+def _name_keys(langs, poi_names: dict, floor_names: dict) -> dict:
+    """Per id a POI or floor has, its names and grammar in every language of ``langs``, as
+    one string (an id may be both a POI's and a floor's)."""
+    out = {}
+    for kind, by_lang in (("poi", poi_names), ("floor", floor_names)):
+        for v in by_lang[langs[0]] if langs else ():
+            out[v] = out.get(v, "") + repr((kind, [by_lang[lang][v] for lang in langs]))   # Name: its grammar too
+    return out
+
+
+def _signature(step: Step, named: dict) -> str:
+    """What one line's template text depends on besides ``template_digest``: the step it
+    states, and the names and grammar of every POI and floor it names, in every language. A
+    line whose signature is as before keeps its text, so an edit that adds, removes or renames
+    one POI renders again only the lines that name it."""
+    refs = "".join(named.get(v, "") for v in (getattr(step, n) for n in _FIELDS) if isinstance(v, str))
+    return sha256(f"{step!r}{refs}".encode()).hexdigest()[:16]

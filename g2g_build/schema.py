@@ -33,7 +33,7 @@ class Name(str):
         self.grammar = grammar
         return self
 
-    def __repr__(self):              # what the template digest hashes: the grammar too
+    def __repr__(self):              # what a line's signature hashes (phrasebook): the grammar too
         return f"{str.__repr__(self)}/{self.grammar}" if self.grammar else str.__repr__(self)
 
     @property

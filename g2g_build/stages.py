@@ -94,6 +94,7 @@ class Phrases:
     template parts of each line, the English sources, model patterns and model, counts."""
     text: dict
     parts: dict
+    signatures: list                   # what each line's template text was made from
     source: tuple
     pattern: tuple
     digest: str
@@ -270,17 +271,17 @@ def phrases(b: Build, p: Pieces, o: Overlay, r: Routes) -> Phrases:
     names = _ids(spec)
     poi_names = {lang: {q.id: q.name_in(lang) for q in spec.pois} for lang in spec.languages}
     floor_names = {lang: {f.id: f.name_in(lang) for f in spec.floors} for lang in spec.languages}
-    digest = phrasebook.template_digest(spec.languages, poi_names, floor_names, names)
-    known = before.templates.get(digest, {}) if before else {}
-    parts = {lang: book.templates(lang, names, poi_names[lang], floor_names[lang], known.get(lang, ()))
-             for lang in spec.languages}
+    digest = phrasebook.template_digest(spec.languages)
+    parts, signatures, reused = book.templates(spec.languages, names, poi_names, floor_names,
+                                               before.templates.get(digest, {}) if before else {})
     used = tuple(np.flatnonzero(book.used).tolist())
     n = int(r.sbook.used.sum())
     b.timer.mark("phrases", True)
+    counts = {"requested": len(used), "templates_reused": reused, "patterns": 0, "cached": 0, "rendered": 0,
+              **{lang: _all_template(len(used)) for lang in spec.languages}}
     return Phrases(text={lang: tuple(phrasing.joined(q) if q else "" for q in lines) for lang, lines in parts.items()},
-                   parts=parts, source=("template",) * len(book), pattern=("",) * len(book), digest=digest, used=used,
-                   model_id="template", counts={"requested": len(used), "patterns": 0, "cached": 0, "rendered": 0,
-                                             **{lang: _all_template(len(used)) for lang in spec.languages}},
+                   parts=parts, signatures=signatures, source=("template",) * len(book), pattern=("",) * len(book),
+                   digest=digest, used=used, model_id="template", counts=counts,
                    summaries={lang: tuple(r.sbook.templates(lang, floor_names[lang], names["floor"]))
                               for lang in spec.languages},
                    summary_sources=("template",) * len(r.sbook),
@@ -332,7 +333,7 @@ def english(b: Build, p: Pieces, o: Overlay, r: Routes, t: Phrases) -> Phrases:
 
 def phrasebook_h5(b: Build, r: Routes, o: Overlay, t: Phrases) -> None:
     """The phrasebook and the summary book into the HDF5 file."""
-    store.fill_phrasebook_h5(b.h5.f, o.book, t.text, t.parts, t.source, t.pattern, t.digest)
+    store.fill_phrasebook_h5(b.h5.f, o.book, t.text, t.parts, t.signatures, t.source, t.pattern, t.digest)
     store.fill_summaries_h5(b.h5.f, r.sbook, t.summaries, t.summary_sources)
     b.timer.mark("phrasebook", True)
 

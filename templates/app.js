@@ -710,11 +710,15 @@
 
   function preload() {
     /* A kiosk shows routes from one place all day: read its piece file and every portal exit's
-       while it waits, one after another, so no tap waits for a file. */
+       while it waits, one after another, so no tap waits for a file; then search from it once
+       (kept for the first tap, as a "nearest" tap keeps its own) and say the page is ready. */
     var i = R.poiIndex[state.origin.id], files = [[R.poiKey(i), R.poiSrc(i)]].concat(R.exitFiles());
     files.reduce(function (done, f) {
       return done.then(function () { return load(f[0], f[1]).catch(function () {}); });
-    }, Promise.resolve());
+    }, Promise.resolve()).then(function () {
+      searchFrom(i, state.profile, closedSet());
+      document.body.dataset.ready = "true";
+    });
   }
 
   function refreshStatus() {

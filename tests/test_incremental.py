@@ -250,3 +250,34 @@ def test_a_kill_before_any_rename_then_rebuild_publishes_the_edit(tmp_path, mini
         shutil.rmtree(out)
         k += 1
     assert kills >= 8
+
+
+def _export(vout) -> str:
+    return subprocess.run([sys.executable, "-m", "g2g_build", "export", str(vout)], capture_output=True, text=True,
+                          cwd=ROOT, check=True).stdout
+
+
+def test_a_renamed_poi_and_a_changed_grammar_redraw_their_lines_and_only_those(tmp_path):
+    """A rebuild keeps the template text of every line whose step and names are as before and
+    renders again those that name a POI whose grammar changed (the Italian article follows
+    the new gender) or that was renamed: after each edit the export equals a clean build's of
+    the edited venue."""
+    orio = tmp_path / "orio"
+    shutil.copytree(ROOT / "venues" / "orio", orio)
+    first = pipeline.build_venue(orio, tmp_path / "b", render="template")
+    assert first["lines"]["templates_reused"] == 0
+    it_lines = lambda text: {line for row in text.splitlines() for line in json.loads(row)["text"]["it"]
+                             if "Libreria Orio" in line}
+    was = _export(tmp_path / "b" / "orio")
+    for k, (old, new) in enumerate([('name = "Libreria Orio"\ngrammar = {it = "f.sg"}',
+                                     'name = "Libreria Orio"\ngrammar = {it = "m.sg"}'),
+                                    ('name = "Ottica Visione"', 'name = "Ottica Nuova"')]):
+        _edit(orio, old, new)
+        r = pipeline.build_venue(orio, tmp_path / "b", render="template")
+        now = _export(tmp_path / "b" / "orio")
+        pipeline.build_venue(orio, tmp_path / f"clean{k}", render="template")
+        assert now == _export(tmp_path / f"clean{k}" / "orio"), new
+        total = r["lines"]["requested"] * len([v for v in r["lines"].values() if isinstance(v, dict)])
+        assert 0 < r["lines"]["templates_reused"] < total
+        assert (it_lines(was) != it_lines(now)) if k == 0 else ("Ottica Visione" in was and "Ottica Visione" not in now)
+        was = now

@@ -77,6 +77,26 @@ def test_every_orio_pair_in_the_page_is_route_json(browser, orio_site):
     pg.close()
 
 
+SCRIPTS = "() => Array.from(document.scripts, s => s.getAttribute('src')).filter(Boolean)"
+
+
+def test_a_kiosk_reads_its_files_while_it_waits_and_a_tap_then_reads_none(browser, orio_site):
+    """A kiosk page reads its own piece file and every exit's after load and then says it is
+    ready; every tap after that, from any floor to any floor, loads no file, and shows
+    what `route --json` gives."""
+    pg = open_page(browser, orio_site, "?kiosk=info")
+    pg.wait_for_selector("body[data-ready]", state="attached")
+    before = pg.evaluate(SCRIPTS)
+    assert "data/pieces/pois/info.js" in before and any(s.startswith("data/pieces/exits/") for s in before)
+    want = exported(orio_site, "default")
+    for target in ("f-09", "g-05", "parking"):             # up a floor, its own floor, an entrance
+        pg.evaluate(f"G2G.setDest({json.dumps(target)})")
+        pg.wait_for_selector(f"body[data-route-shown='info>{target}']", state="attached")
+        assert pg.evaluate("G2G.route()")["text"] == want[("info", target)]["text"]["en"]
+    assert pg.evaluate(SCRIPTS) == before
+    pg.close()
+
+
 def _uses(route, portal):
     return any(s["kind"] == "portal" and s["portal"] == portal for s in route["steps"])
 
