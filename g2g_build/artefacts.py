@@ -13,7 +13,7 @@ LINE_KEYS, LINE_USED = "phrasebook/keys", "phrasebook/used"
 LINE_SOURCE, LINE_PATTERN = "phrasebook/source", "phrasebook/pattern"
 LINE_PARTS = "phrasebook/parts"             # a dataset per language
 LINE_SIGNATURE = "phrasebook/signature"     # what each line's template text was made from
-TEMPLATE_DIGEST = "template_digest"         # an attribute of PHRASEBOOK
+TEMPLATE_DIGEST, NAMES_DIGEST = "template_digest", "names_digest"   # attributes of PHRASEBOOK
 SUMMARY_KEYS, SUMMARY_USED, SUMMARY_SOURCE = "summaries/keys", "summaries/used", "summaries/source"
 
 

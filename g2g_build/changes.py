@@ -22,9 +22,9 @@ class Previous:
     the phrasebook's line keys (ids are kept while most of them are still used) and the
     summary keys."""
 
-    def __init__(self, ids: list[str], profiles: dict, keys: list, summary_keys: list, templates: dict | None = None):
+    def __init__(self, ids: list[str], profiles: dict, keys: list, summary_keys: list, templates=None):
         self.ids, self.profiles, self.keys, self.summary_keys = ids, profiles, keys, summary_keys
-        self.templates = templates or {}       # {digest: {lang: {line's signature: its template parts}}}
+        self.templates = templates             # phrasebook.Known, or None
         self.pos = {pid: k for k, pid in enumerate(ids)}
 
     @classmethod
@@ -39,10 +39,11 @@ class Previous:
                 keys = f[artefacts.LINE_KEYS][()].tolist()
                 used = int(f[artefacts.LINE_USED][()].sum())
                 summary_keys = [json.loads(k) for k in f[artefacts.SUMMARY_KEYS].asstr()[()]]
-                templates = _templates(f)
+                afresh = used * 2 < len(keys) or any(len(k) != len(TEXT_COLUMNS) for k in keys[:1])
+                templates = _templates(f, by_id=not afresh)
         except (OSError, KeyError):
             return None
-        if used * 2 < len(keys) or any(len(k) != len(TEXT_COLUMNS) for k in keys[:1]):
+        if afresh:
             keys = []                      # mostly unused lines, or an older key layout: number afresh
         return cls(ids, profiles, keys, summary_keys, templates)
 
@@ -76,11 +77,13 @@ class Previous:
         return int(r[gone, :].sum() + r[:, gone].sum() - r[np.ix_(gone, gone)].sum())
 
 
-def _templates(f) -> dict:
-    """{digest: {lang: {signature: template parts}}} of a build's HDF5 file (``store``)."""
+def _templates(f, by_id: bool):
+    """The template text of a build's HDF5 file (``store``) as ``phrasebook.Known``, or None."""
+    from g2g_build.phrasebook import Known
     if artefacts.LINE_PARTS not in f or artefacts.LINE_SIGNATURE not in f:
-        return {}
-    sigs = f[artefacts.LINE_SIGNATURE].asstr()[()].tolist()
-    return {f[artefacts.PHRASEBOOK].attrs.get(artefacts.TEMPLATE_DIGEST, ""):
-            {lang: {sig: json.loads(x) for sig, x in zip(sigs, ds.asstr()[()].tolist()) if sig}
-             for lang, ds in f[artefacts.LINE_PARTS].items()}}
+        return None
+    attrs = f[artefacts.PHRASEBOOK].attrs
+    return Known(attrs.get(artefacts.TEMPLATE_DIGEST, ""), attrs.get(artefacts.NAMES_DIGEST, ""),
+                 f[artefacts.LINE_SIGNATURE].asstr()[()].tolist(),
+                 {lang: [json.loads(x) for x in ds.asstr()[()].tolist()] for lang, ds in f[artefacts.LINE_PARTS].items()},
+                 by_id)

@@ -9,7 +9,7 @@ more than half of the book.
 
 from __future__ import annotations
 
-from dataclasses import fields, replace
+from dataclasses import dataclass, fields, replace
 from hashlib import sha256
 
 import numpy as np
@@ -114,25 +114,57 @@ class Phrasebook(KeyBook):
             row[c] = v
         return step_from_row(row, names)
 
-    def templates(self, langs, names: dict, poi_names: dict, floor_names: dict, known: dict) -> tuple[dict, list, int]:
+    def templates(self, langs, names: dict, poi_names: dict, floor_names: dict, known: "Known | None",
+                  digests: tuple[str, str]) -> tuple[dict, list, int]:
         """Every line this build uses as the templates of each language of ``langs`` write it
         (no number), as ``phrasing.render_parts``, [] for the lines of earlier builds that no
-        route uses now; each line's signature (``signatures``; "" where unused); and how many
-        (line, language) parts were reused. ``poi_names`` and ``floor_names`` are by language;
-        ``known`` is the previous build's parts by language and signature, when they were
-        made from the same phrases and code (``template_digest``)."""
+        route uses now; each line's signature ("" where unused); and how many (line, language)
+        parts were kept from ``known``, the previous build's. ``poi_names`` and ``floor_names``
+        are by language; ``digests`` are this build's (``template_digest``, ``names_digest``).
+
+        Nothing is kept unless the phrases and code are the same. While every name is too, and
+        the ids still name the keys they named, a line keeps its parts by id; otherwise by its
+        signature: its step and the names and grammar of what it names."""
         parts = {lang: [[] for _ in self.keys] for lang in langs}
         sigs, reused = [""] * len(self.keys), 0
+        same = known is not None and known.digest == digests[0]
+        by_id = same and known.by_id and known.names == digests[1]
+        by_sig = {lang: dict(zip(known.signatures, known.parts.get(lang, ()))) for lang in langs} \
+            if same and not by_id else {}
         named = _name_keys(langs, poi_names, floor_names)
         for i in sorted(self._used):
+            if by_id and i < len(known.signatures) and known.signatures[i]:
+                sigs[i] = known.signatures[i]
+                for lang in langs:
+                    parts[lang][i] = known.parts[lang][i]
+                reused += len(langs)
+                continue
             step = self.step(i, names)
             sig = sigs[i] = _signature(step, named)
             for lang in langs:
-                got = known.get(lang, {}).get(sig)
-                reused += got is not None
-                parts[lang][i] = got if got is not None else phrasing.parts(step, lang, poi_names[lang],
-                                                                            floor_names[lang])
+                got = by_sig.get(lang, {}).get(sig)
+                reused += bool(got)
+                parts[lang][i] = got or phrasing.parts(step, lang, poi_names[lang], floor_names[lang])
         return parts, sigs, reused
+
+
+@dataclass(frozen=True)
+class Known:
+    """A previous build's template text (``/phrasebook`` of its HDF5 file): the digests it was
+    made under, each line's signature and parts (by language) by id, and whether its ids still
+    name the keys they named (``by_id``: the book was not numbered afresh)."""
+    digest: str
+    names: str
+    signatures: list
+    parts: dict
+    by_id: bool
+
+
+def names_digest(languages, poi_names: dict, floor_names: dict, names: dict) -> str:
+    """Every name and its grammar in every language, and the ids the line keys index."""
+    blob = repr([(sorted(poi_names[lang].items()), sorted(floor_names[lang].items())) for lang in languages]
+                + [sorted(names.items())])
+    return sha256(blob.encode()).hexdigest()[:32]
 
 
 def template_digest(languages) -> str:

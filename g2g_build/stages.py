@@ -97,7 +97,7 @@ class Phrases:
     signatures: list                   # what each line's template text was made from
     source: tuple
     pattern: tuple
-    digest: str
+    digest: tuple                      # (phrasebook.template_digest, names_digest)
     used: tuple
     model_id: str
     counts: dict
@@ -271,9 +271,10 @@ def phrases(b: Build, p: Pieces, o: Overlay, r: Routes) -> Phrases:
     names = _ids(spec)
     poi_names = {lang: {q.id: q.name_in(lang) for q in spec.pois} for lang in spec.languages}
     floor_names = {lang: {f.id: f.name_in(lang) for f in spec.floors} for lang in spec.languages}
-    digest = phrasebook.template_digest(spec.languages)
+    digest = (phrasebook.template_digest(spec.languages),
+              phrasebook.names_digest(spec.languages, poi_names, floor_names, names))
     parts, signatures, reused = book.templates(spec.languages, names, poi_names, floor_names,
-                                               before.templates.get(digest, {}) if before else {})
+                                               before.templates if before else None, digest)
     used = tuple(np.flatnonzero(book.used).tolist())
     n = int(r.sbook.used.sum())
     b.timer.mark("phrases", True)

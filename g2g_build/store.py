@@ -417,7 +417,7 @@ def fill_summaries_h5(f: h5py.File, book, text: dict, source: list) -> None:
 
 
 def fill_phrasebook_h5(f: h5py.File, book, text: dict, parts: dict, signatures: list, source: list, pattern: list,
-                       digest: str) -> None:
+                       digests: tuple[str, str]) -> None:
     """``/phrasebook/keys`` (L x len(TEXT_COLUMNS) int32, what each line states), ``/phrasebook/used``
     (L bool, used by a route of this build), ``/phrasebook/text/<lang>`` (its text in each
     language, "" where unused), ``/phrasebook/source`` (of the English line),
@@ -426,8 +426,8 @@ def fill_phrasebook_h5(f: h5py.File, book, text: dict, parts: dict, signatures: 
     ``/phrasebook/template/<lang>`` (the template wording, for comparison) and
     ``/phrasebook/parts/<lang>`` (the same as its variant's text and its values in turn, a
     JSON list) with ``/phrasebook/signature`` (per line, what its template text was made
-    from: ``phrasebook._signature``; the digest of the phrase files and code in an
-    attribute), so the next build reuses them."""
+    from: ``phrasebook._signature``; the digests of the phrase files and code, and of the
+    names, in attributes), so the next build reuses them."""
     width = len(book.keys[0]) if len(book) else len(TEXT_COLUMNS)
     f.create_dataset(artefacts.LINE_KEYS, data=np.array(book.keys, np.int32).reshape(-1, width))
     f.create_dataset(artefacts.LINE_USED, data=book.used)
@@ -441,4 +441,5 @@ def fill_phrasebook_h5(f: h5py.File, book, text: dict, parts: dict, signatures: 
     f.create_dataset(artefacts.LINE_SIGNATURE, data=np.array(signatures, dtype=strings).reshape(-1))
     f.create_dataset(artefacts.LINE_SOURCE, data=np.array(source, dtype=strings).reshape(-1))
     f.create_dataset(artefacts.LINE_PATTERN, data=np.array(pattern, dtype=strings).reshape(-1))
-    f[artefacts.PHRASEBOOK].attrs[artefacts.TEMPLATE_DIGEST] = digest      # what the templates were made from
+    f[artefacts.PHRASEBOOK].attrs[artefacts.TEMPLATE_DIGEST] = digests[0]      # what the templates were made from
+    f[artefacts.PHRASEBOOK].attrs[artefacts.NAMES_DIGEST] = digests[1]
