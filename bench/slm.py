@@ -117,19 +117,12 @@ def _generate(model, prompts, shots, temperature):
     """The same completion as ``Model.complete`` by transformers' own ``generate``: the
     shared prefixes' KV caches left-padded into one batch cache, the rows' prompts after
     them, ``GenerationConfig`` for the sampling and the stop tokens, torch's global RNG."""
-    import copy
     import torch
     from transformers import GenerationConfig
     with torch.inference_mode():
         prefixes, which, suffixes = model._encode(prompts, shots)
-        lens = [model._prefix[t][0] for t in prefixes]
+        cache, lens = model.prefix_cache(prefixes, which)
         p_max, width, b = max(lens), max(len(x) for x in suffixes), len(prompts)
-        cache = copy.deepcopy(model._prefix[prefixes[0]][1])
-        pick = torch.tensor(which)
-        for layer, *parts in zip(cache.layers, *(model._prefix[t][1].layers for t in prefixes)):
-            for attr in ("keys", "values"):
-                padded = [torch.nn.functional.pad(getattr(x, attr), (0, 0, p_max - n, 0)) for x, n in zip(parts, lens)]
-                setattr(layer, attr, torch.cat(padded).index_select(0, pick))
         ids = torch.full((b, p_max + width), model.pad, dtype=torch.long)
         mask = torch.zeros((b, p_max + width), dtype=torch.long)
         for i, (w, x) in enumerate(zip(which, suffixes)):

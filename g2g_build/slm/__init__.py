@@ -16,9 +16,9 @@ examples are data, ``prompts/en.json``) and ``jobs`` (the work, its tasks and it
 """
 
 from g2g_build.slm.decode import Model
-from g2g_build.slm.jobs import DECODING, LineResult, SummaryResult, line_job, render_batch, summary_job, tidy, write
+from g2g_build.slm.jobs import DECODING, line_job, render_batch, summary_job, tidy, write
 from g2g_build.slm.load import DEFAULT_GGUF, bundled_gguf, file_id, free_cores
 from g2g_build.slm.prompts import SHOTS, shots_for
 
-__all__ = ["DECODING", "DEFAULT_GGUF", "LineResult", "Model", "SHOTS", "SummaryResult", "bundled_gguf", "file_id",
-           "free_cores", "line_job", "render_batch", "shots_for", "summary_job", "tidy", "write"]
+__all__ = ["DECODING", "DEFAULT_GGUF", "Model", "SHOTS", "bundled_gguf", "file_id", "free_cores", "line_job",
+           "render_batch", "shots_for", "summary_job", "tidy", "write"]

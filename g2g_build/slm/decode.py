@@ -89,6 +89,19 @@ class Model:
                 raise BuildError("the model's chat template does not extend its prefix (a prompt cannot be cached)")
             suffixes.append(self.tok(full[len(prefix_text):], add_special_tokens=False).input_ids)
         return prefixes, which, suffixes
+    def prefix_cache(self, prefixes, rows):
+        """One KV cache of ``rows`` (each an index into ``prefixes``), every prefix's cache
+        left-padded to the longest; and each prefix's length."""
+        torch = self.torch
+        lens = [self._prefix[t][0] for t in prefixes]
+        p_max, pick = max(lens), torch.tensor(rows)
+        cache = copy.deepcopy(self._prefix[prefixes[0]][1])
+        for layer, *parts in zip(cache.layers, *(self._prefix[t][1].layers for t in prefixes)):
+            for attr in ("keys", "values"):
+                padded = [torch.nn.functional.pad(getattr(x, attr), (0, 0, p_max - n, 0)) for x, n in zip(parts, lens)]
+                setattr(layer, attr, torch.cat(padded).index_select(0, pick))
+        return cache, lens
+
     def _prefill(self, prefixes, which, suffixes):
         """The prompts' own tokens after their prefixes' caches, one row per distinct prompt
         (the samples of one pattern are copies of its cache until they diverge). Returns, one
@@ -97,15 +110,9 @@ class Model:
         torch = self.torch
         uniq = {}
         row_of = torch.tensor([uniq.setdefault((w, tuple(x)), len(uniq)) for w, x in zip(which, suffixes)])
-        lens = [self._prefix[t][0] for t in prefixes]
+        cache, lens = self.prefix_cache(prefixes, [w for w, _ in uniq])
         p_max, u = max(lens), len(uniq)
         width = max(len(x) for _, x in uniq)
-        cache = copy.deepcopy(self._prefix[prefixes[0]][1])
-        pick = torch.tensor([w for w, _ in uniq])
-        for layer, *parts in zip(cache.layers, *(self._prefix[t][1].layers for t in prefixes)):
-            for attr in ("keys", "values"):                    # left-pad each prefix to p_max, one row a prompt
-                padded = [torch.nn.functional.pad(getattr(x, attr), (0, 0, p_max - n, 0)) for x, n in zip(parts, lens)]
-                setattr(layer, attr, torch.cat(padded).index_select(0, pick))
         ids = torch.full((u, width), self.pad, dtype=torch.long)
         mask = torch.zeros((u, p_max + width), dtype=torch.long)
         pos = torch.zeros((u, width), dtype=torch.long)
