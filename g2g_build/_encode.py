@@ -5,6 +5,7 @@ sixth bit saying another follows: |v| < 16 takes one character, < 512 two). ``ap
 ``Reader`` reads it.
 """
 
+from functools import lru_cache
 from typing import NamedTuple
 
 import numba
@@ -31,13 +32,17 @@ class PieceTable(NamedTuple):
 
 def text(values) -> str:
     """``values`` (ints) as the page's varint characters (``_put``, in Python)."""
+    return "".join(map(_chars, values))
+
+
+@lru_cache(maxsize=1 << 16)
+def _chars(v: int) -> str:
     out = []
-    for v in values:
-        z = (v << 1) if v >= 0 else ((-v) << 1) - 1
-        while z >= 32:
-            out.append(chr(ALPHABET[32 | (z & 31)]))
-            z >>= 5
-        out.append(chr(ALPHABET[z]))
+    z = (v << 1) if v >= 0 else ((-v) << 1) - 1
+    while z >= 32:
+        out.append(chr(ALPHABET[32 | (z & 31)]))
+        z >>= 5
+    out.append(chr(ALPHABET[z]))
     return "".join(out)
 
 

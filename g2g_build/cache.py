@@ -105,7 +105,7 @@ class Cache:
     def _path(self, stage, k, ext):
         return self.root / stage / f"{k}.{ext}"
 
-    def _read(self, stage, k, ext) -> bytes | None:
+    def _read(self, stage, k, ext) -> memoryview | None:
         path = self._path(stage, k, ext)
         try:
             blob = path.read_bytes()
@@ -117,13 +117,14 @@ class Cache:
         except IsADirectoryError:
             self._drop(path, "a folder, not an entry")
             return None
-        payload = blob[32:]
+        payload = memoryview(blob)[32:]                 # (views: an entry is read once, never copied)
         if len(blob) < 32 or hashlib.sha256(payload).digest() != blob[:32]:
             self._drop(path, "checksum mismatch")
             return None
-        head, _, body = payload[len(MAGIC):].partition(b"\n")
+        end = blob.find(b"\n", 32 + len(MAGIC))
+        head, body = blob[32 + len(MAGIC):end], payload[end - 31:] if end >= 0 else b""
         try:
-            said = json.loads(head) if payload.startswith(MAGIC) else None
+            said = json.loads(head) if blob.startswith(MAGIC, 32) and end >= 0 else None
         except ValueError:
             said = None
         if said != {"stage": stage, "key": k}:
@@ -160,7 +161,7 @@ class Cache:
         if payload is None:
             return None
         try:
-            return json.loads(payload)
+            return json.loads(bytes(payload))
         except ValueError as exc:
             self._drop(self._path(stage, k, "json"), str(exc))
             return None

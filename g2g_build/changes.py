@@ -22,9 +22,11 @@ class Previous:
     the phrasebook's line keys (ids are kept while most of them are still used) and the
     summary keys."""
 
-    def __init__(self, ids: list[str], profiles: dict, keys: list, summary_keys: list, templates=None):
+    def __init__(self, ids: list[str], profiles: dict, keys: list, summary_keys: list, templates=None,
+                 path: Path | None = None):
         self.ids, self.profiles, self.keys, self.summary_keys = ids, profiles, keys, summary_keys
         self.templates = templates             # phrasebook.Known, or None
+        self.path = path                       # the HDF5 file (its unchanged floors' pieces are copied)
         self.pos = {pid: k for k, pid in enumerate(ids)}
 
     @classmethod
@@ -32,7 +34,8 @@ class Previous:
         if current is None:
             return None
         try:
-            with h5py.File(current / f"{name}.h5", "r") as f:
+            path = current / f"{name}.h5"
+            with h5py.File(path, "r") as f:
                 ids = [x.decode() for x in f[artefacts.POIS]["id"]]
                 profiles = {p: {"hash": g["hash"][()], "reachable": np.isfinite(g["dist_m"][()])}
                             for p, g in f[artefacts.ROUTES].items()}
@@ -45,7 +48,7 @@ class Previous:
             return None
         if afresh:
             keys = []                      # mostly unused lines, or an older key layout: number afresh
-        return cls(ids, profiles, keys, summary_keys, templates)
+        return cls(ids, profiles, keys, summary_keys, templates, path)
 
     def origin(self, profile: str, ids: list[str], i: int, hashes: np.ndarray, reached: np.ndarray):
         """(routes changed, [origin, target] pairs newly unreachable) of origin ``i``."""
@@ -85,5 +88,6 @@ def _templates(f, by_id: bool):
     attrs = f[artefacts.PHRASEBOOK].attrs
     return Known(attrs.get(artefacts.TEMPLATE_DIGEST, ""), attrs.get(artefacts.NAMES_DIGEST, ""),
                  f[artefacts.LINE_SIGNATURE].asstr()[()].tolist(),
-                 {lang: [json.loads(x) for x in ds.asstr()[()].tolist()] for lang, ds in f[artefacts.LINE_PARTS].items()},
+                 {lang: json.loads("[" + ",".join(ds.asstr()[()].tolist()) + "]")      # one parse, not one a line
+                  for lang, ds in f[artefacts.LINE_PARTS].items()},
                  by_id)

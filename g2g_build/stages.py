@@ -69,6 +69,7 @@ class Pieces:
     layout: Any
     floors: tuple                      # pieces.FloorPieces per floor, the venue's numbers
     recomputed: tuple                  # ids of the floors whose searches ran
+    made_of: tuple                     # per floor, its cache key and its numbers in the venue
     kernel_seconds: dict               # {"search", "steps"}: summed over threads
 
 
@@ -169,8 +170,10 @@ def floor_pieces(b: Build, g: Grids) -> Pieces:
         seconds["search"] += search_s
         seconds["steps"] += steps_s
         b.cache.put_npz(artefacts.PIECES, keys[k], fp.arrays())
+    made_of = tuple(cachemod.key(artefacts.STORED_PIECES, 1, {"floor": k, "pois": layout.floor_pois[k].tolist()},
+                                 [keys[k], cachemod.code_key(artefacts.STORED_PIECES)]) for k in range(len(out)))
     return Pieces(spec, layout, tuple(pieces.globalize(fp, layout.floor_pois[k], k) for k, fp in enumerate(out)),
-                  tuple(spec.floors[k].id for k in todo), seconds)
+                  tuple(spec.floors[k].id for k in todo), made_of, seconds)
 
 
 def _searches(runner, tasks: dict):
@@ -213,8 +216,8 @@ def venue_overlay(b: Build, g: Grids, p: Pieces) -> Overlay:
         np.zeros((0, 4), np.int64)
     store.fill_venue_h5(b.h5.f, spec, g.grids)
     b.h5.layout(p.layout, rides)
-    for f, fp, lines in zip(spec.floors, p.floors, piece_lines):
-        b.h5.pieces(f.id, fp, lines)
+    for f, fp, lines, made_of in zip(spec.floors, p.floors, piece_lines, p.made_of):
+        b.h5.pieces(f.id, fp, lines, made_of, b.before.path if b.before else None)
     b.timer.mark("overlay", True)
     return Overlay(ov, book, piece_lines, rides)
 

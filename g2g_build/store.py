@@ -345,8 +345,29 @@ class RouteFile:
             self._put(artefacts.overlay(name), data)
         self._put(artefacts.overlay("rides"), np.asarray(rides, np.int64).reshape(-1, 4))
 
-    def pieces(self, floor: str, fp, lines: np.ndarray) -> None:
+    def pieces(self, floor: str, fp, lines: np.ndarray, made_of: str, previous: Path | None = None) -> None:
+        """Floor ``floor``'s pieces, with what they are made of (``made_of``: the floor's cache
+        key and its numbers in the venue) as an attribute: copied as they are stored from the
+        ``previous`` file when it has the same pieces with the same line ids, else written."""
         g = artefacts.pieces(floor)
+        if previous is not None and self._copy(previous, g, made_of, lines):
+            return
+        self._write_pieces(g, fp, lines)
+        self.f[g].attrs[artefacts.MADE_OF] = made_of
+
+    def _copy(self, previous: Path, g: str, made_of: str, lines: np.ndarray) -> bool:
+        try:
+            with h5py.File(previous, "r") as src:
+                old = src.get(g)
+                if old is None or old.attrs.get(artefacts.MADE_OF) != made_of or \
+                        not np.array_equal(old["steps/line"][()], lines):
+                    return False
+                src.copy(old, self.f, g)                # its chunks as they are: nothing compressed again
+                return True
+        except OSError:
+            return False
+
+    def _write_pieces(self, g: str, fp, lines: np.ndarray) -> None:
         self._put(f"{g}/moves", fp.moves)
         self._put(f"{g}/turns", fp.turns)
         for grp, name, ptr, rows in (("paths", "corners", fp.corner_ptr, fp.corners), ("legs", "points", fp.point_ptr,
@@ -416,6 +437,9 @@ def fill_summaries_h5(f: h5py.File, book, text: dict, source: list) -> None:
         f.create_dataset(artefacts.summary_text(lang), data=np.array(entries, dtype=object), dtype=strings)
 
 
+_JSON = json.JSONEncoder(ensure_ascii=False).encode       # one encoder for every line's parts
+
+
 def fill_phrasebook_h5(f: h5py.File, book, text: dict, parts: dict, signatures: list, source: list, pattern: list,
                        digests: tuple[str, str]) -> None:
     """``/phrasebook/keys`` (L x len(TEXT_COLUMNS) int32, what each line states), ``/phrasebook/used``
@@ -436,8 +460,7 @@ def fill_phrasebook_h5(f: h5py.File, book, text: dict, parts: dict, signatures: 
         f.create_dataset(artefacts.line_text(lang), data=np.array(text[lang], dtype=strings).reshape(-1))
         f.create_dataset(artefacts.line_template(lang), data=np.array([phrasing.joined(p) if p else "" for p in parts[lang]],
                                                                       dtype=strings).reshape(-1))
-        f.create_dataset(artefacts.line_parts(lang), data=np.array([json.dumps(p, ensure_ascii=False) for p in parts[lang]],
-                                                                   dtype=strings).reshape(-1))
+        f.create_dataset(artefacts.line_parts(lang), data=np.array(list(map(_JSON, parts[lang])), dtype=strings).reshape(-1))
     f.create_dataset(artefacts.LINE_SIGNATURE, data=np.array(signatures, dtype=strings).reshape(-1))
     f.create_dataset(artefacts.LINE_SOURCE, data=np.array(source, dtype=strings).reshape(-1))
     f.create_dataset(artefacts.LINE_PATTERN, data=np.array(pattern, dtype=strings).reshape(-1))

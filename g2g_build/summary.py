@@ -55,14 +55,15 @@ class SummaryBook(KeyBook):
     def ids_of(self, codes: np.ndarray, key_of) -> np.ndarray:
         """(N,) int32 summary ids of routes with ``codes`` (0: no route, id -1);
         ``key_of(j)`` gives route j's key."""
-        known, out = self._codes, []
-        for j, code in enumerate(codes.tolist()):
-            sid = known.get(code)
-            if sid is None:
-                sid = known[code] = self.id(key_of(j)) if code else -1
-            out.append(sid)
-        self._used.update(set(out) - {-1})
-        return np.array(out, np.int32)
+        unique, first, inverse = np.unique(codes, return_index=True, return_inverse=True)
+        known, sids = self._codes, np.full(len(unique), -1, np.int32)
+        for u in np.argsort(first, kind="stable").tolist():        # new keys in the order routes bring them
+            code = int(unique[u])
+            if code:
+                sid = known.get(code)
+                sids[u] = known[code] = self.id(key_of(int(first[u]))) if sid is None else sid
+        self._used.update(sids[sids >= 0].tolist())
+        return sids[inverse.reshape(-1)]
 
     def templates(self, lang: str, floor_names: dict[str, str], floors: list[str]) -> list[str]:
         """Every used entry as the templates of ``lang`` write it, placeholders kept; "" for
