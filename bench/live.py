@@ -114,8 +114,9 @@ def run(quick=False):
     rows = [[f"scale, {n} POIs, 4 floors of 1024 x 1024 cells: full build",
              f"{old_s:.0f} s, {old_peak:.0f} MB", f"{new_s:.0f} s, {new_peak:.0f} MB",
              f"**{100 * new_s / old_s:.0f} %** of before (target <= 40 %)"]]
-    rows += [[f"the same, floor {', '.join(e['pieces']['floors_recomputed'])} of four edited", "-", f"{s:.0f} s",
-              f"**{100 * s / new_s:.0f} %** of the full build (target <= 30 %)"] for s, _, e in edits]
+    rows += [[f"the same, floor {', '.join(e['pieces']['floors_recomputed'])} of four edited "
+              f"({e['pieces']['steps_kept']:,} of its {e['pieces']['recomputed']:,} pieces kept their steps)", "-",
+              f"{s:.0f} s", f"**{100 * s / new_s:.0f} %** of the full build (target <= 30 %)"] for s, _, e in edits]
     rows += [
             [f"vegalsa, one level edited ({', '.join(veg_edit['pieces']['floors_recomputed'])})", "-",
              f"{veg_edit_s:.1f} s (full {veg_s:.1f} s)", f"**{100 * veg_edit_s / veg_s:.0f} %** (target <= 35 %)"]]

@@ -106,6 +106,60 @@ class Leg(NamedTuple):
     facing: float
 
 
+class Known(NamedTuple):
+    """One source's pieces from the last build of its floor, where only cells changed: the
+    pieces to take as they were (``reuse``: ``reusable``) and their drawn points and steps,
+    pointers relative to these arrays."""
+
+    reuse: np.ndarray      # (T,) bool
+    point_ptr: np.ndarray  # (T+1,) int64 into points
+    points: np.ndarray     # (M, 2) int16
+    step_ptr: np.ndarray   # (T+1,) int64 into steps
+    steps: np.ndarray      # (R, NCOL) int32
+
+
+def nothing_known(n: int) -> Known:
+    return Known(np.zeros(n, np.bool_), np.zeros(n + 1, np.int64), np.zeros((0, 2), np.int16),
+                 np.zeros(n + 1, np.int64), np.zeros((0, NCOL), np.int32))
+
+
+def read_margin(params: StepParams) -> tuple[int, int]:
+    """How far (rows, columns) from a path's cells its drawn leg and steps read the floor:
+    sight lines to POIs within twice the landmark radius (the way out), to the fork ahead
+    and between the path's own cells (``walk``, ``leg_points``), and a cell for corners."""
+    units = max(2 * params.radius, FORK * params.min_seg / params.cell_m)
+    return int(math.ceil(units / params.ky)) + 2, int(math.ceil(units / params.kx)) + 2
+
+
+@numba.njit(cache=True, nogil=True)
+def reusable(corners, ptr, old_corners, old_ptr, changed, margin):
+    """(T,) bool: the pieces whose corner path is the last build's and whose box, grown by
+    ``margin`` (rows, columns: ``read_margin``), holds no changed cell, so their drawn points
+    and steps are the last build's too (nothing else they read changed). ``changed`` is the
+    (H+1, W+1) summed-area table of the cells that changed."""
+    n = ptr.size - 1
+    out = np.zeros(n, np.bool_)
+    h, w = changed.shape[0] - 1, changed.shape[1] - 1
+    for j in range(n):
+        a, b, oa, ob = ptr[j], ptr[j + 1], old_ptr[j], old_ptr[j + 1]
+        if b <= a or b - a != ob - oa:
+            continue
+        same = True
+        r0, r1, c0, c1 = corners[a, 0], corners[a, 0], corners[a, 1], corners[a, 1]
+        for i in range(b - a):
+            r, c = corners[a + i, 0], corners[a + i, 1]
+            if r != old_corners[oa + i, 0] or c != old_corners[oa + i, 1]:
+                same = False
+                break
+            r0, r1, c0, c1 = min(r0, r), max(r1, r), min(c0, c), max(c1, c)
+        if not same:
+            continue
+        r0, r1 = max(r0 - margin[0], 0), min(r1 + margin[0] + 1, h)
+        c0, c1 = max(c0 - margin[1], 0), min(c1 + margin[1] + 1, w)
+        out[j] = changed[r1, c1] - changed[r0, c1] - changed[r1, c0] + changed[r0, c0] == 0
+    return out
+
+
 @numba.njit(cache=True)
 def spoken(m):
     """Metres as people say them: 1 m under 10 m, 5 under 50, 10 under 200, else 50."""
@@ -442,12 +496,13 @@ def walk(grid, pois, poly, leg, params):
 
 
 @numba.njit(cache=True, nogil=True)
-def source_pieces(grid, pois, params, corners, ptr, source, targets):
+def source_pieces(grid, pois, params, corners, ptr, source, targets, known):
     """Drawn points and steps of the pieces from one source to each of its targets.
 
     ``corners`` (K, 2) / ``ptr`` (T+1,) are the search's corner paths (floor cells) to each
     target, empty where it cannot be reached; ``source`` is the ``Leg`` the pieces share
-    (its ``target`` unused); ``targets`` (T,) the POI each reaches, -1 for a portal end.
+    (its ``target`` unused); ``targets`` (T,) the POI each reaches, -1 for a portal end;
+    ``known`` the pieces taken from the last build as they were (``Known``).
     Returns points (M, 2 floor cells), point_ptr (T+1,), steps (S, NCOL), step_ptr (T+1,).
     """
     n = ptr.size - 1
@@ -459,7 +514,14 @@ def source_pieces(grid, pois, params, corners, ptr, source, targets):
     min_units = params.min_seg / params.cell_m
     for j in range(n):
         a, b = ptr[j], ptr[j + 1]
-        if b > a:
+        if known.reuse[j]:
+            pa, pb, sa, sb = known.point_ptr[j], known.point_ptr[j + 1], known.step_ptr[j], known.step_ptr[j + 1]
+            points = grow(points, npt + pb - pa)
+            points[npt:npt + pb - pa] = known.points[pa:pb]
+            steps = grow(steps, nst + sb - sa)
+            steps[nst:nst + sb - sa] = known.steps[sa:sb]
+            npt, nst = npt + pb - pa, nst + sb - sa
+        elif b > a:
             leg = Leg(source.origin, source.into_kind, targets[j], source.facing)
             poly = leg_points(grid, corners[a:b])
             points = grow(points, npt + poly.shape[0])

@@ -15,7 +15,9 @@ LINE_PARTS = "phrasebook/parts"             # a dataset per language
 LINE_SIGNATURE = "phrasebook/signature"     # what each line's template text was made from
 TEMPLATE_DIGEST, NAMES_DIGEST = "template_digest", "names_digest"   # attributes of PHRASEBOOK
 SUMMARY_KEYS, SUMMARY_USED, SUMMARY_SOURCE = "summaries/keys", "summaries/used", "summaries/source"
-MADE_OF = "made_of"                         # attribute of a floor's pieces group: what they were made of
+# attributes of a floor's pieces group: what they were made of, their cache key, and the key of
+# their searches but for the cells (a rebuild of an edited floor keeps what its edit left alone)
+MADE_OF, PIECES_KEY, SEARCHES_KEY = "made_of", "pieces_key", "searches_key"
 
 
 def floor(fid: str) -> str:

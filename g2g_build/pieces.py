@@ -59,6 +59,15 @@ class FloorPieces:
         return {f: getattr(self, f) for f in self.FIELDS}
 
 
+class LastBuild(NamedTuple):
+    """A floor's pieces from the last build, when only its cells changed since (its POIs,
+    portal ends and parameters are as they were): a piece whose path is as it was and which
+    reads no changed cell keeps its drawn points and steps (``_pieces.reusable``)."""
+
+    pieces: FloorPieces
+    changed: np.ndarray               # (H+1, W+1) int32: summed-area table of the changed cells
+
+
 class FloorTask(NamedTuple):
     """What every batch of one floor shares (scattered once to Dask workers)."""
 
@@ -71,12 +80,13 @@ class FloorTask(NamedTuple):
     facing: np.ndarray                # (S,) float64: the heading a kiosk's reader faces, NaN elsewhere
     node_cells: np.ndarray            # (T,) int64 flat padded node of each node
     node_pois: np.ndarray             # (T,) int64 the POI a node is, -1 for a portal end
+    last: LastBuild | None = None
 
 
-def floor_task(grid: Grid, spec: VenueSpec, layout, k: int) -> FloorTask:
+def floor_task(grid: Grid, spec: VenueSpec, layout, k: int, last: LastBuild | None = None) -> FloorTask:
     """The searches of floor ``k`` (``layout``: ``overlay.Layout``). POIs are numbered within
     the floor and the floor is 0, so the pieces depend on nothing but the floor itself
-    (``globalize`` gives them the venue's numbers)."""
+    (``globalize`` gives them the venue's numbers); ``last``, its pieces of the last build."""
     sgrid = floor_grid(grid.free, spec.cell_shape)
     width = grid.free.shape[1] + 2
     pois = [spec.pois[i] for i in layout.floor_pois[k]]
@@ -94,7 +104,17 @@ def floor_task(grid: Grid, spec: VenueSpec, layout, k: int) -> FloorTask:
                                 spec.landmark_radius_m / spec.cell_size_m)
     return FloorTask(sgrid, grid_plan(grid.free), fpois, params, np.array(sources, np.int64),
                      np.array(legs, np.int64).reshape(-1, 2), np.array(facing, np.float64),
-                     np.array(nodes, np.int64), np.array(list(range(len(pois))) + [-1] * len(ends), np.int64))
+                     np.array(nodes, np.int64), np.array(list(range(len(pois))) + [-1] * len(ends), np.int64), last)
+
+
+def last_build(fp: FloorPieces, old_free: np.ndarray, free: np.ndarray) -> LastBuild | None:
+    """What a floor's last pieces offer a search of its edited cells (None when its shape
+    changed: nothing is kept)."""
+    if old_free.shape != free.shape:
+        return None
+    changed = np.zeros((free.shape[0] + 1, free.shape[1] + 1), np.int32)
+    np.cumsum(np.cumsum(old_free != free, axis=0, dtype=np.int32), axis=1, out=changed[1:, 1:])
+    return LastBuild(fp, changed)
 
 
 def task_params(spec: VenueSpec, layout, k: int) -> dict:
@@ -126,14 +146,16 @@ def grid_plan(free: np.ndarray) -> np.ndarray:
     return out
 
 
-def source_batch(task: FloorTask, first: int, last: int) -> tuple[dict, float, float]:
+def source_batch(task: FloorTask, first: int, last: int) -> tuple[dict, float, float, int]:
     """The pieces of sources ``first`` .. ``last - 1`` of one floor to all its nodes: one
-    search per source, then each piece's drawn leg and steps. Returns the arrays (sources one
-    after another) with the seconds of the searches and of the steps (a task's result on a
+    search per source, then each piece's drawn leg and steps (or the last build's, where
+    ``task.last`` keeps them). Returns the arrays (sources one after another) with the
+    seconds of the searches and of the steps and the pieces kept (a task's result on a
     cluster)."""
     width = task.plan.shape[1]
     parts = {f: [] for f in ("moves", "turns", "corner_n", "corners", "point_n", "points", "step_n", "steps")}
     search_s = steps_s = 0.0
+    kept = 0
     for s in range(first, last):
         t0 = time.perf_counter()
         _, turns, flat, ptr, _ = _kernels.sssp_routes(task.grid, task.source_cells[s], task.node_cells, False)
@@ -141,8 +163,10 @@ def source_batch(task: FloorTask, first: int, last: int) -> tuple[dict, float, f
         t1 = time.perf_counter()
         origin, kind = task.source_legs[s]
         leg = _pieces.Leg(int(origin), int(kind), -1, float(task.facing[s]))
+        known = _known(task, s, corners, ptr)
         points, point_ptr, steps, step_ptr = _pieces.source_pieces(task.plan, task.pois, task.params, corners, ptr,
-                                                                   leg, task.node_pois)
+                                                                   leg, task.node_pois, known)
+        kept += int(known.reuse.sum())
         steps_s += time.perf_counter() - t1
         search_s += t1 - t0
         parts["moves"].append(_kernels.path_moves(corners, ptr).astype(np.int32))
@@ -154,7 +178,19 @@ def source_batch(task: FloorTask, first: int, last: int) -> tuple[dict, float, f
         parts["step_n"].append(np.diff(step_ptr))
         parts["steps"].append(steps)
     out = {f: np.concatenate(v) if v else np.zeros(0) for f, v in parts.items()}
-    return out, search_s, steps_s
+    return out, search_s, steps_s, kept
+
+
+def _known(task: FloorTask, s: int, corners: np.ndarray, ptr: np.ndarray) -> _pieces.Known:
+    """Source ``s``'s pieces of the last build that it keeps as they were."""
+    n = len(task.node_cells)
+    if task.last is None:
+        return _pieces.nothing_known(n)
+    fp = task.last.pieces
+    cp, pp, sp = (p[s * n:(s + 1) * n + 1] for p in (fp.corner_ptr, fp.point_ptr, fp.step_ptr))
+    reuse = _pieces.reusable(corners, ptr, fp.corners[cp[0]:cp[-1]], cp - cp[0], task.last.changed,
+                             _pieces.read_margin(task.params))
+    return _pieces.Known(reuse, pp - pp[0], fp.points[pp[0]:pp[-1]], sp - sp[0], fp.steps[sp[0]:sp[-1]])
 
 
 def join(batches: list[dict]) -> FloorPieces:

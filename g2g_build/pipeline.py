@@ -169,7 +169,7 @@ def _kept(previous: dict, timer, render: str, t0: float) -> dict:
             timer.mark(stage.name, False)
     return {**previous, "stages": timer.stages, "routes_changed": 0, "newly_unreachable": {},
             "piece_files": {"written": 0, "kept": previous["piece_files"]["written"] + previous["piece_files"]["kept"]},
-            "pieces": {**previous["pieces"], "floors_recomputed": [], "recomputed": 0},
+            "pieces": {**previous["pieces"], "floors_recomputed": [], "recomputed": 0, "steps_kept": 0},
             "lines": {**previous["lines"], "cached": previous["lines"]["patterns"], "rendered": 0},
             "seconds": {**timer.seconds, "total": round(time.perf_counter() - t0, 3)}}
 
@@ -195,6 +195,7 @@ def _figures(results: dict, gen) -> dict:
     return {"routes_changed": r.changed, "newly_unreachable": r.newly_unreachable, "unreachable": r.unreachable,
             "pieces": {"floors_recomputed": list(p.recomputed),
                        "recomputed": sum(len(fp.turns) for f, fp in zip(p.spec.floors, p.floors) if f.id in recomputed),
+                       "steps_kept": p.kept,
                        "total": sum(len(fp.turns) for fp in p.floors)},
             "piece_files": {"written": gen.rewritten, "kept": gen.kept},
             "lines": t.counts, "model": t.model_id, "summaries": t.summary_counts}

@@ -22,6 +22,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Callable
 
+import h5py
 import numpy as np
 from tqdm import tqdm
 
@@ -69,8 +70,9 @@ class Pieces:
     layout: Any
     floors: tuple                      # pieces.FloorPieces per floor, the venue's numbers
     recomputed: tuple                  # ids of the floors whose searches ran
-    made_of: tuple                     # per floor, its cache key and its numbers in the venue
+    made_of: tuple                     # per floor, the HDF5 attributes of its pieces (artefacts.MADE_OF ...)
     kernel_seconds: dict               # {"search", "steps"}: summed over threads
+    kept: int                          # pieces of recomputed floors whose points and steps were the last build's
 
 
 @dataclass(frozen=True)
@@ -151,11 +153,15 @@ def make_grid(spec, f, image):
 def floor_pieces(b: Build, g: Grids) -> Pieces:
     """The venue with its POIs placed, and every floor's pieces, each reused from the cache
     when its grid and its POIs and portal ends are as before; the floors to compute go out
-    as one stream of batches of their sources."""
+    as one stream of batches of their sources. A floor whose cells alone changed keeps the
+    last build's drawn points and steps of every piece whose path is as it was and that
+    reads no changed cell (``pieces.last_build``)."""
     spec = venue.place_pois(b.spec, g.grids, b.toml_path, g.images)
     layout = overlay.make_layout(spec)
-    keys = [cachemod.key(artefacts.PIECES, artefacts.VERSIONS[artefacts.PIECES], pieces.task_params(spec, layout, k),
-                         [g.keys[f.id], cachemod.code_key(artefacts.PIECES)]) for k, f in enumerate(spec.floors)]
+    searches = [cachemod.key(artefacts.PIECES, artefacts.VERSIONS[artefacts.PIECES], pieces.task_params(spec, layout, k),
+                             [cachemod.code_key(artefacts.PIECES)]) for k in range(len(spec.floors))]
+    keys = [cachemod.key(artefacts.PIECES, artefacts.VERSIONS[artefacts.PIECES], searches[k], [g.keys[f.id]])
+            for k, f in enumerate(spec.floors)]
     out = [None] * len(spec.floors)
     for k, f in enumerate(spec.floors):
         hit = b.cache.get_npz(artefacts.PIECES, keys[k], pieces.FloorPieces.FIELDS)
@@ -163,28 +169,52 @@ def floor_pieces(b: Build, g: Grids) -> Pieces:
         b.timer.mark(f"pieces:{f.id}", hit is None)
     todo = [k for k in range(len(spec.floors)) if out[k] is None]
     b.timer.mark("pieces", bool(todo))
-    tasks = {k: pieces.floor_task(g.grids[spec.floors[k].id], spec, layout, k) for k in todo}
-    seconds = {"search": 0.0, "steps": 0.0}
-    for k, fp, search_s, steps_s in _searches(b.runner, tasks):
+    tasks = {k: pieces.floor_task(g.grids[spec.floors[k].id], spec, layout, k,
+                                  _last_build(b, spec.floors[k].id, searches[k], g.grids[spec.floors[k].id]))
+             for k in todo}
+    seconds, kept = {"search": 0.0, "steps": 0.0}, 0
+    for k, fp, search_s, steps_s, n in _searches(b.runner, tasks):
         out[k] = fp
         seconds["search"] += search_s
         seconds["steps"] += steps_s
+        kept += n
         b.cache.put_npz(artefacts.PIECES, keys[k], fp.arrays())
-    made_of = tuple(cachemod.key(artefacts.STORED_PIECES, 1, {"floor": k, "pois": layout.floor_pois[k].tolist()},
-                                 [keys[k], cachemod.code_key(artefacts.STORED_PIECES)]) for k in range(len(out)))
+    made_of = tuple({artefacts.PIECES_KEY: keys[k], artefacts.SEARCHES_KEY: searches[k],
+                     artefacts.MADE_OF: cachemod.key(artefacts.STORED_PIECES, 1,
+                                                     {"floor": k, "pois": layout.floor_pois[k].tolist()},
+                                                     [keys[k], cachemod.code_key(artefacts.STORED_PIECES)])}
+                    for k in range(len(out)))
     return Pieces(spec, layout, tuple(pieces.globalize(fp, layout.floor_pois[k], k) for k, fp in enumerate(out)),
-                  tuple(spec.floors[k].id for k in todo), made_of, seconds)
+                  tuple(spec.floors[k].id for k in todo), made_of, seconds, kept)
+
+
+def _last_build(b: Build, fid: str, searches: str, grid: Grid):
+    """Floor ``fid``'s pieces of the published build when its searches were the same but
+    for the cells (``searches``: their key without the grid), with its cells then; or None."""
+    if b.before is None or b.before.path is None:
+        return None
+    try:
+        with h5py.File(b.before.path, "r") as f:
+            group = f.get(artefacts.pieces(fid))
+            if group is None or group.attrs.get(artefacts.SEARCHES_KEY) != searches:
+                return None
+            old_key, old_free = group.attrs[artefacts.PIECES_KEY], f[f"{artefacts.floor(fid)}/free"][()].astype(bool)
+    except (OSError, KeyError):
+        return None
+    hit = b.cache.get_npz(artefacts.PIECES, old_key, pieces.FloorPieces.FIELDS)
+    return None if hit is None else pieces.last_build(pieces.FloorPieces(**hit), old_free, grid.free)
 
 
 def _searches(runner, tasks: dict):
-    """(floor, its pieces, search seconds, steps seconds) for each floor of ``tasks``, as its
-    last batch of sources comes back from the runner (seconds summed over its batches)."""
+    """(floor, its pieces, search seconds, steps seconds, pieces kept from the last build)
+    for each floor of ``tasks``, as its last batch of sources comes back from the runner
+    (summed over its batches)."""
     work = [(k, a, c) for k in tasks for a, c in pieces.batches(len(tasks[k].source_cells), runner.slots)]
     left = {k: sum(w[0] == k for w in work) for k in tasks}
     for k in tasks:                             # a floor with no sources
         if not left[k]:
-            yield k, pieces.join([pieces.source_batch(tasks[k], 0, 0)[0]]), 0.0, 0.0
-    shared, done, seconds = {}, {k: [] for k in tasks}, {k: [0.0, 0.0] for k in tasks}
+            yield k, pieces.join([pieces.source_batch(tasks[k], 0, 0)[0]]), 0.0, 0.0, 0
+    shared, done, sums = {}, {k: [] for k in tasks}, {k: [0.0, 0.0, 0] for k in tasks}
 
     def task(i):
         k, a, c = work[i]
@@ -192,15 +222,14 @@ def _searches(runner, tasks: dict):
             shared[k] = runner.share(tasks[k])
         return pieces.source_batch, (shared[k], a, c)
     with tqdm(total=len(work), desc="pieces", unit="batch", leave=False, disable=None) as bar:
-        for i, (res, search_s, steps_s) in runner.in_order(len(work), task):
+        for i, (res, *figures) in runner.in_order(len(work), task):
             k = work[i][0]
             done[k].append(res)
-            seconds[k][0] += search_s
-            seconds[k][1] += steps_s
+            sums[k] = [x + y for x, y in zip(sums[k], figures)]
             left[k] -= 1
             bar.update(1)
             if not left[k]:
-                yield k, pieces.join(done.pop(k)), *seconds[k]
+                yield k, pieces.join(done.pop(k)), *sums[k]
 
 
 def venue_overlay(b: Build, g: Grids, p: Pieces) -> Overlay:
@@ -216,8 +245,8 @@ def venue_overlay(b: Build, g: Grids, p: Pieces) -> Overlay:
         np.zeros((0, 4), np.int64)
     store.fill_venue_h5(b.h5.f, spec, g.grids)
     b.h5.layout(p.layout, rides)
-    for f, fp, lines, made_of in zip(spec.floors, p.floors, piece_lines, p.made_of):
-        b.h5.pieces(f.id, fp, lines, made_of, b.before.path if b.before else None)
+    for f, fp, lines, attrs in zip(spec.floors, p.floors, piece_lines, p.made_of):
+        b.h5.pieces(f.id, fp, lines, attrs, b.before.path if b.before else None)
     b.timer.mark("overlay", True)
     return Overlay(ov, book, piece_lines, rides)
 

@@ -345,15 +345,16 @@ class RouteFile:
             self._put(artefacts.overlay(name), data)
         self._put(artefacts.overlay("rides"), np.asarray(rides, np.int64).reshape(-1, 4))
 
-    def pieces(self, floor: str, fp, lines: np.ndarray, made_of: str, previous: Path | None = None) -> None:
-        """Floor ``floor``'s pieces, with what they are made of (``made_of``: the floor's cache
-        key and its numbers in the venue) as an attribute: copied as they are stored from the
-        ``previous`` file when it has the same pieces with the same line ids, else written."""
+    def pieces(self, floor: str, fp, lines: np.ndarray, attrs: dict, previous: Path | None = None) -> None:
+        """Floor ``floor``'s pieces, with what they are made of as attributes (``attrs``:
+        ``artefacts.MADE_OF``, the floor's cache key and its numbers in the venue, and the
+        cache keys): copied as they are stored from the ``previous`` file when it has the
+        same pieces with the same line ids, else written."""
         g = artefacts.pieces(floor)
-        if previous is not None and self._copy(previous, g, made_of, lines):
+        if previous is not None and self._copy(previous, g, attrs[artefacts.MADE_OF], lines):
             return
         self._write_pieces(g, fp, lines)
-        self.f[g].attrs[artefacts.MADE_OF] = made_of
+        self.f[g].attrs.update(attrs)
 
     def _copy(self, previous: Path, g: str, made_of: str, lines: np.ndarray) -> bool:
         try:

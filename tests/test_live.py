@@ -257,6 +257,7 @@ def test_a_one_floor_edit_gives_what_a_clean_build_gives(browser, orio_site, tmp
     cv2.imwrite(str(edited / "first.png"), plan)
     r = pipeline.build_venue(edited, inc, render="template")
     assert r["pieces"]["floors_recomputed"] == ["L1"] and r["stages"]["pieces:L0"] == "reused"
+    assert 0 < r["pieces"]["steps_kept"] < r["pieces"]["recomputed"]          # pieces the wall left alone
     clean = pipeline.build_venue(edited, tmp_path / "clean", render="template")
     assert clean["pieces"]["floors_recomputed"] == ["L0", "L1"] and r["routes_changed"] > 0
     lines = lambda out: sorted(json.dumps({"origin": o, "target": t, "profile": p, **rt}, sort_keys=True)

@@ -109,3 +109,48 @@ def test_export_writes_each_route_as_json_dumps_would(builds):
                 assert next(lines, None) is None
             assert routes.route("default", routes.ids[0], routes.ids[-1], as_json=True) == json.dumps(
                 routes.route("default", routes.ids[0], routes.ids[-1]), ensure_ascii=False, sort_keys=True)
+
+
+def test_an_edited_floor_keeps_the_points_and_steps_its_edit_left_alone():
+    """Orio's first floor edited four ways: a bend of a path walled up, a wall taken down,
+    cells scattered over the floor, its far end. Its pieces made with the last
+    build's (``pieces.last_build``) equal those made afresh, array for array, and some were
+    kept and some made again."""
+    from g2g_build import pieces
+    from g2g_build.schema import Grid
+    spec, grids = load(VENUES["orio"])
+    layout = overlay.make_layout(spec)
+    k = [f.id for f in spec.floors].index("L1")
+    g = grids["L1"]
+
+    def made(free, last=None):
+        task = pieces.floor_task(Grid(g.floor, free, g.crop, g.cell_px), spec, layout, k, last)
+        res, _, _, kept = pieces.source_batch(task, 0, len(task.source_cells))
+        return pieces.join([res]), kept
+    before, _ = made(g.free)
+    keep_free = np.zeros_like(g.free)
+    for q in spec.pois:
+        if q.floor == "L1":
+            keep_free[max(q.cell[0] - 3, 0):q.cell[0] + 4, max(q.cell[1] - 3, 0):q.cell[1] + 4] = True
+    rng = np.random.default_rng(7)
+    walled, opened, scattered, ends = g.free.copy(), g.free.copy(), g.free.copy(), g.free.copy()
+    j = int(np.argmax(np.diff(before.corner_ptr)))                 # a bend of the longest path, walled up
+    r, c = before.corners[(before.corner_ptr[j] + before.corner_ptr[j + 1]) // 2]
+    walled[r - 1:r + 2, c - 1:c + 2] = False
+    blocked = np.argwhere(~g.free[5:-5, 5:-5]) + 5
+    r, c = blocked[len(blocked) // 2]
+    opened[r - 2:r + 3, c - 2:c + 3] = True
+    near = np.argwhere(g.free)
+    for r, c in near[rng.choice(len(near), 12, replace=False)]:
+        scattered[r, c] = False
+    r, c = near[np.argmax(near[:, 1])]                                # the floor's far end
+    ends[r - 1:r + 2, c - 1:c + 2] = False
+    counts = []
+    for free in (walled, opened, scattered, ends):
+        free = np.where(keep_free, g.free, free)
+        fresh, _ = made(free)
+        again, kept = made(free, pieces.last_build(before, g.free, free))
+        for name in pieces.FloorPieces.FIELDS:
+            assert np.array_equal(getattr(fresh, name), getattr(again, name)), name
+        counts.append((kept, int((np.diff(fresh.corner_ptr) > 0).sum())))
+    assert all(kept < total for kept, total in counts) and sum(kept > 0 for kept, _ in counts) >= 2, counts
