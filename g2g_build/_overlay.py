@@ -219,6 +219,17 @@ def _portal_step(steps, nst, first, hop_portal, portal_kind, ordinal, floors, pt
     return steps, nst + 1
 
 
+@numba.njit(cache=True)
+def ride_steps(rides, portal_kind, ordinal):
+    """(R, NCOL) int64: the portal step of each ride (portal, from floor, to floor) on its own."""
+    out = np.empty((rides.shape[0], NCOL), np.int64)
+    for r in range(rides.shape[0]):
+        steps, _ = _portal_step(np.full((1, NCOL), -1, np.int32), 0, 0, rides[r, 0], portal_kind, ordinal,
+                                (rides[r, 1], rides[r, 2]), (-1, -1))
+        out[r] = steps[0]
+    return out
+
+
 @numba.njit(cache=True, nogil=True)
 def assemble(pieces, ends, hops, portal_kind, ordinal, items, ptr):
     """Full routes from their items (``chains``): the corner path, the drawn legs and the

@@ -233,14 +233,10 @@ def rides(ov: Overlay, portals) -> np.ndarray:
     pe = ov.layout.pe
     for i, p in enumerate(portals):
         floors = ov.ends.floor[pe[pe[:, 0] == i, 2]]
-        for a in range(len(p.cells)):
-            for b in range(len(p.cells)):
-                if a == b or (p.one_way and b < a):
-                    continue
-                steps, _ = _overlay._portal_step(np.full((1, _overlay.NCOL), -1, np.int32), 0, 0, i, ov.portal_kind,
-                                                 ov.ordinal, (floors[a], floors[b]), (-1, -1))
-                out.append([i, a, b, *steps[0].tolist()])
-    return np.array(out, np.int64).reshape(-1, 3 + _overlay.NCOL)
+        out += [(i, a, b, floors[a], floors[b]) for a in range(len(p.cells)) for b in range(len(p.cells))
+                if a != b and not (p.one_way and b < a)]
+    out = np.array(out, np.int64).reshape(-1, 5)
+    return np.column_stack([out[:, :3], _overlay.ride_steps(out[:, [0, 3, 4]], ov.portal_kind, ov.ordinal)])
 
 
 def build(spec: VenueSpec, grids: dict) -> Overlay:

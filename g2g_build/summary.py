@@ -43,27 +43,36 @@ class SummaryBook(KeyBook):
 
     def __init__(self, keys=()):
         super().__init__(keys)
-        self._codes: dict[int, int] = {}
+        self._codes: dict[int, int] = {0: -1}             # code -> summary id (0: no route)
+        self._lookup = (np.zeros(1, np.uint64), np.full(1, -1, np.int32))   # the same, sorted by code
 
     def add(self, codes: np.ndarray, key_of) -> None:
         """Put in the book the keys of routes with ``codes`` it does not know yet."""
-        unique, first = np.unique(codes, return_index=True)
-        for code, j in zip(unique.tolist(), first.tolist()):
-            if code and code not in self._codes:
-                self._codes[code] = self.id(key_of(j))
+        self.ids_of(codes, key_of, use=False)
 
-    def ids_of(self, codes: np.ndarray, key_of) -> np.ndarray:
-        """(N,) int32 summary ids of routes with ``codes`` (0: no route, id -1);
-        ``key_of(j)`` gives route j's key."""
-        unique, first, inverse = np.unique(codes, return_index=True, return_inverse=True)
-        known, sids = self._codes, np.full(len(unique), -1, np.int32)
-        for u in np.argsort(first, kind="stable").tolist():        # new keys in the order routes bring them
-            code = int(unique[u])
-            if code:
-                sid = known.get(code)
-                sids[u] = known[code] = self.id(key_of(int(first[u]))) if sid is None else sid
-        self._used.update(sids[sids >= 0].tolist())
-        return sids[inverse.reshape(-1)]
+    def ids_of(self, codes: np.ndarray, key_of, use: bool = True) -> np.ndarray:
+        """(N,) int32 summary ids of routes with ``codes`` (0: no route, id -1), marked used
+        unless not ``use``; ``key_of(j)`` gives route j's key. Known codes are looked up in
+        one pass; a new one's key is worked out once, at the first route that has it."""
+        codes = np.asarray(codes, np.uint64)
+        sids = self._look(codes)
+        new = np.flatnonzero(sids == -2)
+        if len(new):
+            _, first = np.unique(codes[new], return_index=True)
+            for j in new[np.sort(first)].tolist():
+                self._codes[int(codes[j])] = self.id(key_of(j))
+            self._lookup = (np.array(sorted(self._codes), np.uint64),
+                            np.array([self._codes[c] for c in sorted(self._codes)], np.int32))
+            sids = self._look(codes)
+        if use:
+            self._used.update(set(sids.tolist()) - {-1})
+        return sids
+
+    def _look(self, codes: np.ndarray) -> np.ndarray:
+        """The ids of ``codes`` by the sorted table, -2 for a code not in it."""
+        known, ids = self._lookup
+        at = np.minimum(np.searchsorted(known, codes), len(known) - 1)
+        return np.where(known[at] == codes, ids[at], -2).astype(np.int32)
 
     def templates(self, lang: str, floor_names: dict[str, str], floors: list[str]) -> list[str]:
         """Every used entry as the templates of ``lang`` write it, placeholders kept; "" for
