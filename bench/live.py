@@ -73,15 +73,18 @@ def timed_cmd(args, repeat=3):
     return statistics.median(times)
 
 
-def run(quick=False):
+def run(quick=False, parts=("old", "new")):
+    """``live:new`` leaves out the old code's build (25 minutes at 1,000 POIs on a slow day)."""
     n = 250 if quick else 1000
     root = ROOT / "build" / "bench-live"
     venue = root / "venues" / f"scale{n}"
     shutil.rmtree(root, ignore_errors=True)
     make_venue(venue, n)
-    old = old_code()
-    build(ROOT / "tests" / "fixtures" / "mini", root / "warm", old)       # its numba cache, before the clock
-    old_s, old_peak, _ = build(venue, root / "old", old)
+    old_s = old_peak = None
+    if "old" in parts:
+        old = old_code()
+        build(ROOT / "tests" / "fixtures" / "mini", root / "warm", old)       # its numba cache, before the clock
+        old_s, old_peak, _ = build(venue, root / "old", old)
     new_s, new_peak, rep = build(venue, root / "new")
     vout = root / "new" / venue.name
     routes = 2 * n * (n - 1) - sum(rep["unreachable"].values())
@@ -112,8 +115,8 @@ def run(quick=False):
     (veg / "mall.geojson").write_text(json.dumps(doc))
     veg_edit_s, _, veg_edit = build(veg, root / "veg")
     rows = [[f"scale, {n} POIs, 4 floors of 1024 x 1024 cells: full build",
-             f"{old_s:.0f} s, {old_peak:.0f} MB", f"{new_s:.0f} s, {new_peak:.0f} MB",
-             f"**{100 * new_s / old_s:.0f} %** of before (target <= 40 %)"]]
+             f"{old_s:.0f} s, {old_peak:.0f} MB" if old_s else "(not run)", f"{new_s:.0f} s, {new_peak:.0f} MB",
+             f"**{100 * new_s / old_s:.0f} %** of before (target <= 40 %)" if old_s else "-"]]
     rows += [[f"the same, floor {', '.join(e['pieces']['floors_recomputed'])} of four edited "
               f"({e['pieces']['steps_kept']:,} of its {e['pieces']['recomputed']:,} pieces kept their steps)", "-",
               f"{s:.0f} s", f"**{100 * s / new_s:.0f} %** of the full build (target <= 30 %)"] for s, _, e in edits]

@@ -65,9 +65,9 @@ TEMPLATES, STORED_PIECES, BUNDLE = "templates", "stored_pieces", "bundle"
 _WRITING = ("verify.py", "wording.py", "phrasing.py", "slm/prompts.py", "slm/decode.py", "slm/jobs.py",
             "prompts/en.json", "phrases/en.json")
 CODE = {GRID: ("raster.py", "imdf.py", "store.py", "schema.py"),
-        PIECES: ("pieces.py", "_pieces.py", "_kernels.py", "_sight.py", "routing.py", "schema.py"),
+        PIECES: ("pieces.py", "_pieces.py", "_kernels.py", "_sight.py", "routing.py", "schema.py", "phrasebook.py"),
         PATTERNS: _WRITING, SUMMARIES: _WRITING,
-        TEMPLATES: ("phrasing.py", "phrasebook.py", "schema.py"), STORED_PIECES: ("store.py", "phrasebook.py")}
+        TEMPLATES: ("phrasing.py", "phrasebook.py", "schema.py"), STORED_PIECES: ("store.py",)}
 # ... and the versions of the libraries whose results shape its output
 _MODEL = ("torch", "transformers", "tokenizers", "gguf")
 LIBRARIES = {GRID: ("numpy", "opencv-python-headless"), PIECES: ("numpy", "numba"), PATTERNS: _MODEL,

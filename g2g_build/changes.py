@@ -19,8 +19,8 @@ from g2g_build.phrasebook import TEXT_COLUMNS
 
 class Previous:
     """The published generation's routes, by POI id: ``hash`` and ``reachable`` per profile,
-    the phrasebook's line keys (ids are kept while most of them are still used) and the
-    summary keys."""
+    the phrasebook's line keys (ids are kept while most of them are still used), the
+    summary keys, and what its floors' pieces were made of (``floor``)."""
 
     def __init__(self, ids: list[str], profiles: dict, keys: list, summary_keys: list, templates=None,
                  path: Path | None = None):
@@ -49,6 +49,20 @@ class Previous:
         if afresh:
             keys = []                      # mostly unused lines, or an older key layout: number afresh
         return cls(ids, profiles, keys, summary_keys, templates, path)
+
+    def floor(self, fid: str, searches: str) -> tuple[str, np.ndarray] | None:
+        """(the cache key of floor ``fid``'s pieces, its cells) in the published build, when
+        its searches had the key ``searches`` (the same but for the cells); else None."""
+        if self.path is None:
+            return None
+        try:
+            with h5py.File(self.path, "r") as f:
+                group = f.get(artefacts.pieces(fid))
+                if group is None or group.attrs.get(artefacts.SEARCHES_KEY) != searches:
+                    return None
+                return str(group.attrs[artefacts.PIECES_KEY]), f[f"{artefacts.floor(fid)}/free"][()].astype(bool)
+        except (OSError, KeyError):
+            return None
 
     def origin(self, profile: str, ids: list[str], i: int, hashes: np.ndarray, reached: np.ndarray):
         """(routes changed, [origin, target] pairs newly unreachable) of origin ``i``."""

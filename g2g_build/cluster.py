@@ -1,12 +1,13 @@
-"""Where the per-origin tasks and SLM line batches run: in this process, or on Dask.
+"""Where the pieces' batches of sources and the SLM's batches of patterns run: in this
+process, or on Dask.
 
 ``Runner`` is the one interface the pipeline uses. In-process it is a thread pool over the
-free cores (the kernels release the GIL, and so does the model, one torch thread a task). With ``--workers N`` it starts a LocalCluster of N
-worker processes on loopback; with ``--scheduler ADDRESS`` (or ``G2G_SCHEDULER``) it joins a
-running scheduler. No shared filesystem is needed: the client scatters each profile's graph
-and venue arrays to every worker once, tasks return their compact per-origin arrays, and the
-client writes them in origin order as they complete, with a few tasks in flight per worker
-so memory stays bounded. A worker killed mid-build loses only its tasks, which the scheduler
+free cores (the kernels release the GIL, and so does the model, one torch thread a task).
+With ``--workers N`` it starts a LocalCluster of N worker processes on loopback; with
+``--scheduler ADDRESS`` (or ``G2G_SCHEDULER``) it joins a running scheduler. No shared
+filesystem is needed: each floor's search inputs go to the workers once (``share``),
+tasks return their compact arrays, one task a worker thread at a time, and the client takes
+them as they finish. A worker killed mid-build loses only its tasks, which the scheduler
 runs again elsewhere.
 """
 
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import os
+import pickle
 import re
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
@@ -22,7 +24,6 @@ from g2g_build import routing
 from g2g_build.errors import BuildError, VenueError
 
 log = logging.getLogger(__name__)
-IN_FLIGHT_PER_WORKER = 2
 
 
 class Runner:
@@ -40,11 +41,14 @@ class Runner:
         return max(1, sum(self.client.nthreads().values()))
 
     def share(self, obj):
-        """``obj`` as the tasks take it: itself in-process, scattered to every worker once on
-        a cluster (so it is not sent with each task)."""
+        """``obj`` as the tasks take it: itself in-process; on a cluster, a task that gives it
+        (its pickle inside), made once on a worker and fetched from there by the others, so
+        that it is not sent with each task. If the worker holding it dies, the scheduler makes
+        it again: data scattered to workers dies with them (Dask's memory manager keeps one
+        copy of what no queued task needs yet, so a broadcast is no help)."""
         if self.client is None:
             return obj
-        return self.client.scatter(obj, broadcast=True, hash=False)
+        return self.client.submit(_unpickle, pickle.dumps(obj), pure=False)
 
     def install(self, plugin) -> None:
         """A Dask ``WorkerPlugin`` on every worker, now and as workers join; in-process, nothing
@@ -52,34 +56,13 @@ class Runner:
         if self.client is not None:
             self.client.register_plugin(plugin)
 
-    @contextmanager
-    def _submitter(self):
-        if self.client is None:
-            with ThreadPoolExecutor(self.threads) as pool:
-                yield lambda fn, args: pool.submit(fn, *args)
-        else:
-            yield lambda fn, args: self.client.submit(fn, *args, pure=False)
-
-    def in_order(self, n, task):
-        """``(i, result)`` for i in 0..n-1, in order, ``task(i)`` giving the (function,
-        arguments) to run. At most ``IN_FLIGHT_PER_WORKER`` tasks per slot are ahead of the
-        one being taken."""
-        window = IN_FLIGHT_PER_WORKER * self.slots
-        ahead: dict = {}
-        with self._submitter() as submit:
-            nxt = 0
-            for i in range(n):
-                while nxt < n and len(ahead) < window:
-                    ahead[nxt] = submit(*task(nxt))
-                    nxt += 1
-                yield i, ahead.pop(i).result()
-
     def map_unordered(self, fn, items):
         """``(i, fn(*items[i]))`` for every task, yielded as they complete (any order), in
         ``items``' order as slots free up: in-process on a thread each slot, on a cluster one
-        task a worker thread. These tasks are long (SLM batches, 10-60 s), so none is queued on
-        a worker, where it could wait behind a long one while another worker is idle: a task
-        ahead cost vegalsa's 2-worker SLM build 10 s of 96."""
+        task a worker thread. None is queued on a worker, where it could wait behind a long one
+        while another worker is idle (a task ahead cost vegalsa's 2-worker SLM build 10 s of
+        96); the tasks (a batch of one floor's sources, or of model patterns) take a second or
+        more, against milliseconds to hand out the next."""
         if self.client is None:
             from concurrent.futures import as_completed
             with ThreadPoolExecutor(self.threads) as pool:
@@ -103,6 +86,10 @@ class Runner:
         for fut in running:
             yield index.pop(fut.key), fut.result()
             submit()
+
+
+def _unpickle(blob: bytes):
+    return pickle.loads(blob)
 
 
 WORKER_BYTES = 1 << 30       # what one worker process may need (the model and a task's arrays)

@@ -47,15 +47,29 @@ def line_keys(steps: np.ndarray) -> np.ndarray:
 POI_COLUMNS = tuple(i for i, c in enumerate(TEXT_COLUMNS) if c in ("landmark", "past", "origin"))
 
 
+_MIX = np.random.default_rng(12).integers(1, 2**63, len(TEXT_COLUMNS), dtype=np.uint64) | np.uint64(1)
+
+
 def distinct(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(the distinct line keys of step rows (U, len(TEXT_COLUMNS)) int64, the key of each
-    row (R,) int32), by one sort of whole rows."""
+    """(the distinct line keys of step rows (U, len(TEXT_COLUMNS)) int64, in the order of
+    their bytes, and the key of each row (R,) int32): the rows by a sort of one 64-bit code
+    each (checked: a collision falls back to sorting whole rows), then the distinct ones."""
     keys = np.ascontiguousarray(line_keys(steps))
     if not len(keys):
         return np.zeros((0, len(TEXT_COLUMNS)), np.int64), np.zeros(0, np.int32)
-    rows = keys.view(np.dtype((np.void, keys.dtype.itemsize * keys.shape[1]))).reshape(-1)
-    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
-    return keys[first], inverse.reshape(-1).astype(np.int32)
+    _, first, inverse = np.unique(keys.astype(np.uint64) @ _MIX, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    if not np.array_equal(keys[first][inverse], keys):
+        first, inverse = np.arange(len(keys)), np.arange(len(keys))
+    found = keys[first]
+    _, order, rank = np.unique(_rows(found), return_index=True, return_inverse=True)
+    return found[order], rank.reshape(-1)[inverse].astype(np.int32)
+
+
+def _rows(keys: np.ndarray) -> np.ndarray:
+    """Each row of ``keys`` as one opaque value (whole rows sort and compare by their bytes)."""
+    keys = np.ascontiguousarray(keys)
+    return keys.view(np.dtype((np.void, keys.dtype.itemsize * keys.shape[1]))).reshape(-1)
 
 
 def said(step: Step) -> Step:

@@ -69,7 +69,7 @@ class LastBuild(NamedTuple):
 
 
 class FloorTask(NamedTuple):
-    """What every batch of one floor shares (scattered once to Dask workers)."""
+    """What every batch of one floor shares (sent once to Dask workers: ``cluster.Runner.share``)."""
 
     grid: _kernels.SearchGrid
     plan: np.ndarray                  # (H+2, W+2) uint8: the padded floor, for sight lines
@@ -210,7 +210,8 @@ def join(batches: list[dict]) -> FloorPieces:
 
 
 def batches(n_sources: int, slots: int) -> list[tuple[int, int]]:
-    """A floor's sources in batches small enough to keep every slot busy (about four a slot),
-    at most 32 sources each."""
-    size = max(1, min(32, -(-n_sources // (4 * max(1, slots)))))
+    """A floor's sources in batches small enough to keep every slot busy to the end (about
+    twelve a slot: the last ones to finish leave the other slots idle), at most 16 sources
+    each."""
+    size = max(1, min(16, -(-n_sources // (12 * max(1, slots)))))
     return [(a, min(a + size, n_sources)) for a in range(0, n_sources, size)]

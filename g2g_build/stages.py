@@ -22,7 +22,6 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Callable
 
-import h5py
 import numpy as np
 from tqdm import tqdm
 
@@ -191,45 +190,32 @@ def floor_pieces(b: Build, g: Grids) -> Pieces:
 def _last_build(b: Build, fid: str, searches: str, grid: Grid):
     """Floor ``fid``'s pieces of the published build when its searches were the same but
     for the cells (``searches``: their key without the grid), with its cells then; or None."""
-    if b.before is None or b.before.path is None:
-        return None
-    try:
-        with h5py.File(b.before.path, "r") as f:
-            group = f.get(artefacts.pieces(fid))
-            if group is None or group.attrs.get(artefacts.SEARCHES_KEY) != searches:
-                return None
-            old_key, old_free = group.attrs[artefacts.PIECES_KEY], f[f"{artefacts.floor(fid)}/free"][()].astype(bool)
-    except (OSError, KeyError):
-        return None
-    hit = b.cache.get_npz(artefacts.PIECES, old_key, pieces.FloorPieces.FIELDS)
-    return None if hit is None else pieces.last_build(pieces.FloorPieces(**hit), old_free, grid.free)
+    last = b.before.floor(fid, searches) if b.before else None
+    hit = None if last is None else b.cache.get_npz(artefacts.PIECES, last[0], pieces.FloorPieces.FIELDS)
+    return None if hit is None else pieces.last_build(pieces.FloorPieces(**hit), last[1], grid.free)
 
 
 def _searches(runner, tasks: dict):
     """(floor, its pieces, search seconds, steps seconds, pieces kept from the last build)
-    for each floor of ``tasks``, as its last batch of sources comes back from the runner
-    (summed over its batches)."""
+    for each floor of ``tasks``, as the last of its batches of sources comes back from the
+    runner (summed over its batches). Batches come back as they finish, so no slot waits
+    behind a slow one."""
     work = [(k, a, c) for k in tasks for a, c in pieces.batches(len(tasks[k].source_cells), runner.slots)]
     left = {k: sum(w[0] == k for w in work) for k in tasks}
     for k in tasks:                             # a floor with no sources
         if not left[k]:
             yield k, pieces.join([pieces.source_batch(tasks[k], 0, 0)[0]]), 0.0, 0.0, 0
-    shared, done, sums = {}, {k: [] for k in tasks}, {k: [0.0, 0.0, 0] for k in tasks}
-
-    def task(i):
-        k, a, c = work[i]
-        if k not in shared:
-            shared[k] = runner.share(tasks[k])
-        return pieces.source_batch, (shared[k], a, c)
+    shared = {k: runner.share(tasks[k]) for k in tasks if left[k]}
+    done, sums = {k: {} for k in tasks}, {k: [0.0, 0.0, 0] for k in tasks}
     with tqdm(total=len(work), desc="pieces", unit="batch", leave=False, disable=None) as bar:
-        for i, (res, *figures) in runner.in_order(len(work), task):
+        for i, (res, *figures) in runner.map_unordered(pieces.source_batch, [(shared[k], a, c) for k, a, c in work]):
             k = work[i][0]
-            done[k].append(res)
+            done[k][i] = res
             sums[k] = [x + y for x, y in zip(sums[k], figures)]
             left[k] -= 1
             bar.update(1)
             if not left[k]:
-                yield k, pieces.join(done.pop(k)), *sums[k]
+                yield k, pieces.join([done[k].pop(j) for j in sorted(done[k])]), *sums[k]
 
 
 def venue_overlay(b: Build, g: Grids, p: Pieces) -> Overlay:

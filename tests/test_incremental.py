@@ -10,6 +10,7 @@ import sys
 import time
 
 import cv2
+import numpy as np
 import pytest
 
 from bench.common import tree_digest
@@ -28,12 +29,27 @@ def test_noop_rebuild_reuses_everything(tmp_path, mini):
     assert first["routes_changed"] == 2 * 4 * 3
 
 
+def _pieces_h5(vout) -> dict:
+    """{floor: {dataset path: its array, and the group's attributes}} of the published HDF5 file."""
+    import h5py
+    with h5py.File(vout / "current" / "mini.h5") as f:
+        out = {}
+        for fl, g in f["pieces"].items():
+            out[fl] = {k: str(v) for k, v in g.attrs.items()}
+            g.visititems(lambda name, obj: out[fl].__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None)
+        return out
+
+
 def test_blocking_a_door_regrids_one_floor_and_reports(tmp_path, mini):
     pipeline.build_venue(mini, tmp_path / "b", render="template")
+    was = _pieces_h5(tmp_path / "b" / "mini")
     img = cv2.imread(str(mini / "a.png"), cv2.IMREAD_GRAYSCALE)
     img[10, 15:18] = 0                               # the corridor door on floor A closes
     cv2.imwrite(str(mini / "a.png"), img)
     r = pipeline.build_venue(mini, tmp_path / "b", render="template")
+    now = _pieces_h5(tmp_path / "b" / "mini")                       # floor B's copied as they were stored
+    assert now["B"].keys() == was["B"].keys() and all(np.array_equal(now["B"][k], was["B"][k]) for k in was["B"])
+    assert now["A"]["made_of"] != was["A"]["made_of"] and not np.array_equal(now["A"]["turns"], was["A"]["turns"])
     assert r["stages"]["grid:A"] == "run" and r["stages"]["grid:B"] == "reused"
     assert r["stages"]["pieces:A"] == "run" and r["stages"]["pieces:B"] == "reused"      # only that floor's searches
     assert r["pieces"]["floors_recomputed"] == ["A"] and r["pieces"]["recomputed"] == r["pieces"]["total"] // 2

@@ -154,3 +154,22 @@ def test_an_edited_floor_keeps_the_points_and_steps_its_edit_left_alone():
             assert np.array_equal(getattr(fresh, name), getattr(again, name)), name
         counts.append((kept, int((np.diff(fresh.corner_ptr) > 0).sum())))
     assert all(kept < total for kept, total in counts) and sum(kept > 0 for kept, _ in counts) >= 2, counts
+
+
+@pytest.mark.parametrize("mix", ["as shipped", "every row one code"])
+def test_distinct_lines_are_those_of_a_sort_of_whole_rows(monkeypatch, mix):
+    """``phrasebook.distinct`` (a sort of one code a row) gives what sorting whole rows
+    gives, on orio's first floor's steps; and when codes collide (all the same) too."""
+    from g2g_build import phrasebook, pieces
+    spec, grids = load(VENUES["orio"])
+    layout = overlay.make_layout(spec)
+    task = pieces.floor_task(grids["L1"], spec, layout, [f.id for f in spec.floors].index("L1"))
+    steps = pieces.join([pieces.source_batch(task, 0, len(task.source_cells))[0]]).steps
+    if mix != "as shipped":
+        monkeypatch.setattr(phrasebook, "_MIX", np.zeros_like(phrasebook._MIX))
+    keys = phrasebook.line_keys(steps)
+    rows = {tuple(k) for k in keys.tolist()}
+    got, of = phrasebook.distinct(steps)
+    assert len(got) == len(rows) < len(keys) and {tuple(k) for k in got.tolist()} == rows
+    assert np.array_equal(got[of], keys)
+    assert [bytes(r) for r in phrasebook._rows(got)] == sorted(bytes(r) for r in phrasebook._rows(got))
