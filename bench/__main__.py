@@ -1,4 +1,4 @@
-"""`python -m bench [router[:scenarios,pairs,query,compile]] [slm] [wording] [kiosk] [scale] [distributed] [live]
+"""`python -m bench [router[:scenarios,pairs,query,compile]] [slm] [wording] [kiosk] [scale] [distributed] [live[:new]]
 [--quick]`:
 run benchmarks, print the tables and save them to build/bench.md."""
 

@@ -322,8 +322,9 @@ class RouteFile:
     ``steps``, each with ``offsets`` (S*T + 1) into ``corners`` (K x 2: row, col), ``points``
     (M x 2) and ``rows`` (R x len(STEP_COLUMNS)) with ``line`` (R, the phrasebook id of each
     step), and what they were made of in attributes (``artefacts.MADE_OF`` ...: a rebuild
-    copies an unchanged floor's group and keeps an edited floor's untouched steps). ``/overlay/``: the layout (``overlay.Layout``) and ``rides`` (portal, from cell,
-    to cell, line id: the portal steps). ``/routes/<profile>/``: ``dist_m`` (N x N float32
+    copies an unchanged floor's group and keeps an edited floor's untouched steps).
+    ``/overlay/``: the layout (``overlay.Layout``) and ``rides`` (portal, from cell, to cell,
+    line id: the portal steps). ``/routes/<profile>/``: ``dist_m`` (N x N float32
     metres, inf where unreachable), ``distance_m`` (float64, as spoken in the route),
     ``turns``, ``hash`` (uint64 per route, for change counts) and ``summary`` (int32
     summary id, -1 where unreachable).
