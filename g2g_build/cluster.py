@@ -6,7 +6,7 @@ free cores (the kernels release the GIL, and so does the model, one torch thread
 With ``--workers N`` it starts a LocalCluster of N worker processes on loopback; with
 ``--scheduler ADDRESS`` (or ``G2G_SCHEDULER``) it joins a running scheduler. No shared
 filesystem is needed: each floor's search inputs go to the workers once (``share``),
-tasks return their compact arrays, one task a worker thread at a time, and the client takes
+tasks return their compact arrays, a task or two ahead a worker thread, and the client takes
 them as they finish. A worker killed mid-build loses only its tasks, which the scheduler
 runs again elsewhere.
 """
@@ -56,13 +56,14 @@ class Runner:
         if self.client is not None:
             self.client.register_plugin(plugin)
 
-    def map_unordered(self, fn, items):
+    def map_unordered(self, fn, items, ahead: int = 1):
         """``(i, fn(*items[i]))`` for every task, yielded as they complete (any order), in
-        ``items``' order as slots free up: in-process on a thread each slot, on a cluster one
-        task a worker thread. None is queued on a worker, where it could wait behind a long one
-        while another worker is idle (a task ahead cost vegalsa's 2-worker SLM build 10 s of
-        96); the tasks (a batch of one floor's sources, or of model patterns) take a second or
-        more, against milliseconds to hand out the next."""
+        ``items``' order as slots free up: in-process on a thread each slot, on a cluster
+        ``ahead`` tasks a worker thread. Long tasks (the model's, 10-60 s) take 1, so none is
+        queued on a worker, where it could wait behind a long one while another worker is
+        idle (a task ahead cost vegalsa's 2-worker SLM build 10 s of 96); short ones (a
+        batch of a floor's sources, about a second) take 2, so a worker does not wait for
+        the client between them."""
         if self.client is None:
             from concurrent.futures import as_completed
             with ThreadPoolExecutor(self.threads) as pool:
@@ -81,7 +82,7 @@ class Runner:
                 fut = self.client.submit(fn, *args, pure=False)
                 index[fut.key] = i
                 running.add(fut)
-        for _ in range(self.slots):
+        for _ in range(self.slots * ahead):
             submit()
         for fut in running:
             yield index.pop(fut.key), fut.result()

@@ -208,7 +208,8 @@ def _searches(runner, tasks: dict):
     shared = {k: runner.share(tasks[k]) for k in tasks if left[k]}
     done, sums = {k: {} for k in tasks}, {k: [0.0, 0.0, 0] for k in tasks}
     with tqdm(total=len(work), desc="pieces", unit="batch", leave=False, disable=None) as bar:
-        for i, (res, *figures) in runner.map_unordered(pieces.source_batch, [(shared[k], a, c) for k, a, c in work]):
+        for i, (res, *figures) in runner.map_unordered(pieces.source_batch, [(shared[k], a, c) for k, a, c in work],
+                                                       ahead=2):
             k = work[i][0]
             done[k][i] = res
             sums[k] = [x + y for x, y in zip(sums[k], figures)]
