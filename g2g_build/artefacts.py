@@ -56,20 +56,20 @@ def summary_text(lang: str) -> str:
 GRID, PIECES, PATTERNS, SUMMARIES, FILES = STAGES = ("grid", "pieces", "patterns", "summaries", "files")
 COSTLY = (PATTERNS, SUMMARIES)              # the model's work: kept by the prune after a build, used or not
 VERSIONS = {GRID: 1, PIECES: 1}
-# not cache stages: the template text the HDF5 file keeps, a floor's pieces as it stores them
-# (a rebuild copies an unchanged floor's from the last file), and the published bundle
-# (whose key covers every file of the package)
-TEMPLATES, STORED_PIECES, BUNDLE = "templates", "stored_pieces", "bundle"
+# not cache stages: a floor's picture (kept in cache/grid/), the template text the HDF5 file
+# keeps, a floor's pieces as it stores them (a rebuild copies an unchanged floor's from the
+# last file), and the published bundle (whose key covers every file of the package)
+PICTURE, TEMPLATES, STORED_PIECES, BUNDLE = "picture", "templates", "stored_pieces", "bundle"
 # each stage's key also covers the files (paths inside the package) that make it, so an
 # upgrade of the tool never reuses an artefact made by older code ...
 _WRITING = ("verify.py", "wording.py", "phrasing.py", "slm/prompts.py", "slm/decode.py", "slm/jobs.py",
             "prompts/en.json", "phrases/en.json")
 CODE = {GRID: ("raster.py", "imdf.py", "store.py", "schema.py"),
         PIECES: ("pieces.py", "_pieces.py", "_kernels.py", "_sight.py", "routing.py", "schema.py", "phrasebook.py"),
-        PATTERNS: _WRITING, SUMMARIES: _WRITING,
+        PATTERNS: _WRITING, SUMMARIES: _WRITING, PICTURE: ("site.py",),
         TEMPLATES: ("phrasing.py", "phrasebook.py", "schema.py"), STORED_PIECES: ("store.py",)}
 # ... and the versions of the libraries whose results shape its output
 _MODEL = ("torch", "transformers", "tokenizers", "gguf")
 LIBRARIES = {GRID: ("numpy", "opencv-python-headless"), PIECES: ("numpy", "numba"), PATTERNS: _MODEL,
-             SUMMARIES: _MODEL, TEMPLATES: (), STORED_PIECES: ("h5py",),
+             SUMMARIES: _MODEL, PICTURE: ("numpy", "opencv-python-headless"), TEMPLATES: (), STORED_PIECES: ("h5py",),
              BUNDLE: ("numpy", "numba", "opencv-python-headless", "h5py", "jinja2", *_MODEL)}

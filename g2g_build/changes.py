@@ -97,11 +97,10 @@ class Previous:
 def _templates(f, by_id: bool):
     """The template text of a build's HDF5 file (``store``) as ``phrasebook.Known``, or None."""
     from g2g_build.phrasebook import Known
-    if artefacts.LINE_PARTS not in f or artefacts.LINE_SIGNATURE not in f:
+    if artefacts.LINE_PARTS not in f or artefacts.LINE_SIGNATURE not in f \
+            or any(ds.ndim for ds in f[artefacts.LINE_PARTS].values()):        # a line a row: an older layout
         return None
     attrs = f[artefacts.PHRASEBOOK].attrs
     return Known(attrs.get(artefacts.TEMPLATE_DIGEST, ""), attrs.get(artefacts.NAMES_DIGEST, ""),
                  f[artefacts.LINE_SIGNATURE].asstr()[()].tolist(),
-                 {lang: json.loads("[" + ",".join(ds.asstr()[()].tolist()) + "]")      # one parse, not one a line
-                  for lang, ds in f[artefacts.LINE_PARTS].items()},
-                 by_id)
+                 {lang: json.loads(ds.asstr()[()]) for lang, ds in f[artefacts.LINE_PARTS].items()}, by_id)

@@ -15,6 +15,7 @@ on consecutive ordinals become portals.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import math
@@ -374,8 +375,22 @@ def _stack_portals(stacks) -> list[PortalSpec]:
     return portals
 
 
-def build_grid(spec: VenueSpec, floor: FloorSpec) -> Grid:
+def _level(spec: VenueSpec, floor: FloorSpec) -> dict:
+    levels = _load(Path(spec.imdf), spec.cell_m)[1]
+    return next(lv for lv, f in zip(levels, spec.floors) if f.id == floor.id)
+
+
+def level_key(spec: VenueSpec, floor: FloorSpec) -> str:
+    """A digest of what ``level_grid`` reads for ``floor``: the frame, its level feature and
+    the features on that level; so an edit of one level leaves the others' grids as cached."""
     features, levels, by_level, frame = _load(Path(spec.imdf), spec.cell_m)
-    level = next(lv for lv, f in zip(levels, spec.floors) if f.id == floor.id)
-    free = level_grid(spec.imdf, spec.cell_m, level["id"])
+    level = _level(spec, floor)
+    blob = json.dumps([[frame.lon0, frame.lat0, frame.kx, frame.ky, frame.x0, frame.y0, frame.rows, frame.cols],
+                       level, by_level[level["id"]]], sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:32]
+
+
+def build_grid(spec: VenueSpec, floor: FloorSpec) -> Grid:
+    frame = _load(Path(spec.imdf), spec.cell_m)[3]
+    free = level_grid(spec.imdf, spec.cell_m, _level(spec, floor)["id"])
     return Grid(floor=floor.id, free=free, crop=(0, 0, frame.cols, frame.rows), cell_px=(1.0, 1.0))

@@ -97,7 +97,7 @@ def overlay_json(ov, rides) -> dict:
             "rides": [[int(p), int(a), int(b), int(line)] for p, a, b, line in rides]}
 
 
-def phrases_file(text: dict[str, list[str]], parts: dict[str, list]) -> bytes:
+def phrases_file(text: dict[str, tuple[str, ...]], templates: dict[str, tuple[str, ...]], parts: dict[str, list]) -> bytes:
     """``data/phrases.js``: the phrasebook per language. A language whose every line is its
     template's keeps its variants once (``t``: each one's literal pieces), its values once
     (``v``: names with their articles, numbers, turn words; the most used first) and per line
@@ -107,7 +107,7 @@ def phrases_file(text: dict[str, list[str]], parts: dict[str, list]) -> bytes:
     out = {}
     for lang, lines in text.items():
         ps = parts[lang]
-        if any(line and phrasing.joined(p) != line for line, p in zip(lines, ps)):
+        if lines != templates[lang]:
             out[lang] = lines
             continue
         values = [v for v, _ in Counter(v for p in ps for v in p[1::2]).most_common()]
@@ -310,8 +310,8 @@ def _assigned(tree) -> set[str]:
     return names | {m.name for m in tree.find_all(jinja2.nodes.Macro)} | {"loop", "caller", "varargs", "kwargs"}
 
 
-def static_files(spec: VenueSpec, *, grids: dict, images: dict, profiles: list[str], phrases: dict[str, list[str]],
-                 parts: dict[str, list], summaries: dict[str, list[str]], sbook, ov, rides,
+def static_files(spec: VenueSpec, *, grids: dict, pictures: dict, profiles: list[str], phrases: dict[str, tuple[str, ...]],
+                 templates: dict[str, tuple[str, ...]], parts: dict[str, list], summaries: dict[str, list[str]], sbook, ov, rides,
                  floors: list) -> dict[str, bytes]:
     """Everything but the piece files: index.html, app.js, style.css (the venue's own where
     it overrides them), the vendored QR encoder and its license, the theme (theme.css, the
@@ -333,8 +333,8 @@ def static_files(spec: VenueSpec, *, grids: dict, images: dict, profiles: list[s
     venue = venue_json(spec, grids, profiles, ov, rides)
     files["data/venue.js"] = f"window.G2G_VENUE={_js_literal(venue)};\n".encode()
     files["data/overlay.js"] = overlay_file(ov, floors)
-    files["data/phrases.js"] = phrases_file(phrases, parts)
+    files["data/phrases.js"] = phrases_file(phrases, templates, parts)
     files["data/summaries.js"] = summaries_file(spec, summaries, sbook)
     for f in spec.floors:
-        files[f"floors/{f.id}.png"] = floor_png(images.get(f.id), grids[f.id].free, grids[f.id].crop)
+        files[f"floors/{f.id}.png"] = pictures[f.id]
     return files

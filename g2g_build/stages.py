@@ -61,6 +61,7 @@ class Grids:
     grids: dict                        # floor id -> Grid
     images: dict                       # floor id -> grey image (None for an IMDF floor)
     keys: dict                         # floor id -> digest of its cells
+    pictures: dict                     # floor id -> the PNG behind its map (site.floor_png)
 
 
 @dataclass(frozen=True)
@@ -95,6 +96,7 @@ class Phrases:
     """The phrasebook's lines and the summary book's entries: text per language, the
     template parts of each line, the English sources, model patterns and model, counts."""
     text: dict
+    templates: dict                    # the template text, per language (``text`` but the model's English)
     parts: dict
     signatures: list                   # what each line's template text was made from
     source: tuple
@@ -114,16 +116,18 @@ class Site:
 
 
 def grids(b: Build) -> Grids:
-    """Grid per floor, reused when the floor's image (or IMDF file) and parameters are the
-    same; and a digest of each floor's cells."""
-    spec, out, images, keys = b.spec, {}, {}, {}
+    """Grid per floor, reused when the floor's image (or its IMDF level) and parameters are
+    the same; a digest of each floor's cells; and the picture behind each floor's map, reused
+    with its grid."""
+    spec, out, images, keys, pictures = b.spec, {}, {}, {}, {}
     for f in spec.floors:
         if f.image is not None:
             images[f.id] = store.read_gray(f.image, f"floors '{f.id}'.image")
             src = b.hashes(f.image)
         else:
+            from g2g_build import imdf
             images[f.id] = None
-            src = b.hashes(spec.imdf)
+            src = imdf.level_key(spec, f)
         params = {k: v for k, v in asdict(f).items() if k not in ("image", "name")}
         k = cachemod.key(artefacts.GRID, artefacts.VERSIONS[artefacts.GRID], params,
                          [src, cachemod.code_key(artefacts.GRID)])
@@ -139,7 +143,14 @@ def grids(b: Build) -> Grids:
         # what the floor's pieces are keyed by: its cells, so an edit that changes none reruns nothing
         out[f.id], keys[f.id] = g, hashlib.sha256(np.packbits(g.free).tobytes()
                                                   + str(g.free.shape).encode()).hexdigest()[:32]
-    return Grids(out, images, keys)
+        pk = cachemod.key(artefacts.PICTURE, 1, {}, [k, cachemod.code_key(artefacts.PICTURE)])
+        hit = b.cache.get_npz(artefacts.GRID, pk, ("png",))
+        if hit is None:
+            pictures[f.id] = site.floor_png(images[f.id], g.free, g.crop)
+            b.cache.put_npz(artefacts.GRID, pk, {"png": np.frombuffer(pictures[f.id], np.uint8)})
+        else:
+            pictures[f.id] = hit["png"].tobytes()
+    return Grids(out, images, keys, pictures)
 
 
 def make_grid(spec, f, image):
@@ -299,8 +310,8 @@ def phrases(b: Build, p: Pieces, o: Overlay, r: Routes) -> Phrases:
     b.timer.mark("phrases", True)
     counts = {"requested": len(used), "templates_reused": reused, "patterns": 0, "cached": 0, "rendered": 0,
               **{lang: _all_template(len(used)) for lang in spec.languages}}
-    return Phrases(text={lang: tuple(phrasing.joined(q) if q else "" for q in lines) for lang, lines in parts.items()},
-                   parts=parts, signatures=signatures, source=("template",) * len(book), pattern=("",) * len(book),
+    templates = {lang: tuple(phrasing.joined(q) if q else "" for q in lines) for lang, lines in parts.items()}
+    return Phrases(text=templates, templates=templates, parts=parts, signatures=signatures, source=("template",) * len(book), pattern=("",) * len(book),
                    digest=digest, used=used, model_id="template", counts=counts,
                    summaries={lang: tuple(r.sbook.templates(lang, floor_names[lang], names["floor"]))
                               for lang in spec.languages},
@@ -353,7 +364,8 @@ def english(b: Build, p: Pieces, o: Overlay, r: Routes, t: Phrases) -> Phrases:
 
 def phrasebook_h5(b: Build, r: Routes, o: Overlay, t: Phrases) -> None:
     """The phrasebook and the summary book into the HDF5 file."""
-    store.fill_phrasebook_h5(b.h5.f, o.book, t.text, t.parts, t.signatures, t.source, t.pattern, t.digest)
+    store.fill_phrasebook_h5(b.h5.f, o.book, t.text, t.templates, t.parts, t.signatures, t.source, t.pattern,
+                             t.digest)
     store.fill_summaries_h5(b.h5.f, r.sbook, t.summaries, t.summary_sources)
     b.timer.mark("phrasebook", True)
 
@@ -362,8 +374,8 @@ def site_files(b: Build, g: Grids, p: Pieces, o: Overlay, r: Routes, t: Phrases)
     """The kiosk site: its static files, and the pieces' files (kept from the last
     generation where a floor's are unchanged)."""
     spec = p.spec
-    for rel, data in site.static_files(spec, grids=g.grids, images=g.images, profiles=list(PROFILES), phrases=t.text,
-                                       parts=t.parts, summaries=t.summaries, sbook=r.sbook, ov=o.ov, rides=o.rides,
+    for rel, data in site.static_files(spec, grids=g.grids, pictures=g.pictures, profiles=list(PROFILES), phrases=t.text,
+                                       templates=t.templates, parts=t.parts, summaries=t.summaries, sbook=r.sbook, ov=o.ov, rides=o.rides,
                                        floors=list(p.floors)).items():
         b.gen.write(rel, data)
     for rel, data in site.piece_files(spec, o.ov, list(p.floors), list(o.piece_lines)):

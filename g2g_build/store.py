@@ -15,7 +15,7 @@ import cv2
 import h5py
 import numpy as np
 
-from g2g_build import artefacts, files, limits, phrasing
+from g2g_build import artefacts, files, limits
 from g2g_build.files import atomic_write
 from g2g_build.status import PATH as STATUS
 from g2g_build.errors import VenueError
@@ -440,19 +440,16 @@ def fill_summaries_h5(f: h5py.File, book, text: dict, source: list) -> None:
         f.create_dataset(artefacts.summary_text(lang), data=np.array(entries, dtype=object), dtype=strings)
 
 
-_JSON = json.JSONEncoder(ensure_ascii=False).encode       # one encoder for every line's parts
-
-
-def fill_phrasebook_h5(f: h5py.File, book, text: dict, parts: dict, signatures: list, source: list, pattern: list,
-                       digests: tuple[str, str]) -> None:
+def fill_phrasebook_h5(f: h5py.File, book, text: dict, templates: dict, parts: dict, signatures: list, source: list,
+                       pattern: list, digests: tuple[str, str]) -> None:
     """``/phrasebook/keys`` (L x len(TEXT_COLUMNS) int32, what each line states), ``/phrasebook/used``
     (L bool, used by a route of this build), ``/phrasebook/text/<lang>`` (its text in each
     language, "" where unused), ``/phrasebook/source`` (of the English line),
     ``/phrasebook/pattern`` (the model pattern the English line fills, "" for none: what
     ``review`` shows),
     ``/phrasebook/template/<lang>`` (the template wording, for comparison) and
-    ``/phrasebook/parts/<lang>`` (the same as its variant's text and its values in turn, a
-    JSON list) with ``/phrasebook/signature`` (per line, what its template text was made
+    ``/phrasebook/parts/<lang>`` (the same per line as its variant's text and its values in
+    turn: one JSON list of lists, read in one parse) with ``/phrasebook/signature`` (per line, what its template text was made
     from: ``phrasebook._signature``; the digests of the phrase files and code, and of the
     names, in attributes), so the next build reuses them."""
     width = len(book.keys[0]) if len(book) else len(TEXT_COLUMNS)
@@ -461,9 +458,9 @@ def fill_phrasebook_h5(f: h5py.File, book, text: dict, parts: dict, signatures: 
     strings = h5py.string_dtype("utf-8")
     for lang in text:
         f.create_dataset(artefacts.line_text(lang), data=np.array(text[lang], dtype=strings).reshape(-1))
-        f.create_dataset(artefacts.line_template(lang), data=np.array([phrasing.joined(p) if p else "" for p in parts[lang]],
-                                                                      dtype=strings).reshape(-1))
-        f.create_dataset(artefacts.line_parts(lang), data=np.array(list(map(_JSON, parts[lang])), dtype=strings).reshape(-1))
+        f.create_dataset(artefacts.line_template(lang), data=np.array(templates[lang], dtype=strings).reshape(-1))
+        f.create_dataset(artefacts.line_parts(lang), data=json.dumps(parts[lang], ensure_ascii=False, separators=(",", ":")),
+                         dtype=strings)
     f.create_dataset(artefacts.LINE_SIGNATURE, data=np.array(signatures, dtype=strings).reshape(-1))
     f.create_dataset(artefacts.LINE_SOURCE, data=np.array(source, dtype=strings).reshape(-1))
     f.create_dataset(artefacts.LINE_PATTERN, data=np.array(pattern, dtype=strings).reshape(-1))

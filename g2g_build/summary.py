@@ -43,8 +43,7 @@ class SummaryBook(KeyBook):
 
     def __init__(self, keys=()):
         super().__init__(keys)
-        self._codes: dict[int, int] = {0: -1}             # code -> summary id (0: no route)
-        self._lookup = (np.zeros(1, np.uint64), np.full(1, -1, np.int32))   # the same, sorted by code
+        self._lookup = (np.zeros(1, np.uint64), np.full(1, -1, np.int32))   # codes, sorted, and their ids (0: no route)
 
     def add(self, codes: np.ndarray, key_of) -> None:
         """Put in the book the keys of routes with ``codes`` it does not know yet."""
@@ -59,10 +58,11 @@ class SummaryBook(KeyBook):
         new = np.flatnonzero(sids == -2)
         if len(new):
             _, first = np.unique(codes[new], return_index=True)
-            for j in new[np.sort(first)].tolist():
-                self._codes[int(codes[j])] = self.id(key_of(j))
-            self._lookup = (np.array(sorted(self._codes), np.uint64),
-                            np.array([self._codes[c] for c in sorted(self._codes)], np.int32))
+            firsts = new[np.sort(first)]
+            known = np.concatenate([self._lookup[0], codes[firsts]])
+            ids = np.concatenate([self._lookup[1], np.array([self.id(key_of(j)) for j in firsts.tolist()], np.int32)])
+            order = np.argsort(known)
+            self._lookup = (known[order], ids[order])
             sids = self._look(codes)
         if use:
             self._used.update(set(sids.tolist()) - {-1})

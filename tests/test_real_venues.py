@@ -51,6 +51,34 @@ def test_vegalsa_from_imdf(built):
                 assert f[f"floors/{fl}/free"][r, c] == 1
 
 
+def test_an_edited_imdf_level_regrids_that_level_only_and_equals_a_clean_build(built, tmp_path):
+    """An opening of vegalsa's top level taken out of the IMDF file: the rebuild rasterises and
+    searches that level only, and its routes and floor pictures are a clean build's of the
+    edited file."""
+    import shutil
+    out, _ = built
+    inc = tmp_path / "inc"
+    shutil.copytree(out / "vegalsa", inc / "vegalsa", symlinks=True)
+    venue = tmp_path / "venues" / "vegalsa"
+    shutil.copytree(ROOT / "venues" / "vegalsa", venue)
+    doc = json.loads((venue / "mall.geojson").read_text())
+    levels = {f["id"]: f["properties"]["ordinal"] for f in doc["features"] if f.get("feature_type") == "level"}
+    top = max(levels, key=levels.get)
+    doc["features"].remove(next(f for f in doc["features"] if f.get("feature_type") == "opening"
+                                and f["properties"]["level_id"] == top))
+    (venue / "mall.geojson").write_text(json.dumps(doc))
+    r = pipeline.build_venue(venue, inc, render="template")
+    fid = r["pieces"]["floors_recomputed"]
+    assert len(fid) == 1 and r["stages"][f"grid:{fid[0]}"] == "run"
+    others = [k.split(":")[1] for k in r["stages"] if k.startswith("grid:") and k != f"grid:{fid[0]}"]
+    assert len(others) == 3 and all(r["stages"][f"grid:{k}"] == r["stages"][f"pieces:{k}"] == "reused" for k in others)
+    pipeline.build_venue(venue, tmp_path / "clean", render="template")
+    lines = lambda vout: sorted(json.dumps(r, sort_keys=True) for r in routes_of(vout))
+    assert lines(inc / "vegalsa") == lines(tmp_path / "clean" / "vegalsa")
+    picture = lambda vout, k: (vout / "vegalsa" / "site" / "floors" / f"{k}.png").read_bytes()
+    assert all(picture(inc, k) == picture(tmp_path / "clean", k) for k in [f["id"] for f in read_venue(inc / "vegalsa")["floors"]])
+
+
 def test_imdf_rooms_are_walled_except_at_doors():
     path = ROOT / "venues" / "vegalsa" / "mall.geojson"
     features, levels, by_level, frame = imdf._load(path, (0.5, 0.5))
