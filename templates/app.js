@@ -632,7 +632,15 @@
     $("qr").hidden = false;
   }
 
+  var urlDue = false;
   function updateUrl() {
+    /* The address follows the page (a reload or a shared link shows the same), written once
+       the frame that shows the change is out: replaceState costs more than drawing a route. */
+    if (urlDue) return;
+    urlDue = true;
+    requestAnimationFrame(function () { setTimeout(function () { urlDue = false; writeUrl(); }, 0); });
+  }
+  function writeUrl() {
     var p = new URLSearchParams();
     if (kiosk) p.set("kiosk", kiosk); else if (state.origin) p.set("from", state.origin.id);
     if (state.dest) p.set("to", state.nearest && state.nearest.found.length && state.nearest.found[0][0] === state.dest

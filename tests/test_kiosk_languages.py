@@ -40,7 +40,7 @@ def test_switching_language_changes_every_line_and_the_summary(browser, orio_sit
         got = shown(pg)
         assert got["steps"] == want["text"][lang], lang
         assert got["to"] == phrasing.language(lang)["ui"]["to"]
-        assert f"lang={lang}" in pg.url or lang == langs[0]
+        poll(pg, "(s) => location.search.includes(s)", f"lang={lang}" if lang != langs[0] else "")
         seen.append(got)
     for i, a in enumerate(seen):                      # every line differs between any two languages
         for b in seen[i + 1:]:

@@ -51,7 +51,7 @@ def test_nearest_restroom_one_tap_as_the_cli_chooses(browser, sites, venue, kios
     said = pg.inner_text("#nearest")
     metres = [_pieces.spoken(m) for m in want["default"][1:]]          # as the steps and the summary say them
     assert f"{metres[0]} m" in said and f"the next is {metres[1]} m" in said, said
-    assert "to=nearest%3Arestroom" in pg.url or "to=nearest:restroom" in pg.url
+    poll(pg, "() => new URLSearchParams(location.search).get('to') === 'nearest:restroom'")
     # the CLI makes the same choice, prints the same route, says the choice on stderr
     r = nearest_cli(vout, kiosk, "restroom")
     assert r.returncode == 0 and want["default"][0] in r.stderr and r.stdout.startswith("{"), r.stderr
@@ -135,7 +135,7 @@ def test_low_reach_puts_every_control_in_the_lower_half(browser, sites, venue, k
     pg.goto(f"{url(sites / venue)}/index.html?kiosk={kiosk}")
     poll(pg, "() => window.G2G !== undefined")
     pg.click("#reach-low")
-    assert "reach=low" in pg.url
+    poll(pg, "() => new URLSearchParams(location.search).get('reach') === 'low'")
     boxes = pg.evaluate("""() => ['#dest', '#stepfree', '#lang', '#speak', '#reset', '#view-large', '#view-contrast',
         '#reach-low', ...[...document.querySelectorAll('.kind')].map(b => '#' + b.id)].map(s => {
         const e = document.querySelector(s); if (!e || e.hidden || !e.offsetParent) return [s, null];

@@ -101,7 +101,7 @@ def test_search_pick_and_step_free_over_http(page, server, hostile_site):
     page.keyboard.press("ArrowDown")
     page.keyboard.press("Enter")
     assert_route_shown(page, hostile_site, "desk", "cafe")
-    assert "to=cafe" in page.url and "from=desk" in page.url
+    poll(page, "() => location.search.includes('to=cafe') && location.search.includes('from=desk')")
     page.fill("#dest", "restro")
     page.keyboard.press("Enter")
     assert_route_shown(page, hostile_site, "desk", "wc")
