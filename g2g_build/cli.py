@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from g2g_build.errors import BuildError, G2GError, VenueError
+from g2g_build.errors import G2GError, NoRoute, VenueError
 
 
 class _Group(click.Group):
@@ -85,26 +85,38 @@ def route(build_dir, origin, target, profile, lang, as_json, closed):
     that kind, said on stderr."""
     from g2g_build import export, phrasing
     with export.Routes(build_dir) as routes:
-        if target.startswith("nearest:"):
-            kind = target.split(":", 1)[1]
-            got = routes.nearest(profile, origin, kind, _ids(closed))
-            if got is None:
-                raise BuildError(f"no {profile} route from {origin!r} to any {kind}")
-            target, metres, after = got
-            click.echo(f"nearest {kind}: {target} ({routes.poi_names[routes.languages[0]][target]}), {metres:g} m"
-                       + (f"; the next is {after:g} m" if after is not None else "; the only one"), err=True)
-        r = routes.route(profile, origin, target, _ids(closed), as_json=as_json)
         lang = (phrasing.language_of(lang) or lang) if lang else routes.languages[0]     # "ar-SA" is ar
         if lang not in routes.languages:
             raise VenueError(f"--lang {lang!r}: not built (have {', '.join(routes.languages)})")
-    if r is None:
-        raise BuildError(f"no {profile} route from {origin!r} to {target!r}: unreachable")
+        shut = _ids(closed)
+        if target.startswith("nearest:"):
+            kind = target.split(":", 1)[1]
+            got = routes.nearest(profile, origin, kind, shut)
+            if got is None:
+                _no_route(routes, profile, origin, f"any {kind}", lambda c: routes.of_kind(kind, c), shut, lang)
+            target, metres, after = got
+            click.echo(f"nearest {kind}: {target} ({routes.poi_names[routes.languages[0]][target]}), {metres:g} m"
+                       + (f"; the next is {after:g} m" if after is not None else "; the only one"), err=True)
+        r = routes.route(profile, origin, target, shut, as_json=as_json)
+        if r is None:
+            j = routes.index(target)
+            _no_route(routes, profile, origin, repr(target), lambda c: [j], shut, lang)
     if as_json:
         click.echo(r)
     else:
         click.echo(f"{origin} -> {target} ({profile}): about {round(r['distance_m'])} m, "
                    f"{max(1, round(r['time_s'] / 60))} min")
         click.echo(export.as_text(r, lang))
+
+
+def _no_route(routes, profile: str, origin: str, what: str, targets, closed, lang: str):
+    """Exit 3 saying there is no route, and, when closures are why, which ones, with the
+    venue's help line: what the kiosk says."""
+    why = routes.causes(profile, origin, targets, closed) if closed else []
+    help_line = routes.help.get(lang, "")
+    raise NoRoute(f"no {profile} route from {origin!r} to {what}"
+                  + (f" while {', '.join(why)} {'is' if len(why) == 1 else 'are'} out of service" if why else "")
+                  + (f". {help_line}" if help_line else ""))
 
 
 @cli.command("export")

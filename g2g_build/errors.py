@@ -1,4 +1,4 @@
-"""The one error hierarchy: bad input (exit 2) and failed stages (exit 1). Plain exceptions:
+"""The one error hierarchy: bad input (exit 2), failed stages (exit 1) and no route (exit 3). Plain exceptions:
 the library raises them, the CLI (``cli.main``) maps each to its exit code and one line."""
 
 
@@ -18,3 +18,9 @@ class BuildError(G2GError):
     """A stage failed for a reason that is not the input's fault."""
 
     exit_code = 1
+
+
+class NoRoute(G2GError):
+    """``route`` found no route (an answer, not a failure): says why, as the kiosk does."""
+
+    exit_code = 3

@@ -19,7 +19,7 @@ import numpy as np
 
 from g2g_build import _kernels, artefacts, commands, overlay, phrasebook, pieces, site, summary
 from g2g_build.errors import VenueError
-from g2g_build.schema import PORTAL_KINDS, STEP_COLUMNS, STEP_ENUMS, STEP_IDS, step_from_row
+from g2g_build.schema import PORTAL_KINDS, PROFILES, STEP_COLUMNS, STEP_ENUMS, STEP_IDS, step_from_row
 
 
 class Routes:
@@ -70,6 +70,8 @@ class Routes:
                                                   self.floors) for lang in self.languages}
         self.poi_names = {lang: dict(zip(self.ids, json.loads(f.attrs["poi_names"])[lang])) for lang in self.languages}
         self.kinds = json.loads(f.attrs["poi_kinds"])             # each POI's kind (schema.CATEGORIES) or ""
+        self.lifts = json.loads(f.attrs["poi_lifts"])             # an elevator POI's portal (VenueSpec.lift_of) or ""
+        self.help = json.loads(f.attrs["help"])
         grammar = json.loads(f.attrs["poi_grammar"])
         # a destination with grammar: (its subject form, its number) per language (summary.subject)
         self.subjects = {lang: [summary.subject(lang, self.poi_names[lang][pid], g) for pid, g in
@@ -144,11 +146,28 @@ class Routes:
         i = self.index(origin)
         r = overlay.origin_routes(self.overlay, self._open(profile, closed), i)
         metres = np.round(r.dist * self.cell_size_m, 1)
-        found = sorted((float(metres[j]), j) for j, k in enumerate(self.kinds)
-                       if k == kind and j != i and np.isfinite(r.dist[j]))
+        found = sorted((float(metres[j]), j) for j in self.of_kind(kind, closed) if j != i and np.isfinite(r.dist[j]))
         if not found:
             return None
         return self.ids[found[0][1]], found[0][0], found[1][0] if len(found) > 1 else None
+
+    def of_kind(self, kind: str, closed=()) -> list[int]:
+        """The POIs of ``kind``, less those at a closed lift (``lifts``)."""
+        return [j for j, k in enumerate(self.kinds) if k == kind and self.lifts[j] not in closed]
+
+    def causes(self, profile: str, origin: str, targets, closed=()) -> list[str]:
+        """The closures that leave ``origin`` no route to any of ``targets(closed)`` (POI
+        indices): each one whose reopening alone gives a route back, else every closed portal
+        the profile may use; in the venue's order. The kiosk names the same."""
+        i, closed = self.index(origin), set(self.closed(closed))
+        shut = [pid for pid in self.portal_ids if pid in closed]
+
+        def reached(without):
+            rest = tuple(closed - {without})
+            dist = overlay.origin_routes(self.overlay, self._open(profile, rest), i).dist
+            return any(j != i and np.isfinite(dist[j]) for j in targets(rest))
+        back = [pid for pid in shut if reached(pid)]
+        return back or [p["id"] for p in self.portals if p["id"] in closed and p["kind"] in PROFILES[profile]]
 
     def route(self, profile: str, origin: str, target: str, closed=(), as_json: bool = False):
         """The full route (as JSON text with ``as_json``), or None where the target cannot be

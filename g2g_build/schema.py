@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,6 +17,7 @@ LINE_SOURCES = ("template", "slm_rephrased", "slm_copied", "fallback")
 
 # the kinds a kiosk offers one tap for ("nearest restroom"); venue.toml [categories] maps a
 # venue's own category names to them, and these names (and "entrance" for "exit") map themselves
+LIFT_REACH_M = 5.0           # an elevator POI this near an elevator portal's cell is that lift's
 CATEGORIES = ("restroom", "exit", "information", "elevator", "atm", "food", "first_aid", "parking")
 CATEGORY_ALIASES = {"entrance": "exit", "toilet": "restroom", "toilets": "restroom", "restrooms": "restroom",
                     "info": "information", "lift": "elevator", "first-aid": "first_aid", "firstaid": "first_aid"}
@@ -145,6 +147,18 @@ class VenueSpec:
         """The POI's kind among ``CATEGORIES`` ("" for none), by [categories] or its own name."""
         cat = poi.category.lower()
         return dict(self.categories).get(cat) or CATEGORY_ALIASES.get(cat, cat if cat in CATEGORIES else "")
+
+    def lift_of(self, poi: PoiSpec) -> str:
+        """The elevator portal an elevator POI stands at: the one with a cell on its floor
+        nearest it, within ``LIFT_REACH_M``; "" for none (or another kind). A "nearest
+        lift" leaves out the POIs of closed lifts."""
+        if self.kind(poi) != "elevator":
+            return ""
+        (ky, kx), (r, c) = self.cell_m, poi.cell
+        near = [(math.hypot((pr - r) * ky, (pc - c) * kx), p.id) for p in self.portals if p.kind == "elevator"
+                for fl, pr, pc in p.cells if fl == poi.floor]
+        best = min(near, default=None)
+        return best[1] if best is not None and best[0] <= LIFT_REACH_M else ""
 
 
 @dataclass(frozen=True, slots=True, eq=False)

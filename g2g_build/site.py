@@ -72,7 +72,7 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> 
                     "rows": int(grids[f.id].free.shape[0]), "cols": int(grids[f.id].free.shape[1])}
                    for f in spec.floors],
         "pois": [{"id": p.id, "name": p.name, "names": _names(spec, p), "category": p.category, "kind": spec.kind(p),
-                  "floor": p.floor,
+                  "lift": spec.lift_of(p), "floor": p.floor,
                   "cell": list(p.cell), "aliases": list(p.aliases), "kiosk": p.kiosk, "facing": p.facing,
                   "said": {lang: summary.subject(lang, p.name_in(lang), p.name_in(lang).grammar)
                            for lang in spec.languages if p.name_in(lang).grammar}}

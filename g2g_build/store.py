@@ -15,7 +15,7 @@ import cv2
 import h5py
 import numpy as np
 
-from g2g_build import artefacts, files, limits
+from g2g_build import artefacts, files, limits, status
 from g2g_build.files import atomic_write
 from g2g_build.status import PATH as STATUS
 from g2g_build.errors import VenueError
@@ -178,10 +178,11 @@ class Generation:
         write_json(self.dir / "report.json", report, pretty=True)
         os.sync()                                  # every staged byte is on disk first
         final = self.gens / f"g-{time.time_ns():020d}"
-        if self.status is not None:                # the closures as published now (one may have come meanwhile)
-            atomic_write(self.site / STATUS, self.status(self.previous / "site" if self.previous else None))
-        os.rename(self.dir, final)
-        _swap_link(self.vout / "current", os.path.relpath(final, self.vout))
+        with status.writing(self.vout):           # no closure written meanwhile is lost
+            if self.status is not None:            # the closures as published now
+                atomic_write(self.site / STATUS, self.status(self.previous / "site" if self.previous else None))
+            os.rename(self.dir, final)
+            _swap_link(self.vout / "current", os.path.relpath(final, self.vout))
         link_current(self.vout, self.name)
         prune(self.vout, self.keep, cache, auto=True)
         return final
@@ -424,6 +425,8 @@ def fill_venue_h5(f: h5py.File, spec, grids: dict) -> None:
                     "poi_grammar": json.dumps({lang: [p.name_in(lang).grammar for p in spec.pois]
                                                for lang in spec.languages}),
                     "poi_kinds": json.dumps([spec.kind(p) for p in spec.pois]),
+                    "poi_lifts": json.dumps([spec.lift_of(p) for p in spec.pois]),
+                    "help": json.dumps({lang: spec.help_in(lang) for lang in spec.languages}),
                     "floor_names": json.dumps({lang: [f.name_in(lang) for f in spec.floors] for lang in spec.languages})})
 
 

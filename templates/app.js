@@ -179,25 +179,57 @@
     var i = R.poiIndex[origin.id];
     return load(R.poiKey(i), R.poiSrc(i)).then(function () {
       var st = searchFrom(i, profile, closed), found = [];
-      V.pois.forEach(function (p, j) {
-        if (p.kind !== kind || j === i) return;
-        var way = R.choose(st, j);
-        if (way) found.push([p, R.metres(way), j]);
+      ofKind(kind, closed).forEach(function (j) {
+        var way = j !== i && R.choose(st, j);
+        if (way) found.push([V.pois[j], R.metres(way), j]);
       });
       return found.sort(function (a, b) { return a[1] - b[1] || a[2] - b[2]; });
     });
   }
 
+  function ofKind(kind, closed) {
+    /* The POIs of ``kind``, less those at a closed lift (export.Routes.of_kind). */
+    var out = [];
+    V.pois.forEach(function (p, j) { if (p.kind === kind && !(p.lift && closed[p.lift])) out.push(j); });
+    return out;
+  }
+
+  function causes(origin, targets, profile, closed) {
+    /* The closures that leave ``origin`` no route to any of ``targets(closed)``: each one
+       whose reopening alone gives a route back, else every closed portal the profile may use
+       (export.Routes.causes names the same). */
+    var i = R.poiIndex[origin.id], shut = V.portals.filter(function (p) { return closed[p.id]; });
+    return load(R.poiKey(i), R.poiSrc(i)).then(function () {
+      var back = shut.filter(function (p) {
+        var rest = Object.assign(Object.create(null), closed);
+        delete rest[p.id];
+        var st = R.search(i, R.openHops(profile, rest));
+        return targets(rest).some(function (j) { return j !== i && R.choose(st, j); });
+      });
+      return (back.length ? back : shut.filter(function (p) { return V.profile_kinds[profile].indexOf(p.kind) >= 0; }))
+        .map(function (p) { return p.id; });
+    });
+  }
+
+  function closedWords(ids) {
+    /* " while the lift by … is out of service", or "" for none. */
+    var names = ids.map(function (id) { return portalName(portalById.get(id)); });
+    return names.length ? ui(names.length > 1 ? "closed_many" : "closed_one", { portals: names.join(ui("and")) }) : "";
+  }
+
   function nearest(kind) {
     var say = $("nearest");
     if (!state.origin) { say.hidden = false; say.textContent = $("origin").placeholder; $("origin").focus(); return Promise.resolve(); }
-    var origin = state.origin, profile = state.profile;
-    return nearestOf(origin, kind, profile, closedSet()).then(function (found) {
+    var origin = state.origin, profile = state.profile, closed = closedSet();
+    return nearestOf(origin, kind, profile, closed).then(function (found) {
       if (state.origin !== origin || state.profile !== profile) return;
-      state.nearest = { kind: kind, found: found };
+      state.nearest = { kind: kind, found: found, causes: [] };
       if (!found.length) {
-        state.dest = null; $("dest").value = ""; updateUrl(); showRoute(); sayNearest();
-        return;
+        state.dest = null; $("dest").value = ""; updateUrl(); showRoute();
+        return causes(origin, function (c) { return ofKind(kind, c); }, profile, closed).then(function (ids) {
+          state.nearest.causes = ids;
+          sayNearest();
+        });
       }
       $("dest").value = nm(found[0][0]);
       return setDest(found[0][0], kind);
@@ -210,7 +242,7 @@
     if (n && !n.found.length && !state.dest) {                 // none of the kind left: say so, with the help line
       say.hidden = false;
       say.textContent = ui(state.profile === "step_free" ? "no_step_free" : "no_route", { name: w.labels[n.kind] }) +
-        ui("stop") + (helpText() ? " " + helpText() : "");
+        closedWords(n.causes) + ui("stop") + (helpText() ? " " + helpText() : "");
       return;
     }
     if (!n || !n.found.length || !state.dest || n.found[0][0] !== state.dest) { say.hidden = true; return; }
@@ -254,14 +286,26 @@
   var portalById = new Map();
   V.portals.forEach(function (p) { portalById.set(p.id, p); });
 
+  // status.py's rules: a time to the minute, second or millisecond with its offset; a reason
+  // of 1 to 200 characters without control characters, lone surrogates or bidi controls
+  var TIME = /^[0-9]{4}-[0-9]{2}-[0-9]{2}T[0-9]{2}:[0-9]{2}(:[0-9]{2}(\.[0-9]{1,3})?)?(Z|[+-][0-9]{2}:[0-9]{2})$/;
+  var NOT_TEXT = /[\u0000-\u001f\u007f-\u009f\u2028\u2029\u202a-\u202e\u2066-\u2069]|[\ud800-\udbff](?![\udc00-\udfff])|(^|[^\ud800-\udbff])[\udc00-\udfff]/;
+  function only(obj, keys) { return Object.keys(obj).every(function (k) { return keys.indexOf(k) >= 0; }); }
   function validStatus(doc) {
-    /* The reason a status document is not one the page can trust, or "". */
-    if (!doc || typeof doc !== "object" || doc.version !== 1 || !Array.isArray(doc.closed)) return "not a status document";
+    /* The reason a status document is not one the page can trust, or "" (status.parse's checks). */
+    if (!doc || typeof doc !== "object" || doc.version !== 1 || !Array.isArray(doc.closed) || !only(doc, ["version", "closed"]))
+      return "not a status document";
+    var seen = Object.create(null);
     for (var i = 0; i < doc.closed.length; i++) {
-      var c = doc.closed[i];
-      if (!c || typeof c !== "object" || !portalById.has(c.portal)) return "closed[" + i + "].portal: no such portal";
-      if (c.reason !== undefined && typeof c.reason !== "string") return "closed[" + i + "].reason: not text";
-      if (c.until !== undefined && (typeof c.until !== "string" || isNaN(Date.parse(c.until)))) return "closed[" + i + "].until: not a time";
+      var c = doc.closed[i], at = "closed[" + i + "]";
+      if (!c || typeof c !== "object" || Array.isArray(c) || !only(c, ["portal", "reason", "until"])) return at + ": not {portal, reason, until}";
+      if (typeof c.portal !== "string" || !portalById.has(c.portal)) return at + ".portal: no such portal";
+      if (seen[c.portal]) return at + ".portal: closed twice";
+      seen[c.portal] = true;
+      if (c.reason !== undefined && (typeof c.reason !== "string" || !c.reason || Array.from(c.reason).length > 200 ||
+                                     NOT_TEXT.test(c.reason))) return at + ".reason: not one line of text";
+      if (c.until !== undefined && (typeof c.until !== "string" || !TIME.test(c.until) || isNaN(Date.parse(c.until))))
+        return at + ".until: not a time with its offset";
     }
     return "";
   }
@@ -308,9 +352,17 @@
   }
 
   function until(c) {
+    /* When it opens again, in the kiosk's own time, its zone said (the closure may have been
+       written in another). */
     if (!c.until) return "";
     var d = new Date(Date.parse(c.until));
-    return ui("until", { time: d.toLocaleString(state.lang, { dateStyle: "medium", timeStyle: "short", numberingSystem: "latn" }) });
+    return ui("until", { time: d.toLocaleString(state.lang, { year: "numeric", month: "short", day: "numeric", hour: "numeric",
+                                                              minute: "2-digit", timeZoneName: "short", numberingSystem: "latn" }) });
+  }
+
+  function closuresKey() {
+    /* What the banner and the routes show: each closure in force, its reason and its end. */
+    return JSON.stringify(activeClosures().map(function (c) { return [c.portal, c.reason || "", c.until || ""]; }).sort());
   }
 
   function showClosures(route) {
@@ -326,7 +378,7 @@
     });
     if (active.length && route) {
       var note = el("p", { "class": "avoids" });
-      note.textContent = ui("avoids");
+      note.textContent = ui(active.length > 1 ? "avoids_many" : "avoids");
       box.appendChild(note);
     }
   }
@@ -552,12 +604,12 @@
     clearTimeout(qrTimer);
     if (!state.origin || !state.dest) {
       state.route = null;
-      state.closedShown = Object.keys(closedSet()).sort().join(",");
+      state.closedShown = closuresKey();
       showClosures(null); drawPanels(null); showFloor((state.origin || V.pois[0]).floor);
       return Promise.resolve();
     }
     var origin = state.origin, dest = state.dest, profile = state.profile, closed = closedSet();
-    state.closedShown = Object.keys(closed).sort().join(",");
+    state.closedShown = closuresKey();
     return findRoute(origin, dest, profile, closed).then(function (route) {
       if (state.origin !== origin || state.dest !== dest || state.profile !== profile) return;
       state.route = route;
@@ -599,12 +651,9 @@
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
       return;
     }
-    return findRoute(origin, dest, profile, Object.create(null)).then(function (usual) {
-      var blocking = usual ? usual.portals.filter(function (id) { return closed[id]; }) : [];
-      var seen = Object.create(null), names = [];
-      blocking.forEach(function (id) { if (!seen[id]) { seen[id] = 1; names.push(portalName(portalById.get(id))); } });
-      warn.textContent = ui(what, { name: nm(dest) }) + (names.length ? ui(names.length > 1 ? "closed_many" : "closed_one",
-        { portals: names.join(ui("and")) }) : "") + ui("stop") + help;
+    var j = R.poiIndex[dest.id];
+    return causes(origin, function () { return [j]; }, profile, closed).then(function (ids) {
+      warn.textContent = ui(what, { name: nm(dest) }) + closedWords(ids) + ui("stop") + help;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
     });
   }
@@ -731,10 +780,9 @@
 
   function refreshStatus() {
     /* Read data/status.js again; redraw when what is closed now differs from what the page
-       shows (a closure's `until` passing counts). */
+       shows (a closure's `until` passing, or its reason or end changed, counts). */
     return loadStatus().then(function () {
-      var now = Object.keys(closedSet()).sort().join(",");
-      if (state.closedShown === null || now !== state.closedShown) return reroute();
+      if (state.closedShown === null || closuresKey() !== state.closedShown) return reroute();
     });
   }
 
@@ -748,6 +796,7 @@
                  setOrigin: function (id) { return setOrigin(byId.get(id)); },
                  route: function () { return shown(state.route); },
                  refreshStatus: refreshStatus,
+                 validStatus: validStatus,
                  compose: function (from, to, profile, closed) {
                    /* Any route as the page would show it (tests read every pair this way). */
                    var shut = Object.create(null);

@@ -4,6 +4,7 @@
 broken status file; and `status` writes that one file, checked like venue.toml."""
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -183,9 +184,14 @@ def test_no_step_free_route_while_every_lift_is_closed(browser, tmp_path):
     assert not exported(vout, "step_free", ("lift", "lift-2")).get(("desk", "shop"))
     pg = open_page(browser, vout, "?kiosk=desk&to=shop&profile=step_free")
     pg.wait_for_selector("body[data-route-shown='desk>shop']")
-    warn = pg.locator("#summary .warn").inner_text()
-    assert warn.startswith("No step-free route to Shop B while ") and "North lift" in warn and "out of service" in warn
+    warn = pg.locator("#summary .warn").inner_text().replace("\u2068", "").replace("\u2069", "")
+    assert warn.startswith("No step-free route to Shop B while ") and warn.count("out of service") == 1
+    assert "North lift" in warn and "the elevator (Level A – Level B)" in warn and " are out of service" in warn, warn
     assert warn.endswith("Ask at the Help Desk or call 555 0100.")
+    r = subprocess.run([sys.executable, "-m", "g2g_build", "route", str(vout), "desk", "shop", "--profile", "step_free",
+                        "--closed", "lift,lift-2"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 3 and r.stderr.count("\n") == 1, r.stderr         # an answer, not a failure
+    assert "no step_free route from 'desk' to 'shop' while lift, lift-2 are out of service. Ask at the Help Desk" in r.stderr
     assert pg.locator("polyline.route").count() == 0 and pg.locator("#steps li").count() == 0
     assert pg.evaluate("G2G.route()") is None
     default = pg.evaluate("G2G.compose('desk', 'shop', 'default')")
@@ -207,6 +213,122 @@ def test_a_broken_status_file_gives_the_usual_routes(browser, orio_site, tmp_pat
         pg.close()
 
 
+def _status_file(doc) -> bytes:
+    return b"window.G2G_STATUS = " + json.dumps(doc).encode() + b";"       # (ASCII: a lone surrogate as \\ud800)
+
+
+SOON = "2030-01-01T18:00"
+STATUS_CASES = [                    # (a status document, whether it is one) for both status.py and the page
+    ({"version": 1, "closed": [{"portal": "lift"}]}, True),
+    ({"version": 1, "closed": []}, True),
+    *[({"version": 1, "closed": [{"portal": "lift", "until": t}]}, ok) for t, ok in (
+        (SOON + "Z", True), (SOON + "+01:00", True), (SOON + ":00-05:30", True), (SOON + ":00.5Z", True),
+        (SOON + ":00.123+14:00", True), ("20301218T180000+0100", False), ("2030-W01-1T10:00Z", False),
+        (SOON + "+01", False), (SOON + ":00,5Z", False), ("2030-01-01x18:00:00+01:00", False),
+        (SOON + ":00+01:00:30", False), (SOON + ":00+01:00:00.5", False), (SOON, False), ("2030-13-01T18:00Z", False),
+        ("", False), (1893520800, False))],
+    *[({"version": 1, "closed": [{"portal": "lift", "reason": r}]}, ok) for r, ok in (
+        ("Maintenance", True), ("صيانة\u200f المصعد", True), ("👷\u200d♂️ works", True), ("نیم\u200cفاصله", True),
+        ("🛗" * 200, True), ("x" * 201, False), ("", False), ("two\nlines", False), ("tab\there", False),
+        ("a\u2028b", False), ("a\u202eb", False), ("a\u2066b\u2069", False), ("\ud800", False), (5, False), (None, False))],
+    ({"version": True, "closed": []}, False), ({"version": 2, "closed": []}, False), ({"closed": []}, False),
+    ({"version": 1, "closed": [], "note": "x"}, False), ({"version": 1, "closed": {}}, False),
+    ({"version": 1, "closed": [{"portal": "lift"}, {"portal": "lift", "reason": "again"}]}, False),
+    ({"version": 1, "closed": [{"portal": "lift", "by": "ops"}]}, False), ({"version": 1, "closed": [{"portal": "Lift"}]}, False),
+    ({"version": 1, "closed": [{"portal": 5}]}, False), ({"version": 1, "closed": [["lift"]]}, False),
+]
+
+
+def test_a_status_file_is_one_for_the_kiosk_exactly_when_it_is_one_for_status(browser, orio_site):
+    """status.parse and the page's validStatus take the same documents: the times, texts
+    and shapes either takes and the other would not, found by an outside check."""
+    from g2g_build import status as status_mod
+    portals = [p["id"] for p in json.loads((orio_site / "site/data/venue.js").read_text().split("=", 1)[1]
+                                           .rstrip().rstrip(";"))["portals"]]
+    pg = open_page(browser, orio_site)
+    for doc, ok in STATUS_CASES:
+        try:
+            status_mod.parse(_status_file(doc), "status.js", portals)
+            py = True
+        except Exception as exc:            # noqa: BLE001 (what the CLI would say is the next test's)
+            assert type(exc).__name__ == "VenueError", (doc, exc)
+            py = False
+        page = pg.evaluate("(t) => G2G.validStatus(JSON.parse(t)) === ''", json.dumps(doc))
+        assert py == page == ok, (doc, py, page)
+    pg.close()
+
+
+def test_two_status_commands_at_once_lose_no_closure(orio_site, tmp_path):
+    vout = tmp_path / "orio"
+    shutil.copytree(orio_site, vout, symlinks=True)
+    portals = ["esc-up", "esc-down", "lift", "stairs-west"]
+    runs = [subprocess.Popen([sys.executable, "-m", "g2g_build", "status", str(vout), "--close", p], cwd=ROOT,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for p in portals]
+    assert [r.wait() for r in runs] == [0] * 4
+    assert sorted(line.split(":")[0] for line in status(vout, "--list").stdout.splitlines()) == sorted(portals)
+
+
+def test_the_banner_follows_a_changed_reason_and_end(browser, orio_site, tmp_path):
+    vout = tmp_path / "orio"
+    shutil.copytree(orio_site, vout, symlinks=True)
+    later = lambda h: (datetime.now(timezone.utc) + timedelta(hours=h)).isoformat(timespec="seconds")
+    assert status(vout, "--close", "lift", "--reason", "Maintenance", "--until", later(3)).returncode == 0
+    pg = open_page(browser, vout, "?kiosk=info&to=f-09")
+    pg.wait_for_selector("body[data-route-shown='info>f-09']")
+    assert "Maintenance" in pg.locator("#closures").inner_text()
+    assert status(vout, "--close", "lift", "--reason", "Repairs", "--until", later(30)).returncode == 0
+    pg.evaluate("G2G.refreshStatus()")
+    poll(pg, "() => document.querySelector('#closures').innerText.includes('Repairs')")
+    assert "Maintenance" not in pg.locator("#closures").inner_text()
+    pg.close()
+
+
+def test_no_route_names_every_closure_whose_reopening_would_give_one(browser, orio_site, tmp_path):
+    """orio with all four portals closed: from the ground floor to the first there is no
+    route, and the page and `route` name each portal that alone would give one back."""
+    vout = tmp_path / "orio"
+    shutil.copytree(orio_site, vout, symlinks=True)
+    portals = ["esc-up", "esc-down", "lift", "stairs-west"]
+    for p in portals:
+        assert status(vout, "--close", p).returncode == 0
+    names = {p["id"]: p for p in json.loads((vout / "site/data/venue.js").read_text().split("=", 1)[1]
+                                             .rstrip().rstrip(";"))["portals"]}
+    want = [p for p in portals if exported(vout, "default", tuple(set(portals) - {p})).get(("info", "f-10"))]
+    assert 0 < len(want) < len(portals)                                  # (the down escalator gives none back)
+    r = subprocess.run([sys.executable, "-m", "g2g_build", "route", str(vout), "info", "f-10", "--closed",
+                        ",".join(portals)], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 3 and f"while {', '.join(p for p in names if p in want)} are out of service" in r.stderr, r.stderr
+    pg = open_page(browser, vout, "?kiosk=info&to=f-10")
+    pg.wait_for_selector("body[data-route-shown='info>f-10']")
+    warn = pg.locator("#summary .warn").inner_text()
+    for p in portals:
+        assert (names[p]["name"] in warn) == (p in want), (p, warn)
+    pg.close()
+
+
+def test_a_nearest_lift_leaves_out_a_closed_lift(browser, tmp_path):
+    """mini with an elevator POI by its lift: "nearest elevator" finds it, and with the lift
+    closed finds none, saying which closure is why, in the page and in `route`."""
+    venue = tmp_path / "venues" / "mini"
+    shutil.copytree(MINI, venue)
+    toml = venue / "venue.toml"
+    toml.write_text(toml.read_text() + '\n[[pois]]\nid = "lobby"\nname = "Lift lobby"\ncategory = "elevator"\n'
+                                        'floor = "A"\ncell = [16, 16]\n')
+    pipeline.build_venue(venue, tmp_path / "build", render="template")
+    vout = tmp_path / "build" / "mini"
+    route = lambda *a: subprocess.run([sys.executable, "-m", "g2g_build", "route", str(vout), "desk", "nearest:elevator",
+                                       "--profile", "step_free", *a], capture_output=True, text=True, cwd=ROOT)
+    assert route().returncode == 0 and "nearest elevator: lobby" in route().stderr
+    r = route("--closed", "lift")
+    assert r.returncode == 3 and "to any elevator while lift is out of service" in r.stderr, r.stderr
+    assert status(vout, "--close", "lift").returncode == 0
+    pg = open_page(browser, vout, "?kiosk=desk&to=nearest:elevator&profile=step_free")
+    poll(pg, "() => !document.querySelector('#nearest').hidden && document.querySelector('#nearest').innerText.includes('out of service')")
+    assert pg.locator("#nearest").inner_text().startswith("No step-free route to ")
+    assert pg.evaluate("G2G.route()") is None
+    pg.close()
+
+
 def test_status_checks_its_input_and_the_file_like_venue_toml(orio_site, tmp_path):
     vout = tmp_path / "orio"
     shutil.copytree(orio_site, vout, symlinks=True)
@@ -215,9 +337,19 @@ def test_status_checks_its_input_and_the_file_like_venue_toml(orio_site, tmp_pat
                           (["--close", "lift", "--until", "tomorrow"], "--until = 'tomorrow': expected an ISO-8601 time"),
                           (["--close", "lift", "--until", "2001-01-01T00:00:00Z"], "already past"),
                           (["--open", "nope"], "--open 'nope': no such portal"),
-                          (["--reason", "why"], "--reason and --until go with --close")):
+                          (["--reason", "why"], "--reason and --until go with --close"),
+                          (["--close", "lift", "--open", "lift"], "one at a time"),
+                          (["--close", "lift", "--until", ""], "--until = '': expected an ISO-8601 time"),
+                          (["--close", "lift", "--until", "2030-01-01T18:00:00+01:00:30"], "expected an ISO-8601 time"),
+                          (["--close", "lift", "--reason", ""], "expected text of 1 to 200 characters"),
+                          (["--close", "lift", "--reason", "a\u202eb"], "a control character (U+202E)"),
+                          (["--close", "lift", "--reason", "a\udcffb"], "not text (U+DCFF)")):   # a byte not UTF-8
         r = status(vout, *args)
-        assert r.returncode == 2 and message in r.stderr, (args, r.stderr)
+        assert r.returncode == 2 and message in r.stderr and r.stderr.count("\n") == 1, (args, r.stderr)
+    for when, message in (("2027-10-31T02:30", "comes twice at a clock change"), ("2027-03-28T02:30", "does not exist")):
+        r = subprocess.run([sys.executable, "-m", "g2g_build", "status", str(vout), "--close", "lift", "--until", when],
+                           capture_output=True, text=True, cwd=ROOT, env={**os.environ, "TZ": "Europe/Rome"})
+        assert r.returncode == 2 and message in r.stderr, r.stderr
     assert tree_digest(vout / "site") == site                          # nothing written
     path = vout / "site" / "data" / "status.js"
     for text, message in ((b"window.G2G_STATUS = [1, 2];", "not a status file"),
@@ -228,6 +360,11 @@ def test_status_checks_its_input_and_the_file_like_venue_toml(orio_site, tmp_pat
         path.write_bytes(text)
         r = status(vout, "--list")
         assert r.returncode == 2 and str(path) in r.stderr and message in r.stderr, r.stderr
+    path.unlink()
+    path.mkdir()
+    for args in (["--list"], ["--close", "lift"]):
+        r = status(vout, *args)
+        assert r.returncode == 2 and f"{path}: not a file" in r.stderr, r.stderr
 
 
 def test_a_rebuild_keeps_the_closures(orio_site, tmp_path):
