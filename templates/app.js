@@ -214,7 +214,9 @@
   function closedWords(ids) {
     /* " while the lift by … is out of service", or "" for none. */
     var names = ids.map(function (id) { return portalName(portalById.get(id)); });
-    return names.length ? ui(names.length > 1 ? "closed_many" : "closed_one", { portals: names.join(ui("and")) }) : "";
+    var list = window.Intl && Intl.ListFormat ? new Intl.ListFormat(state.lang, { type: "conjunction" }).format(names)
+      : names.join(ui("and"));                       // "A, B and C" as the language lists them
+    return names.length ? ui(names.length > 1 ? "closed_many" : "closed_one", { portals: list }) : "";
   }
 
   function nearest(kind) {
