@@ -244,7 +244,7 @@
     if (n && !n.found.length && !state.dest) {                 // none of the kind left: say so, with the help line
       say.hidden = false;
       say.textContent = ui(state.profile === "step_free" ? "no_step_free" : "no_route", { name: w.labels[n.kind] }) +
-        closedWords(n.causes) + ui("stop") + (helpText() ? " " + helpText() : "");
+        closedWords(n.causes) + ui("stop") + (helpText() ? ui("gap") + helpText() : "");
       return;
     }
     if (!n || !n.found.length || !state.dest || n.found[0][0] !== state.dest) { say.hidden = true; return; }
@@ -367,18 +367,19 @@
     return JSON.stringify(activeClosures().map(function (c) { return [c.portal, c.reason || "", c.until || ""]; }).sort());
   }
 
-  function showClosures(route) {
-    /* The banner: what is closed, why, until when, and that the route shown avoids it. */
+  function showClosures(route, avoided) {
+    /* The banner: what is closed, why, until when, and, when the usual route would have taken
+       one of them (``avoided``), that the route shown avoids it. */
     var box = $("closures"), active = activeClosures();
     box.textContent = "";
     box.hidden = !active.length;
     active.forEach(function (c) {
       var p = el("p");
       p.textContent = ui("out_of_service", { portal: portalName(portalById.get(c.portal)), until: until(c) }) +
-        (c.reason ? " " + isolate(c.reason) + (/[.!?。！？]$/.test(c.reason) ? "" : ui("stop")) : "");
+        (c.reason ? ui("gap") + isolate(c.reason) + (/[.!?。！？]$/.test(c.reason) ? "" : ui("stop")) : "");
       box.appendChild(p);
     });
-    if (active.length && route) {
+    if (active.length && route && avoided) {
       var note = el("p", { "class": "avoids" });
       note.textContent = ui(active.length > 1 ? "avoids_many" : "avoids");
       box.appendChild(note);
@@ -615,7 +616,7 @@
     return findRoute(origin, dest, profile, closed).then(function (route) {
       if (state.origin !== origin || state.dest !== dest || state.profile !== profile) return;
       state.route = route;
-      showClosures(route);
+      showClosures(route, route && ridesAny(origin, dest, profile, closed));
       if (!route) return noRoute(origin, dest, profile, closed);
       summary.textContent = ui("about", { distance: spoken(route.distance_m), minutes: Math.max(1, Math.round(route.time_s / 60)) });
       $("route-summary").textContent = routeSummary(route, state.lang);
@@ -640,6 +641,17 @@
     }).catch(function (err) { summary.textContent = ui("missing", { error: err.message }); });
   }
 
+  function ridesAny(origin, dest, profile, closed) {
+    /* Whether the route with nothing closed rides a portal of ``closed`` (the origin's
+       piece file is loaded by then). */
+    if (!Object.keys(closed).length) return false;
+    var i = R.poiIndex[origin.id], j = R.poiIndex[dest.id], st = R.search(i, R.openHops(profile, Object.create(null)));
+    var way = R.choose(st, j);
+    return !!way && R.chain(st, j, way).some(function (it) {
+      return it.hop !== undefined && closed[V.portals[V.overlay.hop_portal[it.hop]].id];
+    });
+  }
+
   function noRoute(origin, dest, profile, closed) {
     /* Say plainly that there is no route, and, when closures are why, which ones; never draw
        a route through a closed portal. */
@@ -647,7 +659,7 @@
     $("summary").appendChild(warn);
     drawPanels(null); showFloor(dest.floor);
     var what = profile === "step_free" ? "no_step_free" : "no_route";
-    var help = helpText() ? " " + helpText() : (profile === "step_free" ? " " + ui("step_free_help") : "");
+    var help = helpText() ? ui("gap") + helpText() : (profile === "step_free" ? ui("gap") + ui("step_free_help") : "");
     if (!Object.keys(closed).length) {
       warn.textContent = ui(what, { name: nm(dest) }) + ui("stop") + help;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;

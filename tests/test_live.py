@@ -269,13 +269,17 @@ def test_two_status_commands_at_once_lose_no_closure(orio_site, tmp_path):
 
 
 def test_the_banner_follows_a_changed_reason_and_end(browser, orio_site, tmp_path):
+    """A closure the route shown never needed is announced without "the route avoids it";
+    a new reason and end show at the next reload."""
     vout = tmp_path / "orio"
     shutil.copytree(orio_site, vout, symlinks=True)
     later = lambda h: (datetime.now(timezone.utc) + timedelta(hours=h)).isoformat(timespec="seconds")
     assert status(vout, "--close", "lift", "--reason", "Maintenance", "--until", later(3)).returncode == 0
     pg = open_page(browser, vout, "?kiosk=info&to=f-09")
     pg.wait_for_selector("body[data-route-shown='info>f-09']")
-    assert "Maintenance" in pg.locator("#closures").inner_text()
+    banner = pg.locator("#closures").inner_text()
+    assert "Maintenance" in banner and not _uses(exported(vout, "default")[("info", "f-09")], "lift")
+    assert "avoids" not in banner                        # the usual route never took the lift: nothing to avoid
     assert status(vout, "--close", "lift", "--reason", "Repairs", "--until", later(30)).returncode == 0
     pg.evaluate("G2G.refreshStatus()")
     poll(pg, "() => document.querySelector('#closures').innerText.includes('Repairs')")
