@@ -107,11 +107,11 @@ def tap_times(site, kiosk, targets, screenshot=None):
 
 def closures_screenshot(vout, path):
     """docs/closures.png: orio's kiosk with the up escalator closed by `status`: the banner
-    and the route around it (by the stairs)."""
+    and the route around it (by the elevator)."""
     import subprocess
     import sys
     from datetime import datetime, timedelta
-    until = (datetime.now().astimezone() + timedelta(hours=2)).replace(minute=0, second=0).isoformat()
+    until = (datetime.now().astimezone() + timedelta(hours=2)).replace(minute=0, second=0, microsecond=0).isoformat()
     subprocess.run([sys.executable, "-m", "g2g_build", "status", str(vout), "--close", "esc-up", "--reason",
                     "Cleaning in progress", "--until", until], cwd=ROOT, check=True, capture_output=True)
     with chromium() as browser:
