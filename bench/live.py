@@ -5,10 +5,12 @@ vegalsa with one floor edited; bytes per route, the kiosk's first tap and tap-to
 
 import json
 import os
+import queue
 import shutil
 import statistics
 import subprocess
 import sys
+import threading
 import time
 
 import cv2
@@ -59,6 +61,42 @@ def wall(venue, floor_image):
     cv2.imwrite(str(venue / floor_image), img)
 
 
+def drop_opening(venue, k):
+    """Take the ``k``-th opening of the top level out of an IMDF venue's file."""
+    doc = json.loads((venue / "mall.geojson").read_text())
+    levels = {f["id"]: f["properties"].get("ordinal") for f in doc["features"] if f.get("feature_type") == "level"}
+    top = max(levels, key=levels.get)
+    del doc["features"][[i for i, f in enumerate(doc["features"]) if f.get("feature_type") == "opening"
+                         and f["properties"].get("level_id") == top][k]]
+    (venue / "mall.geojson").write_text(json.dumps(doc))
+
+
+def watched_edits(venue, out, edits) -> list[float]:
+    """Seconds from each edit's save to its rebuild's published report, in one ``watch``
+    process started on the built venue (its first build keeps the bundle)."""
+    proc = subprocess.Popen([sys.executable, "-m", "g2g_build", "watch", str(venue), "--out", str(out),
+                             "--render", "template"], cwd=ROOT, text=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    lines = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout], daemon=True).start()
+
+    def built(prefix=""):
+        while not lines.get(timeout=600).startswith(f"{prefix}{venue.name}: built"):
+            pass
+    try:
+        built()
+        times = []
+        for edit in edits:
+            t = time.perf_counter()
+            edit()
+            built("mall.geojson changed; ")
+            times.append(time.perf_counter() - t)
+        return times
+    finally:
+        proc.terminate()
+        proc.wait(timeout=60)
+
+
 def site_bytes(vout):
     return sum(p.stat().st_size for p in (vout / "site").resolve().rglob("*") if p.is_file())
 
@@ -102,27 +140,29 @@ def run(quick=False, parts=("old", "new")):
         subprocess.run([sys.executable, "-m", "g2g_build", "export", str(vout)], cwd=ROOT, check=True, stdout=sink,
                        env={**os.environ, "PYTHONPATH": str(ROOT)})
     export_s = time.perf_counter() - t
-    # vegalsa: a clean build, then one level edited (an opening closed in the IMDF file)
+    # vegalsa: a clean build, then one level edited (an opening closed in the IMDF file), by a
+    # new process and by a resident `watch`
     veg = root / "venues" / "vegalsa"
     shutil.copytree(ROOT / "venues" / "vegalsa", veg)
     veg_s, _, _ = build(veg, root / "veg")
-    doc = json.loads((veg / "mall.geojson").read_text())
-    levels = {f["id"]: f["properties"].get("ordinal") for f in doc["features"] if f.get("feature_type") == "level"}
-    top = max(levels, key=levels.get)
-    opening = next(i for i, f in enumerate(doc["features"]) if f.get("feature_type") == "opening"
-                   and f["properties"].get("level_id") == top)
-    del doc["features"][opening]
-    (veg / "mall.geojson").write_text(json.dumps(doc))
+    drop_opening(veg, 0)
     veg_edit_s, _, veg_edit = build(veg, root / "veg")
+    watched = watched_edits(veg, root / "veg", [lambda k=k: drop_opening(veg, k) for k in range(4)])
     rows = [[f"scale, {n} POIs, 4 floors of 1024 x 1024 cells: full build",
              f"{old_s:.0f} s, {old_peak:.0f} MB" if old_s else "(not run)", f"{new_s:.0f} s, {new_peak:.0f} MB",
              f"**{100 * new_s / old_s:.0f} %** of before (target <= 40 %)" if old_s else "-"]]
     rows += [[f"the same, floor {', '.join(e['pieces']['floors_recomputed'])} of four edited "
               f"({e['pieces']['steps_kept']:,} of its {e['pieces']['recomputed']:,} pieces kept their steps)", "-",
               f"{s:.0f} s", f"**{100 * s / new_s:.0f} %** of the full build (target <= 30 %)"] for s, _, e in edits]
+    steady = statistics.median(watched[1:])
     rows += [
-            [f"vegalsa, one level edited ({', '.join(veg_edit['pieces']['floors_recomputed'])})", "-",
-             f"{veg_edit_s:.1f} s (full {veg_s:.1f} s)", f"**{100 * veg_edit_s / veg_s:.0f} %** (target <= 35 %)"]]
+            [f"vegalsa, one level edited ({', '.join(veg_edit['pieces']['floors_recomputed'])}), a new process", "-",
+             f"{veg_edit_s:.1f} s (full {veg_s:.1f} s)", f"{100 * veg_edit_s / veg_s:.0f} % (target <= 35 %)"],
+            ["the same in `watch`, save to published: the first edit after it started", "-",
+             f"{watched[0]:.1f} s", f"{100 * watched[0] / veg_s:.0f} %"],
+            [f"the same in `watch`: the next {len(watched) - 1} edits, median", "-",
+             f"{steady:.2f} s ({', '.join(f'{w:.2f}' for w in watched[1:])})",
+             f"**{100 * steady / veg_s:.0f} %** (target <= 35 %)"]]
     kiosk = [[n, routes, f"{size / 1e6:.1f} MB", f"**{size / routes:.1f}** (<= 40)", f"**{first:.0f} ms** (<= 100; {ready:.0f} ms load to ready)",
               f"**{median:.1f} ms** (<= 20)", f"**{1000 * status_s:.0f} ms**",
               f"{export_s:.0f} s, **{routes / export_s:,.0f} routes/s** (>= 10,000)"]]

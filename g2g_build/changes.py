@@ -43,7 +43,7 @@ class Previous:
                 used = int(f[artefacts.LINE_USED][()].sum())
                 summary_keys = [json.loads(k) for k in f[artefacts.SUMMARY_KEYS].asstr()[()]]
                 afresh = used * 2 < len(keys) or any(len(k) != len(TEXT_COLUMNS) for k in keys[:1])
-                templates = _templates(f, by_id=not afresh)
+                templates = _templates(f, path, by_id=not afresh)
         except (OSError, KeyError):
             return None
         if afresh:
@@ -94,8 +94,22 @@ class Previous:
         return int(r[gone, :].sum() + r[:, gone].sum() - r[np.ix_(gone, gone)].sum())
 
 
-def _templates(f, by_id: bool):
-    """The template text of a build's HDF5 file (``store``) as ``phrasebook.Known``, or None."""
+_known: dict = {}          # the last file's template text: a resident build (``watch``) reads it once
+
+
+def _templates(f, path: Path, by_id: bool):
+    """The template text of a build's HDF5 file (``store``) as ``phrasebook.Known``, or None;
+    kept for the next build while the file is the same (a generation's file is never
+    rewritten, and its inode, size and mtime say so)."""
+    st = path.stat()
+    key = (str(path), st.st_ino, st.st_size, st.st_mtime_ns, by_id)
+    if key not in _known:
+        _known.clear()
+        _known[key] = _read_templates(f, by_id)
+    return _known[key]
+
+
+def _read_templates(f, by_id: bool):
     from g2g_build.phrasebook import Known
     if artefacts.LINE_PARTS not in f or artefacts.LINE_SIGNATURE not in f \
             or any(ds.ndim for ds in f[artefacts.LINE_PARTS].values()):        # a line a row: an older layout

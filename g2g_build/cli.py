@@ -71,6 +71,41 @@ def build(venue_dirs, out, render, model_path, scheduler, workers):
         sys.exit(code)
 
 
+@cli.command("watch")
+@click.argument("venue_dir", type=click.Path(path_type=Path))
+@click.option("--out", type=click.Path(path_type=Path), default=Path("build"), show_default=True)
+@click.option("--render", type=click.Choice(["slm", "template"]), default="slm", show_default=True,
+              help="Phrase instructions with the bundled small language model, or templates only.")
+@click.option("--model", "model_path", default=None, help="Path of a local chat model (default: bundled SmolLM2).")
+def watch_cmd(venue_dir, out, render, model_path):
+    """Build a venue, then rebuild it each time a file in its folder is saved (Ctrl-C stops).
+    A rebuild on bad input says why and keeps the published site."""
+    import signal
+    import threading
+    from g2g_build import pipeline, watch
+    pipeline.venue_name(venue_dir)                        # a bad name stops here, not at each save
+
+    def saved(files):
+        return f"{', '.join(files)} changed; " if files else ""
+
+    def on_report(report, files):
+        click.echo(saved(files) + summary(report))
+
+    def on_error(exc, files):
+        click.echo(f"{saved(files)}error: {exc} (the published site is unchanged; fix and save again)", err=True)
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, interrupt)             # a service manager's stop: as Ctrl-C
+    stop = threading.Event()
+    try:
+        watch.watch(venue_dir, lambda: pipeline.build_venue(venue_dir, out, render=render, model_path=model_path),
+                    on_report, on_error, out, stop)
+    except KeyboardInterrupt:
+        stop.set()
+    click.echo("watch stopped", err=True)
+
+
 @cli.command()
 @click.argument("build_dir", type=click.Path(path_type=Path))
 @click.argument("origin")

@@ -271,7 +271,7 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
     anchors = {f["id"]: f for f in features if f["feature_type"] == "anchor"}
     for i, lv in enumerate(levels):
         floors.append(_floor_of(lv, i, frame))
-        level = _Level(path, cell_m, frame, floors[-1], lv["id"], by_level[lv["id"]])
+        level = _Level(path, cell_m, frame, floors[-1], lv["id"])
         for f in by_level[lv["id"]]:
             props, cat = f["properties"], (f["properties"].get("category") or "unspecified").lower()
             if f["feature_type"] == "unit" and cat in PORTALS:
@@ -321,17 +321,10 @@ class _Level:
     """One level's walkable cells, its main concourse (4-connected: without corner cutting, a
     diagonal squeeze between two walls is no way through) and its rooms' doors."""
 
-    def __init__(self, path, cell_m, frame, floor: FloorSpec, level_id: str, features: list):
+    def __init__(self, path, cell_m, frame, floor: FloorSpec, level_id: str):
         self.frame, self.fid, self.taken = frame, floor.id, set()
-        self.free = level_grid(path, cell_m, level_id)
-        n, self.comp = cv2.connectedComponents(self.free.astype(np.uint8), connectivity=4)
-        sizes = np.bincount(self.comp.ravel(), minlength=n)
-        sizes[0] = 0
-        self.main = int(np.argmax(sizes)) if n > 1 else -1
-        rooms = _mask(frame, [r for u in features if u["feature_type"] == "unit" and
-                              (u["properties"].get("category") or "unspecified").lower() not in
-                              BLOCKED | WALKWAYS | set(PORTALS) for r in _rings(u["geometry"])])
-        self.doors = _doors(frame, features, self.free, self.comp, self.main, rooms)
+        self.free, self.comp, self.main, self.doors = _level_cells(Path(path), cell_m, level_id,
+                                                                   _level_digest(Path(path), cell_m, level_id))
 
     def place(self, f: dict, where, pid: str, name: str, cat: str) -> PoiSpec | None:
         """The POI of feature ``f`` centred at ``where``, or None when it cannot reach the
@@ -347,6 +340,26 @@ class _Level:
         r, c = door[1] if door else frame.centre(where)   # the kernels put cell centres on integers
         return PoiSpec(id=pid, name=name, names=_names(f["properties"].get("name")), category=cat, floor=self.fid,
                        cell=cell, anchor=(r - 0.5, c - 0.5))
+
+
+@lru_cache(maxsize=16)
+def _level_cells(path: Path, cell_m: tuple[float, float], level_id: str, digest: str):
+    """A level's walkable cells, their 4-connected components, the main one and the doors;
+    made once per ``digest`` of the level (``_level_digest``), so a resident build (``watch``)
+    works out again only the levels an edit changed. The arrays are read-only."""
+    features, frame = _load(path, cell_m)[2][level_id], _load(path, cell_m)[3]
+    free = level_grid(path, cell_m, level_id)
+    n, comp = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
+    sizes = np.bincount(comp.ravel(), minlength=n)
+    sizes[0] = 0
+    main = int(np.argmax(sizes)) if n > 1 else -1
+    rooms = _mask(frame, [r for u in features if u["feature_type"] == "unit" and
+                          (u["properties"].get("category") or "unspecified").lower() not in
+                          BLOCKED | WALKWAYS | set(PORTALS) for r in _rings(u["geometry"])])
+    doors = _doors(frame, features, free, comp, main, rooms)
+    for a in (free, comp, *(x for rr, cc, _ in doors for x in (rr, cc))):
+        a.flags.writeable = False
+    return free, comp, main, doors
 
 
 def _stack_portals(stacks) -> list[PortalSpec]:
@@ -383,10 +396,20 @@ def _level(spec: VenueSpec, floor: FloorSpec) -> dict:
 def level_key(spec: VenueSpec, floor: FloorSpec) -> str:
     """A digest of what ``level_grid`` reads for ``floor``: the frame, its level feature and
     the features on that level; so an edit of one level leaves the others' grids as cached."""
-    features, levels, by_level, frame = _load(Path(spec.imdf), spec.cell_m)
-    level = _level(spec, floor)
+    return _level_digest(Path(spec.imdf), spec.cell_m, _level(spec, floor)["id"])
+
+
+def _level_digest(path: Path, cell_m: tuple[float, float], level_id: str) -> str:
+    st = path.stat()
+    return _level_digest_version(path, cell_m, st.st_size, st.st_mtime_ns, level_id)
+
+
+@lru_cache(maxsize=64)
+def _level_digest_version(path: Path, cell_m: tuple[float, float], size: int, mtime_ns: int, level_id: str) -> str:
+    features, levels, by_level, frame = _load_version(path, cell_m, size, mtime_ns)
+    level = next(lv for lv in levels if lv["id"] == level_id)
     blob = json.dumps([[frame.lon0, frame.lat0, frame.kx, frame.ky, frame.x0, frame.y0, frame.rows, frame.cols],
-                       level, by_level[level["id"]]], sort_keys=True, default=str)
+                       level, by_level[level_id]], sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:32]
 
 

@@ -9,13 +9,13 @@ more than half of the book.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from hashlib import sha256
 
 import numpy as np
 
 from g2g_build import artefacts, phrasing
-from g2g_build.schema import STEP_COLUMNS, STEP_ENUMS, Step, step_from_row
+from g2g_build.schema import STEP_COLUMNS, STEP_ENUMS, STEP_IDS, Step, step_from_row
 
 _C = {c: i for i, c in enumerate(STEP_COLUMNS)}
 # the columns a line's wording depends on (exact metres, the points, the portal's id and the
@@ -153,11 +153,13 @@ class Phrasebook(KeyBook):
                     parts[lang][i] = known.parts[lang][i]
                 reused += len(langs)
                 continue
-            step = self.step(i, names)
-            sig = sigs[i] = _signature(step, named)
+            sig = sigs[i] = _signature(self.keys[i], names, named)
+            step = None
             for lang in langs:
                 got = by_sig.get(lang, {}).get(sig)
                 reused += bool(got)
+                if not got:
+                    step = step or self.step(i, names)
                 parts[lang][i] = got or phrasing.parts(step, lang, poi_names[lang], floor_names[lang])
         return parts, sigs, reused
 
@@ -190,7 +192,8 @@ def template_digest(languages) -> str:
     return sha256(b"\0".join(blob)).hexdigest()[:32]
 
 
-_FIELDS = tuple(f.name for f in fields(Step))
+# (position in a line key, the kind of id it indexes)
+_ID_COLUMNS = tuple((k, STEP_IDS[c]) for k, c in enumerate(TEXT_COLUMNS) if c in STEP_IDS)
 
 
 def _name_keys(langs, poi_names: dict, floor_names: dict) -> dict:
@@ -203,10 +206,16 @@ def _name_keys(langs, poi_names: dict, floor_names: dict) -> dict:
     return out
 
 
-def _signature(step: Step, named: dict) -> str:
-    """What one line's template text depends on besides ``template_digest``: the step it
-    states, and the names and grammar of every POI and floor it names, in every language. A
-    line whose signature is as before keeps its text, so an edit that adds, removes or renames
-    one POI renders again only the lines that name it."""
-    refs = "".join(named.get(v, "") for v in (getattr(step, n) for n in _FIELDS) if isinstance(v, str))
-    return sha256(f"{step!r}{refs}".encode()).hexdigest()[:16]
+def _signature(key: tuple, names: dict, named: dict) -> str:
+    """What one line's template text depends on besides ``template_digest``: the step its key
+    states, each POI and floor it names given by its names and grammar in every language, not
+    by its id or index (text never shows an id). A line whose signature is as before keeps its
+    text, so an edit that adds, removes or renames one POI, or numbers the POIs afresh, renders
+    again only the lines that name a changed name."""
+    said = list(key)
+    refs = []
+    for k, kind in _ID_COLUMNS:
+        if key[k] >= 0:
+            said[k] = -2
+            refs.append(named.get(names[kind][key[k]], ""))
+    return sha256(f"{said!r}{refs!r}".encode()).hexdigest()[:16]

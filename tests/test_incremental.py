@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from bench.common import tree_digest
-from g2g_build import pipeline
+from g2g_build import cache as cachemod, pipeline
 from g2g_build.errors import BuildError, VenueError
 from tests.conftest import ROOT
 
@@ -154,7 +154,9 @@ def test_damaged_cache_entries_are_dropped_and_recomputed(tmp_path, mini, caplog
     pipeline.build_venue(mini, tmp_path / "b", render="template")
     want = tree_digest(tmp_path / "b" / "mini" / "site")
     cache = tmp_path / "b" / "mini" / "cache"
-    entries = sorted(cache.glob("pieces/*.npz")) + sorted(cache.glob("grid/*.npz"))
+    entry = cachemod.Cache(cache).get_npz
+    grids = [p for p in sorted(cache.glob("grid/*.npz")) if "free" in entry("grid", p.stem)]   # not the pictures
+    entries = sorted(cache.glob("pieces/*.npz")) + grids
     entries[0].write_text("{}")                                    # poisoned
     entries[1].write_bytes(entries[1].read_bytes()[:100])          # cut short
     entries[-1].write_bytes(b"\0" * 40)
@@ -297,3 +299,57 @@ def test_a_renamed_poi_and_a_changed_grammar_redraw_their_lines_and_only_those(t
         assert 0 < r["lines"]["templates_reused"] < total
         assert (it_lines(was) != it_lines(now)) if k == 0 else ("Ottica Visione" in was and "Ottica Visione" not in now)
         was = now
+
+
+def test_watch_rebuilds_each_save_as_a_build_would_and_keeps_the_site_on_bad_input(tmp_path, mini):
+    """``watch``: one build, then a rebuild per save. A door closed on floor A reruns floor A's
+    searches only and publishes what a clean build of the edited venue exports; a broken
+    venue.toml is one error line and the published site stays; a fixed one builds again;
+    SIGTERM stops it (exit 0)."""
+    import queue
+    import threading
+    out = tmp_path / "b"
+    proc = subprocess.Popen([sys.executable, "-m", "g2g_build", "watch", str(mini), "--out", str(out),
+                             "--render", "template"], cwd=ROOT, text=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    lines = queue.Queue()
+    for stream in (proc.stdout, proc.stderr):
+        threading.Thread(target=lambda s=stream: [lines.put(x) for x in s], daemon=True).start()
+
+    def wait_for(*words, timeout=120):
+        seen, end = [], time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                line = lines.get(timeout=1)
+            except queue.Empty:
+                continue
+            seen.append(line)
+            if all(w in line for w in words):
+                return line
+        raise AssertionError(f"no line with {words} in {timeout} s: {seen[-10:]}")
+
+    try:
+        wait_for("mini: built")
+        vout = out / "mini"
+        img = cv2.imread(str(mini / "a.png"), cv2.IMREAD_GRAYSCALE)
+        img[10, 15:18] = 0                               # the corridor door on floor A closes
+        cv2.imwrite(str(mini / "a.png"), img)
+        wait_for("a.png changed; mini: built")
+        report = json.loads((vout / "report.json").read_text())
+        assert report["pieces"]["floors_recomputed"] == ["A"] and report["stages"]["pieces:B"] == "reused"
+        edited = _export(vout)
+        pipeline.build_venue(mini, tmp_path / "clean", render="template")
+        assert edited == _export(tmp_path / "clean" / "mini")
+        site = tree_digest(vout / "site")
+        toml = (mini / "venue.toml").read_text()
+        (mini / "venue.toml").write_text(toml.replace("cell_size_m = 1.0", 'cell_size_m = "one"'))
+        assert "cell_size_m" in wait_for("venue.toml changed; error:", "published site is unchanged")
+        assert tree_digest(vout / "site") == site and _export(vout) == edited
+        (mini / "venue.toml").write_text(toml.replace('title = "Mini Mall"', 'title = "Mini Mall East"'))
+        wait_for("venue.toml changed; mini: built")
+        assert "Mini Mall East" in (vout / "site" / "index.html").read_text() and _export(vout) == edited
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == 0
+        wait_for("watch stopped", timeout=5)
+    finally:
+        proc.kill()

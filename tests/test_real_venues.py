@@ -53,8 +53,8 @@ def test_vegalsa_from_imdf(built):
 
 def test_an_edited_imdf_level_regrids_that_level_only_and_equals_a_clean_build(built, tmp_path):
     """An opening of vegalsa's top level taken out of the IMDF file: the rebuild rasterises and
-    searches that level only, and its routes and floor pictures are a clean build's of the
-    edited file."""
+    searches that level only, keeps the template text of lines whose names are unchanged, and
+    its routes and floor pictures are a clean build's of the edited file."""
     import shutil
     out, _ = built
     inc = tmp_path / "inc"
@@ -72,6 +72,10 @@ def test_an_edited_imdf_level_regrids_that_level_only_and_equals_a_clean_build(b
     assert len(fid) == 1 and r["stages"][f"grid:{fid[0]}"] == "run"
     others = [k.split(":")[1] for k in r["stages"] if k.startswith("grid:") and k != f"grid:{fid[0]}"]
     assert len(others) == 3 and all(r["stages"][f"grid:{k}"] == r["stages"][f"pieces:{k}"] == "reused" for k in others)
+    # the POI left without a door numbers the later levels' POIs afresh; text never shows an
+    # id, so their lines keep their template text (names unchanged)
+    langs = [k for k, v in r["lines"].items() if isinstance(v, dict)]
+    assert r["lines"]["templates_reused"] >= 0.9 * r["lines"]["requested"] * len(langs)
     pipeline.build_venue(venue, tmp_path / "clean", render="template")
     lines = lambda vout: sorted(json.dumps(r, sort_keys=True) for r in routes_of(vout))
     assert lines(inc / "vegalsa") == lines(tmp_path / "clean" / "vegalsa")
