@@ -10,7 +10,7 @@ WORKERS ?=
 VENUES ?= orio hospital vegalsa
 OPTS    = --render $(RENDER) $(if $(MODEL),--model $(MODEL)) $(if $(WORKERS),--workers $(WORKERS))
 
-.PHONY: venue venues check test bench clean distclean browser lock
+.PHONY: venue venues watch check test bench clean distclean browser lock
 
 PIP    := $(BIN)/pip install -q --disable-pip-version-check
 
@@ -33,6 +33,10 @@ lock:
 
 venue: $(STAMP)
 	$(BIN)/python -m g2g_build build venues/$(VENUE) $(OPTS)
+
+# build, then rebuild on each save in venues/$(VENUE) (Ctrl-C stops)
+watch: $(STAMP)
+	$(BIN)/python -m g2g_build watch venues/$(VENUE) --render $(RENDER) $(if $(MODEL),--model $(MODEL))
 
 # validate and grid a venue, no routing: build/$(VENUE)/check/index.html and a PNG per floor
 check: $(STAMP)

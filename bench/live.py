@@ -53,11 +53,12 @@ def old_code() -> "os.PathLike":
     return path
 
 
-def wall(venue, floor_image):
-    """Paint a wall across the middle corridor of one floor's plan (the others unchanged)."""
+def wall(venue, floor_image, shift=0):
+    """Paint a wall across the middle corridor of one floor's plan (the others unchanged),
+    ``shift`` pixels east of the middle."""
     img = cv2.imread(str(venue / floor_image), cv2.IMREAD_GRAYSCALE)
     h, w = img.shape
-    img[h // 2 - 40:h // 2 + 40, w // 2:w // 2 + 6] = 0
+    img[h // 2 - 40:h // 2 + 40, w // 2 + shift:w // 2 + shift + 6] = 0
     cv2.imwrite(str(venue / floor_image), img)
 
 
@@ -73,7 +74,8 @@ def drop_opening(venue, k):
 
 def watched_edits(venue, out, edits) -> list[float]:
     """Seconds from each edit's save to its rebuild's published report, in one ``watch``
-    process started on the built venue (its first build keeps the bundle)."""
+    process started on the built venue (its first build keeps the bundle); ``edits`` are
+    (the file it saves, the edit)."""
     proc = subprocess.Popen([sys.executable, "-m", "g2g_build", "watch", str(venue), "--out", str(out),
                              "--render", "template"], cwd=ROOT, text=True, stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(ROOT)})
@@ -81,15 +83,15 @@ def watched_edits(venue, out, edits) -> list[float]:
     threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout], daemon=True).start()
 
     def built(prefix=""):
-        while not lines.get(timeout=600).startswith(f"{prefix}{venue.name}: built"):
+        while not lines.get(timeout=900).startswith(f"{prefix}{venue.name}: built"):
             pass
     try:
         built()
         times = []
-        for edit in edits:
+        for saved, edit in edits:
             t = time.perf_counter()
             edit()
-            built("mall.geojson changed; ")
+            built(f"{saved} changed; ")
             times.append(time.perf_counter() - t)
         return times
     finally:
@@ -131,6 +133,8 @@ def run(quick=False, parts=("old", "new")):
     for k in range(4):
         wall(venue, f"floor{k}.png")
         edits.append(build(venue, root / "new"))
+    scale_watched = watched_edits(venue, root / "new", [(f"floor{k}.png", lambda k=k: wall(venue, f"floor{k}.png", 24))
+                                                        for k in range(2)])
     from bench.kiosk import browser_taps
     first, median, ready = browser_taps(vout / "site", "p0", 20)
     status_s = timed_cmd(["status", vout, "--close", "lift0", "--reason", "Maintenance"])
@@ -147,13 +151,16 @@ def run(quick=False, parts=("old", "new")):
     veg_s, _, _ = build(veg, root / "veg")
     drop_opening(veg, 0)
     veg_edit_s, _, veg_edit = build(veg, root / "veg")
-    watched = watched_edits(veg, root / "veg", [lambda k=k: drop_opening(veg, k) for k in range(4)])
+    watched = watched_edits(veg, root / "veg", [("mall.geojson", lambda k=k: drop_opening(veg, k)) for k in range(4)])
     rows = [[f"scale, {n} POIs, 4 floors of 1024 x 1024 cells: full build",
              f"{old_s:.0f} s, {old_peak:.0f} MB" if old_s else "(not run)", f"{new_s:.0f} s, {new_peak:.0f} MB",
              f"**{100 * new_s / old_s:.0f} %** of before (target <= 40 %)" if old_s else "-"]]
     rows += [[f"the same, floor {', '.join(e['pieces']['floors_recomputed'])} of four edited "
               f"({e['pieces']['steps_kept']:,} of its {e['pieces']['recomputed']:,} pieces kept their steps)", "-",
               f"{s:.0f} s", f"**{100 * s / new_s:.0f} %** of the full build (target <= 30 %)"] for s, _, e in edits]
+    rows += [["the same in `watch` (another wall on floor 0, then on floor 1), save to published", "-",
+              ", ".join(f"{s:.0f} s" for s in scale_watched),
+              ", ".join(f"**{100 * s / new_s:.0f} %**" for s in scale_watched)]]
     steady = statistics.median(watched[1:])
     rows += [
             [f"vegalsa, one level edited ({', '.join(veg_edit['pieces']['floors_recomputed'])}), a new process", "-",

@@ -8,6 +8,8 @@ those of the generation that is actually published (a failed build records nothi
 from __future__ import annotations
 
 import json
+import os
+from dataclasses import replace
 from pathlib import Path
 
 import h5py
@@ -94,22 +96,34 @@ class Previous:
         return int(r[gone, :].sum() + r[:, gone].sum() - r[np.ix_(gone, gone)].sum())
 
 
-_known: dict = {}          # the last file's template text: a resident build (``watch``) reads it once
+_known: dict = {}          # a file's template text by its identity: what a resident build (``watch``) wrote
+
+
+def _identity(path: Path) -> tuple:
+    st = os.stat(path)
+    return st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns
+
+
+def remember(path: Path, digest: tuple[str, str], signatures: list, parts: dict) -> None:
+    """The template text a build just committed in ``path`` (as ``store.fill_phrasebook_h5``
+    wrote it), so the next build of this process need not read it back (``watch``). A
+    generation's file is never rewritten; its inode, size and mtime say it is the same."""
+    from g2g_build.phrasebook import Known
+    _known.clear()
+    _known[_identity(path)] = Known(digest[0], digest[1], list(signatures), parts, True)
 
 
 def _templates(f, path: Path, by_id: bool):
-    """The template text of a build's HDF5 file (``store``) as ``phrasebook.Known``, or None;
-    kept for the next build while the file is the same (a generation's file is never
-    rewritten, and its inode, size and mtime say so)."""
-    st = path.stat()
-    key = (str(path), st.st_ino, st.st_size, st.st_mtime_ns, by_id)
+    """The template text of a build's HDF5 file (``store``) as ``phrasebook.Known``, or None."""
+    key = _identity(path)
     if key not in _known:
         _known.clear()
-        _known[key] = _read_templates(f, by_id)
-    return _known[key]
+        _known[key] = _read_templates(f)
+    got = _known[key]
+    return got and replace(got, by_id=by_id)
 
 
-def _read_templates(f, by_id: bool):
+def _read_templates(f):
     from g2g_build.phrasebook import Known
     if artefacts.LINE_PARTS not in f or artefacts.LINE_SIGNATURE not in f \
             or any(ds.ndim for ds in f[artefacts.LINE_PARTS].values()):        # a line a row: an older layout
@@ -117,4 +131,4 @@ def _read_templates(f, by_id: bool):
     attrs = f[artefacts.PHRASEBOOK].attrs
     return Known(attrs.get(artefacts.TEMPLATE_DIGEST, ""), attrs.get(artefacts.NAMES_DIGEST, ""),
                  f[artefacts.LINE_SIGNATURE].asstr()[()].tolist(),
-                 {lang: json.loads(ds.asstr()[()]) for lang, ds in f[artefacts.LINE_PARTS].items()}, by_id)
+                 {lang: json.loads(ds.asstr()[()]) for lang, ds in f[artefacts.LINE_PARTS].items()}, True)

@@ -217,10 +217,11 @@ def _centre(feature) -> list[float]:
     return rings[0].mean(axis=0).tolist() if rings else [0.0, 0.0]
 
 
-def _nearest_free(free, unit_mask, cell):
-    """The walkable cell of a unit nearest to ``cell`` (the unit's whole area if it must)."""
-    cand = free & unit_mask if (free & unit_mask).any() else free
-    rr, cc = np.nonzero(cand)
+def _nearest_free(free, unit_mask, cell, free_cells=None):
+    """The walkable cell of a unit nearest to ``cell`` (the level's whole area if it must;
+    ``free_cells``: ``np.nonzero(free)``, when known)."""
+    inside = free & unit_mask
+    rr, cc = np.nonzero(inside) if inside.any() else free_cells if free_cells is not None else np.nonzero(free)
     k = int(np.argmin((rr - cell[0]) ** 2 + (cc - cell[1]) ** 2))
     return int(rr[k]), int(cc[k])
 
@@ -277,7 +278,7 @@ def venue_from_imdf(path: Path, common: dict, doc: dict, ck) -> VenueSpec:
             if f["feature_type"] == "unit" and cat in PORTALS:
                 mask = _mask(frame, _rings(f["geometry"]))
                 stacks.append((PORTALS[cat], level.fid, floors[-1].ordinal, mask,
-                               _nearest_free(level.free, mask, frame.cell(_centre(f)))))
+                               _nearest_free(level.free, mask, frame.cell(_centre(f)), level.free_cells)))
                 continue
             if f["feature_type"] not in ("unit", "amenity", "occupant") or (f["feature_type"] == "unit" and cat in BLOCKED | WALKWAYS):
                 continue
@@ -323,8 +324,8 @@ class _Level:
 
     def __init__(self, path, cell_m, frame, floor: FloorSpec, level_id: str):
         self.frame, self.fid, self.taken = frame, floor.id, set()
-        self.free, self.comp, self.main, self.doors = _level_cells(Path(path), cell_m, level_id,
-                                                                   _level_digest(Path(path), cell_m, level_id))
+        self.free, self.free_cells, self.comp, self.main, self.doors = _level_cells(
+            Path(path), cell_m, level_id, _level_digest(Path(path), cell_m, level_id))
 
     def place(self, f: dict, where, pid: str, name: str, cat: str) -> PoiSpec | None:
         """The POI of feature ``f`` centred at ``where``, or None when it cannot reach the
@@ -333,7 +334,7 @@ class _Level:
         frame, unit = self.frame, f["feature_type"] == "unit"
         mask = _mask(frame, _rings(f["geometry"])) if unit else np.zeros_like(self.free)
         door = _door_of(self.doors, mask, frame.centre(where), self.taken) if unit else None
-        cell = door[0] if door else _nearest_free(self.free, mask, frame.cell(where))
+        cell = door[0] if door else _nearest_free(self.free, mask, frame.cell(where), self.free_cells)
         if self.comp[cell] != self.main:
             return None
         self.taken.add(cell)
@@ -344,10 +345,12 @@ class _Level:
 
 @lru_cache(maxsize=16)
 def _level_cells(path: Path, cell_m: tuple[float, float], level_id: str, digest: str):
-    """A level's walkable cells, their 4-connected components, the main one and the doors;
-    made once per ``digest`` of the level (``_level_digest``), so a resident build (``watch``)
-    works out again only the levels an edit changed. The arrays are read-only."""
-    features, frame = _load(path, cell_m)[2][level_id], _load(path, cell_m)[3]
+    """A level's walkable cells (as a mask and as ``np.nonzero``), their 4-connected
+    components, the main one and the doors; made once per ``digest`` of the level
+    (``_level_digest``), so a resident build (``watch``) works out again only the levels an
+    edit changed. The arrays are read-only."""
+    _, _, by_level, frame = _load(path, cell_m)
+    features = by_level[level_id]
     free = level_grid(path, cell_m, level_id)
     n, comp = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
     sizes = np.bincount(comp.ravel(), minlength=n)
@@ -357,9 +360,10 @@ def _level_cells(path: Path, cell_m: tuple[float, float], level_id: str, digest:
                           (u["properties"].get("category") or "unspecified").lower() not in
                           BLOCKED | WALKWAYS | set(PORTALS) for r in _rings(u["geometry"])])
     doors = _doors(frame, features, free, comp, main, rooms)
-    for a in (free, comp, *(x for rr, cc, _ in doors for x in (rr, cc))):
+    free_cells = np.nonzero(free)
+    for a in (free, *free_cells, comp, *(x for rr, cc, _ in doors for x in (rr, cc))):
         a.flags.writeable = False
-    return free, comp, main, doors
+    return free, free_cells, comp, main, doors
 
 
 def _stack_portals(stacks) -> list[PortalSpec]:

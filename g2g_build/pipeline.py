@@ -154,7 +154,9 @@ def _build(venue_dir, name, vout, toml_path, render, model_path, runner):
             with timer("write"):
                 hashes.save()
                 gen.status = results["site"].status
-                gen.commit(report, cache)
+                final = gen.commit(report, cache)
+                t = results["phrases"]
+                changes.remember(final / f"{name}.h5", t.digest, t.signatures, t.parts)
         except BaseException:
             gen.abandon()
             raise

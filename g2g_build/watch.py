@@ -34,7 +34,7 @@ class Changes:
         ready = threading.Event()
 
         def run():
-            for batch in watchfiles.watch(self.root, watch_filter=ignore, stop_event=stop, step=100,
+            for batch in watchfiles.watch(self.root, watch_filter=ignore, stop_event=stop, step=50,
                                           raise_interrupt=False, yield_on_timeout=True, rust_timeout=200):
                 ready.set()
                 if batch:
