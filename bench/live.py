@@ -58,7 +58,7 @@ def wall(venue, floor_image, shift=0):
     ``shift`` pixels east of the middle."""
     img = cv2.imread(str(venue / floor_image), cv2.IMREAD_GRAYSCALE)
     h, w = img.shape
-    img[h // 2 - 40:h // 2 + 40, w // 2 + shift:w // 2 + shift + 6] = 0
+    img[h // 2 - 40:h // 2 + 40, w // 2 + shift:w // 2 + shift + 6] = 0      # (clear of the POIs for shift 0 and -40)
     cv2.imwrite(str(venue / floor_image), img)
 
 
@@ -78,13 +78,14 @@ def watched_edits(venue, out, edits) -> list[float]:
     (the file it saves, the edit)."""
     proc = subprocess.Popen([sys.executable, "-m", "g2g_build", "watch", str(venue), "--out", str(out),
                              "--render", "template"], cwd=ROOT, text=True, stdout=subprocess.PIPE,
-                            stderr=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(ROOT)})
+                            stderr=subprocess.STDOUT, env={**os.environ, "PYTHONPATH": str(ROOT)})
     lines = queue.Queue()
     threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout], daemon=True).start()
 
     def built(prefix=""):
-        while not lines.get(timeout=900).startswith(f"{prefix}{venue.name}: built"):
-            pass
+        while not (line := lines.get(timeout=900)).startswith(f"{prefix}{venue.name}: built"):
+            if "error:" in line:
+                raise RuntimeError(f"watch of {venue}: {line}")
     try:
         built()
         times = []
@@ -133,7 +134,7 @@ def run(quick=False, parts=("old", "new")):
     for k in range(4):
         wall(venue, f"floor{k}.png")
         edits.append(build(venue, root / "new"))
-    scale_watched = watched_edits(venue, root / "new", [(f"floor{k}.png", lambda k=k: wall(venue, f"floor{k}.png", 24))
+    scale_watched = watched_edits(venue, root / "new", [(f"floor{k}.png", lambda k=k: wall(venue, f"floor{k}.png", -40))
                                                         for k in range(2)])
     from bench.kiosk import browser_taps
     first, median, ready = browser_taps(vout / "site", "p0", 20)

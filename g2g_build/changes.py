@@ -34,6 +34,7 @@ class Previous:
     @classmethod
     def read(cls, current: Path | None, name: str) -> "Previous | None":
         if current is None:
+            _known.clear()
             return None
         try:
             path = current / f"{name}.h5"

@@ -217,11 +217,11 @@ def _centre(feature) -> list[float]:
     return rings[0].mean(axis=0).tolist() if rings else [0.0, 0.0]
 
 
-def _nearest_free(free, unit_mask, cell, free_cells=None):
-    """The walkable cell of a unit nearest to ``cell`` (the level's whole area if it must;
-    ``free_cells``: ``np.nonzero(free)``, when known)."""
+def _nearest_free(free, unit_mask, cell, free_cells):
+    """The walkable cell of a unit nearest to ``cell`` (the level's whole area, ``free_cells``
+    as ``np.nonzero(free)``, if it must)."""
     inside = free & unit_mask
-    rr, cc = np.nonzero(inside) if inside.any() else free_cells if free_cells is not None else np.nonzero(free)
+    rr, cc = np.nonzero(inside) if inside.any() else free_cells
     k = int(np.argmin((rr - cell[0]) ** 2 + (cc - cell[1]) ** 2))
     return int(rr[k]), int(cc[k])
 
@@ -324,8 +324,7 @@ class _Level:
 
     def __init__(self, path, cell_m, frame, floor: FloorSpec, level_id: str):
         self.frame, self.fid, self.taken = frame, floor.id, set()
-        self.free, self.free_cells, self.comp, self.main, self.doors = _level_cells(
-            Path(path), cell_m, level_id, _level_digest(Path(path), cell_m, level_id))
+        self.free, self.free_cells, self.comp, self.main, self.doors = _level_cells(Path(path), cell_m, level_id)
 
     def place(self, f: dict, where, pid: str, name: str, cat: str) -> PoiSpec | None:
         """The POI of feature ``f`` centred at ``where``, or None when it cannot reach the
@@ -343,12 +342,23 @@ class _Level:
                        cell=cell, anchor=(r - 0.5, c - 0.5))
 
 
-@lru_cache(maxsize=16)
-def _level_cells(path: Path, cell_m: tuple[float, float], level_id: str, digest: str):
+_cells: dict = {}      # (file, cell size, level id) -> (its digest, _level_cells): one venue's levels
+
+
+def _level_cells(path: Path, cell_m: tuple[float, float], level_id: str):
     """A level's walkable cells (as a mask and as ``np.nonzero``), their 4-connected
-    components, the main one and the doors; made once per ``digest`` of the level
-    (``_level_digest``), so a resident build (``watch``) works out again only the levels an
-    edit changed. The arrays are read-only."""
+    components, the main one and the doors; made again only when the level's digest
+    (``_level_digest``) changed, so a resident build (``watch``) works out again only the
+    levels an edit changed. The arrays are read-only."""
+    digest, key = _level_digest(path, cell_m, level_id), (path, cell_m, level_id)
+    if key not in _cells or _cells[key][0] != digest:
+        for other in [k for k in _cells if k[:2] != key[:2]]:          # another venue's
+            del _cells[other]
+        _cells[key] = digest, _make_level_cells(path, cell_m, level_id)
+    return _cells[key][1]
+
+
+def _make_level_cells(path: Path, cell_m: tuple[float, float], level_id: str):
     _, _, by_level, frame = _load(path, cell_m)
     features = by_level[level_id]
     free = level_grid(path, cell_m, level_id)

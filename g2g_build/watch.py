@@ -3,9 +3,10 @@ then rebuilds it each time a file in its folder changes.
 
 Each rebuild is ``pipeline.build_venue``, the same as ``build``: the same caches, the same
 report and the same atomic publish, so the site it leaves equals a clean build's. What staying
-resident saves is what every new process pays again: the imports, numba's compiled kernels
-loaded from its cache, the phrase files. Those are most of a one-floor rebuild of a small
-venue. A rebuild that fails on bad input leaves the published bundle as it was and the watch
+resident saves what every new process pays again: the imports, numba's compiled kernels
+loaded from its cache, the previous build's phrasebook read back (``changes.remember``), the
+IMDF levels an edit left as they were (``imdf._level_cells``). Those are most of a one-floor
+rebuild of a small venue. A rebuild that fails on bad input leaves the published bundle as it was and the watch
 goes on: the operator fixes the file and saves again.
 
 File events come from ``watchfiles`` (Rust ``notify``: inotify here, polling where there is
@@ -22,14 +23,14 @@ from typing import Callable
 from g2g_build.errors import G2GError
 
 
-class Changes:
+class Saves:
     """The venue folder's changed files, gathered by a thread from the moment this is made
     (so nothing saved during a build is missed); the build folder ``out`` is left out when it
-    lies inside."""
+    lies inside. A batch ends once the folder has been quiet for 50 ms."""
 
     def __init__(self, venue_dir: Path, out: Path, stop: threading.Event):
         import watchfiles
-        self.root, self.stop, self._batches = Path(venue_dir).resolve(), stop, queue.Queue()
+        self.root, self._batches = Path(venue_dir).resolve(), queue.Queue()
         ignore = watchfiles.DefaultFilter(ignore_paths=[str(Path(out).resolve())])
         ready = threading.Event()
 
@@ -46,18 +47,13 @@ class Changes:
     def next(self) -> list[str] | None:
         """The files changed since the last call (relative paths, sorted), waiting for one;
         None once ``stop`` is set."""
-        got = set()
-        while not got:
-            batch = self._batches.get()
-            if batch is None:
-                return None
+        got, batch = set(), self._batches.get()
+        while batch is not None:
             got |= batch
-            while not self._batches.empty():             # what else came meanwhile
-                more = self._batches.get_nowait()
-                if more is None:
-                    return None
-                got |= more
-        return sorted({self._relative(path) for _, path in got})
+            if self._batches.empty():
+                return sorted({self._relative(path) for _, path in got})
+            batch = self._batches.get_nowait()            # what else came meanwhile
+        return None
 
     def _relative(self, path: str) -> str:
         p = Path(path)
@@ -69,7 +65,7 @@ def watch(venue_dir: Path, build: Callable[[], dict], on_report: Callable[[dict,
     """Build once, then again after each batch of changes, until ``stop`` is set; after each
     build ``on_report(report, files)`` when it published, ``on_error(exc, files)`` when bad
     input stopped it (the published bundle stays)."""
-    changes = Changes(venue_dir, out, stop)
+    saves = Saves(venue_dir, out, stop)
     files = []
     while files is not None:
         try:
@@ -78,4 +74,4 @@ def watch(venue_dir: Path, build: Callable[[], dict], on_report: Callable[[dict,
             on_error(exc, files)
         else:
             on_report(report, files)
-        files = changes.next()
+        files = saves.next()
