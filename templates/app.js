@@ -697,11 +697,14 @@
 
   var urlDue = false;
   function updateUrl() {
-    /* The address follows the page (a reload or a shared link shows the same), written once
-       the frame that shows the change is out: replaceState costs more than drawing a route. */
+    /* The address follows the page (a reload or a shared link shows the same), written when
+       the page is idle, after the frames that show the change: replaceState costs more than
+       drawing a route (about 3 ms in Chromium), and taps in quick succession write it once. */
     if (urlDue) return;
     urlDue = true;
-    requestAnimationFrame(function () { setTimeout(function () { urlDue = false; writeUrl(); }, 0); });
+    var write = function () { urlDue = false; writeUrl(); };
+    if (window.requestIdleCallback) requestIdleCallback(write, { timeout: 1000 });
+    else requestAnimationFrame(function () { setTimeout(write, 0); });
   }
   function writeUrl() {
     var p = new URLSearchParams();
