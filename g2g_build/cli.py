@@ -82,8 +82,16 @@ def watch_cmd(venue_dir, out, render, model_path):
     A rebuild on bad input says why and keeps the published site."""
     import signal
     import threading
+
+    def interrupt(signum, frame):                          # the first Ctrl-C or SIGTERM stops it; later ones
+        for s in (signal.SIGINT, signal.SIGTERM):          # wait for that (an unfinished build is removed)
+            signal.signal(s, signal.SIG_IGN)
+        raise KeyboardInterrupt
+    for s in (signal.SIGINT, signal.SIGTERM):              # a service manager's stop is as Ctrl-C
+        if signal.getsignal(s) is not signal.SIG_IGN:
+            signal.signal(s, interrupt)
     from g2g_build import pipeline, watch
-    pipeline.venue_name(venue_dir)                        # a bad name stops here, not at each save
+    vout = out / pipeline.venue_name(venue_dir)           # a bad name stops here, not at each save
 
     def saved(files):
         return f"{', '.join(files)} changed; " if files else ""
@@ -92,15 +100,14 @@ def watch_cmd(venue_dir, out, render, model_path):
         click.echo(saved(files) + summary(report))
 
     def on_error(exc, files):
-        click.echo(f"{saved(files)}error: {exc} (the published site is unchanged; fix and save again)", err=True)
+        site = "the published site is unchanged" if (vout / "current").exists() else "nothing is published yet"
+        click.echo(f"{saved(files)}error: {exc}\n  ({site}; " + ("fix and save again)" if isinstance(exc, VenueError)
+                                                                else "the next save tries again)"), err=True)
 
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-    signal.signal(signal.SIGTERM, interrupt)             # a service manager's stop: as Ctrl-C
     stop = threading.Event()
     try:
-        watch.watch(venue_dir, lambda: pipeline.build_venue(venue_dir, out, render=render, model_path=model_path),
-                    on_report, on_error, out, stop)
+        watch.watch(venue_dir, vout, lambda: pipeline.build_venue(venue_dir, out, render=render, model_path=model_path),
+                    on_report, on_error, stop)
     except KeyboardInterrupt:
         stop.set()
     click.echo("watch stopped", err=True)

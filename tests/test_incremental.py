@@ -304,8 +304,8 @@ def test_a_renamed_poi_and_a_changed_grammar_redraw_their_lines_and_only_those(t
 def test_watch_rebuilds_each_save_as_a_build_would_and_keeps_the_site_on_bad_input(tmp_path, mini):
     """``watch``: one build, then a rebuild per save. A door closed on floor A reruns floor A's
     searches only and publishes what a clean build of the edited venue exports; a broken
-    venue.toml is one error line and the published site stays; a fixed one builds again;
-    SIGTERM stops it (exit 0)."""
+    venue.toml is one error and the published site stays; a fixed one builds again, and so
+    does a save in a copy put where the folder was; SIGTERM stops it (exit 0)."""
     import queue
     import threading
     out = tmp_path / "b"
@@ -343,13 +343,32 @@ def test_watch_rebuilds_each_save_as_a_build_would_and_keeps_the_site_on_bad_inp
         site = tree_digest(vout / "site")
         toml = (mini / "venue.toml").read_text()
         (mini / "venue.toml").write_text(toml.replace("cell_size_m = 1.0", 'cell_size_m = "one"'))
-        assert "cell_size_m" in wait_for("venue.toml changed; error:", "published site is unchanged")
+        assert "cell_size_m" in wait_for("venue.toml changed; error:")
+        wait_for("(the published site is unchanged; fix and save again)")
         assert tree_digest(vout / "site") == site and _export(vout) == edited
         (mini / "venue.toml").write_text(toml.replace('title = "Mini Mall"', 'title = "Mini Mall East"'))
         wait_for("venue.toml changed; mini: built")
         assert "Mini Mall East" in (vout / "site" / "index.html").read_text() and _export(vout) == edited
+        # the folder replaced (moved away, a copy put back): the copy is watched
+        shutil.move(mini, tmp_path / "old")
+        shutil.copytree(tmp_path / "old", mini)
+        time.sleep(1)
+        (mini / "venue.toml").write_text(toml.replace('title = "Mini Mall"', 'title = "Mini Mall West"'))
+        end = time.monotonic() + 60
+        while "Mini Mall West" not in (vout / "site" / "index.html").read_text() and time.monotonic() < end:
+            time.sleep(0.2)
+        assert "Mini Mall West" in (vout / "site" / "index.html").read_text()
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=30) == 0
         wait_for("watch stopped", timeout=5)
     finally:
         proc.kill()
+
+
+def test_watch_refuses_a_build_folder_that_holds_the_venue(tmp_path, mini):
+    """``--out`` whose ``<out>/<name>`` is the venue folder (or holds it): the build's own
+    writes would be the saves it waits for. Exit 2, nothing written."""
+    r = subprocess.run([sys.executable, "-m", "g2g_build", "watch", str(mini), "--out", str(mini.parent),
+                        "--render", "template"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--out" in r.stderr and "would hold the venue folder" in r.stderr
+    assert sorted(p.name for p in mini.iterdir()) == ["a.png", "b.png", "venue.toml"]
