@@ -85,6 +85,10 @@ class Saves:
             batch = self._batches.get_nowait()            # what else came meanwhile
         return None
 
+    def pending(self) -> bool:
+        """Whether something was saved since the last ``next``."""
+        return not self._batches.empty()
+
     def _named(self, changes) -> list[str]:
         kinds: dict[str, set] = {}
         for change, path in changes:
@@ -110,7 +114,8 @@ def watch(venue_dir: Path, vout: Path, build: Callable[[], dict], on_report: Cal
           on_error: Callable[[G2GError, list[str]], None], stop: threading.Event) -> None:
     """Build once, then again after each batch of changes, until ``stop`` is set; after each
     build ``on_report(report, files)`` when it published, ``on_error(exc, files)`` when it
-    was refused (the published bundle stays)."""
+    was refused (the published bundle stays), unless a file was saved again meanwhile: then
+    the build may have read it half written, and the next one says."""
     build_folder_check(venue_dir, vout)
     saves = Saves(venue_dir, vout, stop)
     files = []
@@ -118,7 +123,8 @@ def watch(venue_dir: Path, vout: Path, build: Callable[[], dict], on_report: Cal
         try:
             report = build()
         except G2GError as exc:
-            on_error(exc, files)
+            if not saves.pending():
+                on_error(exc, files)
         else:
             on_report(report, files)
         files = saves.next()
