@@ -55,19 +55,22 @@ class Saves:
         ready = threading.Event()
 
         def run():
+            here, replaced = _identity(self.root), {(watchfiles.Change.modified, str(self.root))}
             while not stop.is_set():
-                here = _identity(self.root)
-                if here is None:                      # gone: wait for it to come back
+                if here is None:                      # gone: wait for it to come back, then build
                     ready.set()
                     time.sleep(0.2)
+                    if (here := _identity(self.root)) is not None:
+                        self._batches.put(replaced)
                     continue
                 for batch in watchfiles.watch(self.root, watch_filter=wanted, stop_event=stop, step=50,
                                               raise_interrupt=False, yield_on_timeout=True, rust_timeout=200):
                     ready.set()
                     if batch:
                         self._batches.put(batch)
-                    if _identity(self.root) != here:    # another folder at the path now (or none)
-                        self._batches.put({(watchfiles.Change.modified, str(self.root))})
+                    if (now := _identity(self.root)) != here:     # another folder at the path now, or none
+                        self._batches.put(replaced)
+                        here = now
                         break
             self._batches.put(None)
         threading.Thread(target=run, name="g2g-watch", daemon=True).start()
