@@ -429,5 +429,5 @@ def _level_digest_version(path: Path, cell_m: tuple[float, float], size: int, mt
 
 def build_grid(spec: VenueSpec, floor: FloorSpec) -> Grid:
     frame = _load(Path(spec.imdf), spec.cell_m)[3]
-    free = level_grid(spec.imdf, spec.cell_m, _level(spec, floor)["id"])
+    free = _level_cells(Path(spec.imdf), spec.cell_m, _level(spec, floor)["id"])[0].copy()   # as parsing made it
     return Grid(floor=floor.id, free=free, crop=(0, 0, frame.cols, frame.rows), cell_px=(1.0, 1.0))
