@@ -24,11 +24,12 @@ from jinja2.sandbox import SandboxedEnvironment
 
 from g2g_build import limits
 from g2g_build.kiosk import _encode, status
-from g2g_build.sources import hours, walking
+from g2g_build.sources import hours, naming, walking
 from g2g_build.text import phrasing, summary
 from g2g_build.errors import VenueError
 from g2g_build.disk.inputs import Inputs
 from g2g_build.schema import CATEGORIES, PROFILES, VenueSpec
+from g2g_build.routing import zones
 
 MAX_IMAGE_PX = 2000
 
@@ -62,7 +63,6 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> 
     evaluates them on its own clock; each item with hours names its table). A POI with a
     namesake on its floor has ``near``: the POI that tells it apart in the search list
     (``sources.naming.near``)."""
-    from g2g_build.sources import naming
     near = naming.near(spec.pois, spec.languages, spec.cell_m)
     table = hours.table(spec)
     timed = lambda group, i: {"hours": table[group][i]} if table and table[group][i] >= 0 else {}
@@ -104,7 +104,6 @@ def venue_json(spec: VenueSpec, grids: dict, profiles: list[str], ov, rides) -> 
 
 def _pois_in(spec: VenueSpec, zone, grids: dict) -> list[str]:
     """The POIs standing in a zone (a closed zone makes them unreachable, with its name)."""
-    from g2g_build.routing import zones
     inside = zones.mask(zone, grids[zone.floor].free.shape)
     return [p.id for p in spec.pois if p.floor == zone.floor and inside[p.cell]]
 

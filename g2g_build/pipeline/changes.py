@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 
 from g2g_build.disk import artefacts
-from g2g_build.text.phrasebook import TEXT_COLUMNS
+from g2g_build.text.phrasebook import Known, TEXT_COLUMNS
 
 
 class Previous:
@@ -110,7 +110,6 @@ def remember(path: Path, digest: tuple[str, str], signatures: list, parts: dict)
     """The template text a build just committed in ``path`` (as ``route_file.fill_phrasebook_h5``
     wrote it), so the next build of this process need not read it back (``watch``). A
     generation's file is never rewritten; its inode, size and mtime say it is the same."""
-    from g2g_build.text.phrasebook import Known
     _known.clear()
     _known[_identity(path)] = Known(digest[0], digest[1], list(signatures), parts, True)
 
@@ -126,7 +125,6 @@ def _templates(f, path: Path, by_id: bool):
 
 
 def _read_templates(f):
-    from g2g_build.text.phrasebook import Known
     if artefacts.LINE_PARTS not in f or artefacts.LINE_SIGNATURE not in f \
             or any(ds.ndim for ds in f[artefacts.LINE_PARTS].values()):        # a line a row: an older layout
         return None

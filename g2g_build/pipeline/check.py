@@ -24,7 +24,7 @@ from g2g_build import pipeline
 from g2g_build.pipeline import stages
 from g2g_build.kiosk import site
 from g2g_build.sources.images import MID_GREY, choose_ink_below, grey_cells, read_gray
-from g2g_build.sources import placement, venue
+from g2g_build.sources import convert, placement, venue
 from g2g_build.sources.checker import MAX_ERRORS
 from g2g_build.disk.inputs import read_text
 from g2g_build.errors import VenueError
@@ -233,7 +233,6 @@ def _source_lines(spec, floor):
     """A model source's outlines of a floor in cells (``sources.convert.outlines``), or None."""
     if floor.image is not None or spec.source_file is None:
         return None
-    from g2g_build.sources import convert
     return convert.outlines(spec, floor.id)
 
 

@@ -24,6 +24,7 @@ from g2g_build.text import phrasebook, summary, wording
 from g2g_build.errors import VenueError
 from g2g_build.schema import Step
 from g2g_build.kiosk.site import render, template_files
+from g2g_build.sources import venue as venue_mod
 
 
 def _template_pattern(text: str, step: Step, names: dict, floors: dict) -> str:
@@ -81,7 +82,6 @@ def _examples(r: export.Routes, sums: dict) -> None:
 def write(vout: Path, venue_dir: Path | None = None) -> dict:
     """``check/wording.html`` and ``check/wording.toml`` of a built venue; the current
     decisions are read from ``venue_dir``'s wording.toml (default ``venues/<name>``)."""
-    from g2g_build.sources import venue as venue_mod
     vout = Path(vout)
     venue_dir = Path(venue_dir) if venue_dir else Path("venues") / vout.name
     toml = venue_dir / "venue.toml"

@@ -17,12 +17,14 @@ from pathlib import Path
 import imagesize
 import numpy as np
 
-from g2g_build import pipeline
+from g2g_build import pipeline, sources
 from g2g_build.disk.files import atomic_write
 from g2g_build.disk.inputs import read_text
 from g2g_build.sources.images import build_grid, choose_ink_below, read_gray
 from g2g_build.errors import VenueError
 from g2g_build.schema import FloorSpec
+from g2g_build.text.phrasing import available_languages, language_of
+from g2g_build.sources import convert
 
 DEFAULT_CELL_PX = 8
 
@@ -157,7 +159,6 @@ def _write(toml: Path, text: str, copies) -> None:
 
 def _languages(given: list[str] | None) -> list[str]:
     """``--languages`` as the tool's language files (``ar-SA`` is ar), each known."""
-    from g2g_build.text.phrasing import available_languages, language_of
     out = []
     for tag in given or []:
         lang = language_of(tag)
@@ -169,7 +170,6 @@ def _languages(given: list[str] | None) -> list[str]:
 
 
 def _languages_line(langs: list[str], note: str = "") -> str:
-    from g2g_build.text.phrasing import available_languages
     return (f"languages = {json.dumps(langs, ensure_ascii=False)}        # any of {' '.join(available_languages())}"
             + note)
 
@@ -200,9 +200,6 @@ def _model_toml(name: str, source: str, path: Path, cell_size_m: float, options:
     """venue.toml's head and body for a model source: its title, the languages (``langs``,
     else English and the languages of its names the tool speaks), the source, its [import]
     options, and examples."""
-    from g2g_build import sources
-    from g2g_build.text.phrasing import language_of
-    from g2g_build.sources import convert
     allowed = sources.options_of(source)
     for key in options:
         if key not in allowed:

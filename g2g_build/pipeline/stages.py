@@ -27,14 +27,12 @@ from tqdm import tqdm
 
 from g2g_build import limits
 from g2g_build.pipeline import route_file
-from g2g_build.disk import artefacts
+from g2g_build.disk import artefacts, cache as cachemod
 from g2g_build.kiosk import site, status
-from g2g_build.routing import _overlay, overlay, pieces
+from g2g_build.routing import _overlay, overlay, pieces, zones as zonesmod
 from g2g_build.sources.images import build_grid, read_gray
-from g2g_build.sources import placement, walking
+from g2g_build.sources import convert, placement, walking
 from g2g_build.text import phrasebook, phrasing, summary
-from g2g_build.routing import zones as zonesmod
-from g2g_build.disk import cache as cachemod
 from g2g_build.schema import LINE_SOURCES, PORTAL_KINDS, PROFILES, Grid
 from g2g_build.text.wording import Decisions
 
@@ -155,7 +153,6 @@ def grids(b: Build) -> Grids:
             images[f.id] = read_gray(f.image, field, b.inputs.read(f.image, limits.MAX_FILE_BYTES, field))
             src = b.inputs.sha(f.image)
         else:
-            from g2g_build.sources import convert
             images[f.id] = None
             src = convert.level_key(spec, f)
         params = {k: v for k, v in asdict(f).items() if k not in ("image", "name")}
@@ -186,7 +183,6 @@ def grids(b: Build) -> Grids:
 def make_grid(spec, f, image):
     if image is not None:
         return build_grid(image, f)
-    from g2g_build.sources import convert
     return convert.build_grid(spec, f)
 
 

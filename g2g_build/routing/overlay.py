@@ -30,6 +30,7 @@ import numpy as np
 from g2g_build.routing import _overlay
 from g2g_build.schema import PORTAL_KINDS, PROFILES, VenueSpec
 from g2g_build.routing.search import step_costs
+from g2g_build.text.summary import key_of
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -260,7 +261,6 @@ class Rows:
 
     def key_of(self, ov: Overlay, j: int) -> tuple:
         """Route j's summary key (assembled on demand: only a new shape needs it)."""
-        from g2g_build.text.summary import key_of
         one = self.items[self.item_ptr[j]:self.item_ptr[j + 1]]
         steps = _overlay.assemble(ov.pieces, ov.ends, ov.hops, ov.portal_kind, ov.ordinal, one,
                                   np.array([0, len(one)], np.int64))[4]

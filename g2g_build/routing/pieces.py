@@ -22,6 +22,7 @@ from g2g_build.routing import _kernels, _pieces
 from g2g_build.text import phrasebook
 from g2g_build.schema import Grid, VenueSpec
 from g2g_build.routing.search import floor_grid
+from g2g_build.sources import naming
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -121,7 +122,6 @@ def last_build(fp: FloorPieces, old_free: np.ndarray, free: np.ndarray) -> LastB
 
 def landmarks(spec: VenueSpec, pois) -> list[bool]:
     """Per POI of one floor: may a step name it? (``sources.naming.landmark_flags``)"""
-    from g2g_build.sources import naming
     return naming.landmark_flags(pois, spec.languages)
 
 

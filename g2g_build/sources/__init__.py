@@ -31,6 +31,8 @@ import json
 from pathlib import Path
 
 from g2g_build.errors import VenueError
+from g2g_build.disk.inputs import Inputs, read_file
+from g2g_build import limits
 
 # venue.toml's source = "<format>", its file under the key of that name, and its reader
 FORMATS = {"imdf": "g2g_build.sources.imdf", "osm": "g2g_build.sources.osm", "mlit": "g2g_build.sources.mlit"}
@@ -65,7 +67,6 @@ def read_bytes(path: Path, limit: int, what: str = "") -> bytes:
     """A source file's bytes: the one function readers read a file with. Through the build's
     ``Inputs`` while ``read`` runs (each file read once, bounded, a regular file, its bytes
     the ones the bundle key covers), else ``inputs.read_file``."""
-    from g2g_build.disk.inputs import read_file
     if _reading:
         return _reading[-1].read(path, limit, what)
     return read_file(path, limit, what).data
@@ -75,8 +76,6 @@ def read(fmt: str, path: Path, options: dict, inputs=None):
     """The model of ``path`` (a file, or an archive folder), every file of it read through
     ``inputs`` (the build's; a fresh ``Inputs`` without one), parsed again only when the bytes
     of one changed (their sha256)."""
-    from g2g_build import limits
-    from g2g_build.disk.inputs import Inputs
     path, inputs = Path(path), inputs if inputs is not None else Inputs()
     limit = getattr(reader(fmt), "MAX_BYTES", limits.MAX_IMDF_FOLDER_FILE_BYTES if path.is_dir() else
                     limits.MAX_FILE_BYTES)

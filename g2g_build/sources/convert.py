@@ -25,12 +25,12 @@ import numpy as np
 import shapely
 import shapely.ops
 
-from g2g_build import limits
+from g2g_build import limits, sources
 from g2g_build.errors import VenueError
 from g2g_build.schema import FloorSpec, Grid, PoiSpec, PortalSpec
-from g2g_build.sources import cells as cellsmod
-from g2g_build.sources import OPTIONS, naming, raster
-from g2g_build.sources.model import IndoorModel
+from g2g_build.sources import cells as cellsmod, naming, OPTIONS, raster
+from g2g_build.sources.model import IndoorModel, Link, Stop
+from g2g_build.text.phrasing import language_of
 
 log = logging.getLogger(__name__)
 RULES = 1                                       # the rasteriser's rules (``raster``): their digest
@@ -223,7 +223,6 @@ def _floor(model, plan: Plan, several: bool, languages, cell_m) -> FloorSpec:
 def _by_language(names, languages) -> list[tuple[str, str]]:
     """A source's (tag, text) names as (venue language, text): an exact tag first, then by
     language (``phrasing.language_of``), simplified Chinese before traditional."""
-    from g2g_build.text.phrasing import language_of
     traditional = {"hant", "tw", "hk", "mo"}
     out = {}
     for tag, text in sorted(names, key=lambda kv: (language_of(kv[0]) != kv[0] if kv[0] else True,
@@ -280,7 +279,6 @@ def _pois(model: IndoorModel, ps, door_width_m, languages, reach: dict):
 def _names(poi, languages):
     """(name, names, grammar, aliases, real) from the source, or None for a place to name by
     its category. A ref alone ("3078") is named by its category and the ref in each language."""
-    from g2g_build.text.phrasing import language_of
     src = naming.names_of(dict(poi.names) if poi.names else poi.name, poi.category)
     if not src and poi.ref and naming.clean(poi.ref):
         ref = naming.clean(poi.ref)
@@ -310,7 +308,6 @@ def touching(model: IndoorModel, ps) -> tuple:
     """Links where two buildings' levels of one ordinal touch and the model has none between them: at each
     opening of either level within a cell of both outlines (a door from one building into the
     next), and where their corridors or open areas meet (a shared walkway)."""
-    from g2g_build.sources.model import Link, Stop
     joined = {frozenset((x.a.level, x.b.level)) for x in model.links}
     free = lambda lid: [s.geometry for s in model.spaces if s.level == lid and s.kind in ("corridor", "area")]
     out = []
@@ -413,7 +410,6 @@ _plans: dict = {}          # (model, cell) -> its plans by floor id: the last ve
 
 def model_of(spec):
     """The model a venue's floors come from: the one its build parsed (``sources.last_read``)."""
-    from g2g_build import sources
     return sources.last_read(spec.source, spec.source_file, dict(spec.import_options))
 
 

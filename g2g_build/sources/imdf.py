@@ -32,7 +32,7 @@ import shapely
 from shapely.geometry import Point, shape
 
 from g2g_build.errors import VenueError
-from g2g_build.sources import imdf_files, imdf_spec
+from g2g_build.sources import imdf_files, imdf_spec, naming
 from g2g_build.sources.model import Building, Connector, IndoorModel, Level, Opening, Poi, Space, Stop
 from g2g_build.sources.plane import Plane
 
@@ -160,7 +160,6 @@ def _spaces(units, level_ids, fixtures=()) -> dict:
 def _pois(by_type, spaces: dict, level_ids, notes) -> tuple[Poi, ...]:
     """A POI per room (named by its first occupant, else by itself), per occupant of a space
     that is no room, and per amenity but connectors (an elevator amenity is one too)."""
-    from g2g_build.sources import naming
     anchors = {f.id: f for f in by_type["anchor"]}
     occupants = {}
     for o in by_type["occupant"]:
@@ -199,7 +198,6 @@ def _amenity(f, spaces, level_ids, pois: list, of_unit: dict, notes) -> None:
     """An amenity's POI, or its name and kind on its room's POI (a restroom amenity in a
     restroom unit); none for stairs, escalators and ramps (they are connectors)."""
     from dataclasses import replace
-    from g2g_build.sources import naming
     cat = str(f.props.get("category") or "unspecified").lower()
     units = [u for u in (f.props.get("unit_ids") or []) if isinstance(u, str) and u in spaces]
     level = spaces[units[0]].level if units else f.props.get("level_id")

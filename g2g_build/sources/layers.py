@@ -28,6 +28,7 @@ from shapely.geometry.base import BaseGeometry
 
 from g2g_build import limits
 from g2g_build.errors import VenueError
+from g2g_build.sources import read_bytes
 
 SUFFIXES = (".geojson", ".json", ".shp")
 WGS84 = "EPSG:4326"
@@ -50,7 +51,6 @@ class Layer:
 def read_bounded(path: Path, limit: int) -> bytes:
     """The bytes of ``path``, refused (exit 2) past ``limit`` bytes: through the build's
     ``Inputs`` (``sources.read_bytes``), so the bytes parsed are those the bundle key covers."""
-    from g2g_build.sources import read_bytes
     return read_bytes(path, limit, "layer file")
 
 

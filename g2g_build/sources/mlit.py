@@ -40,8 +40,7 @@ from shapely.geometry.base import BaseGeometry
 
 from g2g_build import limits
 from g2g_build.errors import VenueError
-from g2g_build.sources import layers as gis
-from g2g_build.sources import mlit_network
+from g2g_build.sources import layers as gis, mlit_network, OPTIONS as COMMON
 from g2g_build.sources.model import Building, IndoorModel, Level, Opening, Poi, Space
 
 # venue.toml [import] options of this reader: (type, default, what it is)
@@ -157,7 +156,6 @@ def read(path: Path, options: dict | None = None) -> IndoorModel:
 
 
 def _options(folder: Path, options: dict) -> dict:
-    from g2g_build.sources import OPTIONS as COMMON
     extra = sorted(set(options) - set(OPTIONS) - set(COMMON))
     if extra:
         raise VenueError(f"{folder}: [import] {extra[0]!r} is not an MLIT option ({', '.join(OPTIONS)})")

@@ -24,6 +24,7 @@ import unicodedata
 from functools import lru_cache
 
 from g2g_build.schema import CATEGORIES, CATEGORY_ALIASES
+from g2g_build.text.phrasing import available_languages, load_phrases
 
 PLACEHOLDERS = {"unnamed", "untitled", "noname", "no name", "none", "null", "n/a", "na", "tbd", "unknown", "room",
                 "unit", "space"}
@@ -117,14 +118,12 @@ def detail_of(category: str) -> str:
 
 @lru_cache(maxsize=None)
 def _places(lang: str) -> dict:
-    from g2g_build.text.phrasing import load_phrases
     return {k: v for k, v in load_phrases(lang).get("places", {}).items() if not k.startswith("_")}
 
 
 @lru_cache(maxsize=1)
 def category_words() -> frozenset:
     """Every category word of every phrase file, as ``_bare`` compares them."""
-    from g2g_build.text.phrasing import available_languages
     return frozenset(_bare(w if isinstance(w, str) else w[0]) for lang in available_languages()
                      for w in _places(lang).values())
 

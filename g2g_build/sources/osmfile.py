@@ -25,6 +25,7 @@ from shapely.validation import explain_validity
 from g2g_build import limits
 from g2g_build.errors import VenueError
 from g2g_build.sources.plane import Plane
+from g2g_build.sources import read_bytes
 
 KIND_NAMES = {"n": "node", "w": "way", "r": "relation"}
 NEAR_DEG = 2e-5                      # about 2 m: what lies on a building's outline is in it
@@ -52,7 +53,6 @@ class Elements:
 def scan(path: Path) -> Elements:
     """Every element of the file, in one pass (node locations kept by osmium's index)."""
     import osmium
-    from g2g_build.sources import read_bytes
     path = Path(path)
     if not path.is_file():
         raise VenueError(f"{path}: file not found")

@@ -14,7 +14,7 @@ from hashlib import sha256
 
 import numpy as np
 
-from g2g_build.disk import artefacts
+from g2g_build.disk import artefacts, cache
 from g2g_build.text import phrasing
 from g2g_build.schema import STEP_COLUMNS, STEP_ENUMS, STEP_IDS, Step, step_from_row
 
@@ -190,7 +190,6 @@ def names_digest(languages, poi_names: dict, floor_names: dict, names: dict) -> 
 def template_digest(languages) -> str:
     """What the template text of every line depends on besides its ``signature``: the phrase
     files and the code that renders them."""
-    from g2g_build.disk import cache
     blob = [phrasing.digest(lang).encode() for lang in languages]     # the files as this build read them
     blob.append(cache.code_key(artefacts.TEMPLATES).encode())
     return sha256(b"\0".join(blob)).hexdigest()[:32]

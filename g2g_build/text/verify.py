@@ -13,6 +13,7 @@ from functools import lru_cache
 
 from g2g_build.text import languages
 from g2g_build.schema import Step
+from g2g_build.text.phrasing import digest, load_phrases
 
 _NUM = re.compile(r"\d+(?:[.,]\d+)?")
 _CAPITAL = re.compile(r"(?<![:.!?]\s)(?<!^)\b[A-Z][\w'-]*")
@@ -29,7 +30,6 @@ class Lexicon:
     its lines may use."""
 
     def __init__(self, lang: str):
-        from g2g_build.text.phrasing import load_phrases
         phrases = load_phrases(lang)
         v = phrases["verify"]
         self.by_character = v["tokens"] == "characters"
@@ -98,7 +98,6 @@ class Lexicon:
 
 def lexicon(lang: str) -> Lexicon:
     """``lang``'s Lexicon, made once per version of its files (by their sha256, ``phrasing.digest``)."""
-    from g2g_build.text.phrasing import digest
     return _lexicon(lang, digest(lang))
 
 
