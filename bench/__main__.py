@@ -1,4 +1,4 @@
-"""`python -m bench [router[:scenarios,pairs,query,compile]] [slm] [wording] [kiosk] [scale] [distributed] [live[:new]]
+"""`python -m bench [router[:scenarios,pairs,query,compile]] [slm] [wording] [kiosk] [scale] [languages] [distributed] [live[:new]]
 [venues] [--quick]`:
 run benchmarks, print the tables and save them to build/bench.md; the tables of each part run
 whole (no ``:subset``, no ``--quick``) replace that part's in docs/benchmarks.md."""
@@ -18,7 +18,7 @@ def write_docs(page: str, part: str, tables: list) -> str:
     block = re.compile(rf"(<!-- bench:{re.escape(part)} -->\n).*?(\n<!-- /bench:{re.escape(part)} -->)", re.S)
     if not block.search(page):
         raise SystemExit(f"{DOCS.relative_to(ROOT)}: no <!-- bench:{part} --> block to write the tables into")
-    body = "\n".join(t.strip("\n") for t in tables)
+    body = "\n\n".join(t.strip("\n") for t in tables)
     return block.sub(lambda m: m.group(1) + body + m.group(2), page, count=1)
 
 

@@ -230,7 +230,7 @@ def narita_kiosk(site, note=""):
         page.wait_for_selector(f"body[data-route-shown='{gate}>{platform}']", state="attached", timeout=60000)
         page.click(f"#tab-{next(p['floor'] for p in pois if p['id'] == platform)}")
         page.screenshot(path=str(ROOT / "docs" / "kiosk-narita.png"), full_page=True)
-    rows.append(["narita", f"taps from {gate}, once ready {note}".strip(), len(times), "", f"ready {ready:.0f} ms",
+    rows.append(["narita", f"taps from {gate}, once ready" + (f" ({note})" if note else ""), len(times), "", f"ready {ready:.0f} ms",
                  f"first {times[0]:.1f} ms, median {statistics.median(times[1:]):.1f} ms, max {max(times):.1f} ms"])
     return [table("Kiosk of Narita (MLIT, the whole airport, --render template): what one kiosk loads",
                   ["venue", "kiosk", "POIs / taps", "bytes loaded", "navigation to route shown", "taps"], rows)]

@@ -95,13 +95,13 @@ def check_all_scenarios():
 
 
 def compile_time():
-    code = ("import time, numpy as np; t=time.perf_counter(); from g2g_build import routing; "
+    code = ("import time, numpy as np; t=time.perf_counter(); from g2g_build.routing import search as routing; "
             "f=np.ones((8,8),bool); routing.pairwise_lengths(f,[(0,0),(7,7)]); routing.shortest_path(f,(0,0),(7,7)); "
             "print(time.perf_counter()-t)")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(ROOT / "build" / ".bench-numba-cache")}
     subprocess.run(["rm", "-rf", env["NUMBA_CACHE_DIR"]])
-    cold = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env).stdout)
-    warm = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env).stdout)
+    cold, warm = (float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                                       check=True).stdout) for _ in range(2))
     return cold, warm
 
 
