@@ -75,7 +75,7 @@ test: $(STAMP) $(AXE) browser
 # the unit and small-venue tests, within 2 minutes: leaves out those marked browser, model or
 # slow (pyproject.toml says what each needs) and says how many
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 -m "not browser and not model and not slow"
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile -m "not browser and not model and not slow"
 
 bench: $(STAMP) browser
 	$(BIN)/python -m bench

@@ -13,7 +13,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from bench.common import ROOT, SHARED, fmt_s, table, timed
 from g2g_build.routing import search as routing
-from tests import movingai
+from tests import movingai, reference
 
 MAPS = ["arena.map", "den312d.map", "Boston_0_256.map", "Paris_1_512.map", "den602d.map",
         "Boston_0_1024.map", "orz900d.map"]
@@ -65,12 +65,8 @@ def paper_astar(free, start, goal):
 
 
 def orio_grids():
-    from g2g_build.disk.inputs import read_text
-    from g2g_build.sources.images import build_grid, read_gray
-    from g2g_build.sources import venue
-    root = ROOT / "venues" / "orio"
-    spec = venue.parse_venue(read_text(root / "venue.toml"), root / "venue.toml", root)
-    return {f"orio {f.id}": build_grid(read_gray(f.image, "image"), f).free for f in spec.floors}
+    _, grids = reference.load(ROOT / "venues" / "orio")
+    return {f"orio {k}": g.free for k, g in grids.items()}
 
 
 def grids():

@@ -2,7 +2,7 @@
    tag, as file:// has no fetch) and checked as status.py checks it (validStatus); what is
    closed now, by it and by the hours (closedSet); the banner that says so; and the closures
    that leave no route, in words (causes, closedWords).
-   Uses from G2GPage: V, R (routes.js), state, portalById, zoneById, $, el; ui, isolate, zoneName,
+   Uses from G2GPage: V, R (routes.js), state, portalById, zoneById, $, el; ui, nm, isolate,
    portalName (i18n.js), load, prepare, zonesOf (load.js), hoursNow, opensWords (hours.js),
    reroute (app.js). */
 (function () {
@@ -106,10 +106,10 @@
       n++;
     }
     active.forEach(function (c) {
-      if (c.zone !== undefined) line(G.ui("is_closed", { name: G.isolate(G.zoneName(zoneById.get(c.zone))), until: until(c) }), c.reason);
+      if (c.zone !== undefined) line(G.ui("is_closed", { name: G.isolate(G.nm(zoneById.get(c.zone))), until: until(c) }), c.reason);
       else line(G.ui("out_of_service", { portal: G.portalName(portalById.get(c.portal)), until: until(c) }), c.reason);
     });
-    h.zones.forEach(function (k) { line(G.ui("is_closed", { name: G.isolate(G.zoneName(V.zones[k])), until: G.opensWords(V.zones[k]) })); });
+    h.zones.forEach(function (k) { line(G.ui("is_closed", { name: G.isolate(G.nm(V.zones[k])), until: G.opensWords(V.zones[k]) })); });
     h.portals.forEach(function (i) { line(G.ui("is_closed", { name: G.portalName(V.portals[i]), until: G.opensWords(V.portals[i]) })); });
     box.hidden = !n;
     if (n && route && avoided) {
@@ -151,7 +151,7 @@
   function closedWords(ids) {
     /* " while the lift by … is out of service" (" while … is closed" when a zone is among
        them), or "" for none. */
-    var names = ids.map(function (id) { return portalById.has(id) ? G.portalName(portalById.get(id)) : G.isolate(G.zoneName(zoneById.get(id.slice(5)))); });
+    var names = ids.map(function (id) { return portalById.has(id) ? G.portalName(portalById.get(id)) : G.isolate(G.nm(zoneById.get(id.slice(5)))); });
     var list = window.Intl && Intl.ListFormat ? new Intl.ListFormat(state.lang, { type: "conjunction" }).format(names)
       : names.join(G.ui("and"));                       // "A, B and C" as the language lists them
     var zoned = ids.some(function (id) { return !portalById.has(id); });

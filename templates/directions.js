@@ -2,7 +2,7 @@
    destination chosen, its distance and time, its summary (early when its hours close the
    destination now), its steps, the map, the closures banner and the controls that go with a
    route; or the plain words that there is none, and why.
-   Uses from G2GPage: V, R (routes.js), state, zonesAt, $, el; ui, nm, helpText, isolate, zoneName,
+   Uses from G2GPage: V, R (routes.js), state, zonesAt, $, el; ui, nm, helpText, isolate,
    routeNumbers, routeSummary, routeText (i18n.js), findRoute, zonesOf (load.js), hoursNow,
    opensAt (hours.js), closedSet, closuresKey, showClosures, zoneUntil, causes, closedWords
    (closures.js), sayNearest (nearest.js), drawPanels, showFloor (map.js), cancelQr, qrLater
@@ -86,7 +86,7 @@
       : (profile === "step_free" ? G.ui("gap") + G.ui("step_free_help") : "");
     var inZone = (zonesAt.get(dest.id) || []).filter(function (k) { return closed["zone:" + V.zones[k].id]; })[0];
     if (inZone !== undefined && (zonesAt.get(origin.id) || []).indexOf(inZone) < 0) {    // "Pier C is closed until 06:00"
-      warn.textContent = G.ui("dest_in_zone", { name: G.nm(dest), zone: G.isolate(G.zoneName(V.zones[inZone])),
+      warn.textContent = G.ui("dest_in_zone", { name: G.nm(dest), zone: G.isolate(G.nm(V.zones[inZone])),
                                                 until: G.zoneUntil(inZone) }) + G.ui("stop") + help;
       document.body.dataset.routeShown = origin.id + ">" + dest.id;
       return;

@@ -18,7 +18,7 @@
   }
 
   function spoken(m) {
-    /* Metres as the steps say them (_pieces.spoken). */
+    /* Metres as the steps say them (text/_kernels.py, spoken). */
     var u = m < 10 ? 1 : m < 50 ? 5 : m < 200 ? 10 : 50;
     return Math.max(1, u * Math.floor(m / u + 0.5));
   }
@@ -70,8 +70,6 @@
 
   function kindWords(lang) { return V.kind_words[lang] || V.kind_words[V.languages[0]]; }
 
-  function zoneName(z) { return (z.names && z.names[state.lang]) || z.name; }
-
   function isolate(text) { return "\u2068" + text + "\u2069"; }   // a name keeps its own order in any line
   function portalName(p) {
     /* "Lift (Ground Floor – First Floor)": its name in the language shown, else the language's
@@ -106,5 +104,5 @@
 
   Object.assign(G, { nm: nm, helpText: helpText, ui: ui, spoken: spoken, routeNumbers: routeNumbers,
                      routeSummary: routeSummary, lineOf: lineOf, routeText: routeText, kindWords: kindWords,
-                     zoneName: zoneName, isolate: isolate, portalName: portalName, relabel: relabel });
+                     isolate: isolate, portalName: portalName, relabel: relabel });
 })();

@@ -80,8 +80,9 @@
       return f ? load(f[0], f[1]).catch(function () {}).then(next) : Promise.resolve();
     };
     for (var k = 0; k < PRELOAD_AT_ONCE; k++) lanes.push(next());
-    Promise.all(lanes).then(function () { return prepare(G.closedSet()); }).then(function () {
-      searchFrom(i, state.profile, G.closedSet());
+    var closed = G.closedSet();          // once: the search uses the zones' files prepare loaded
+    Promise.all(lanes).then(function () { return prepare(closed); }).then(function () {
+      searchFrom(i, state.profile, closed);
       document.body.dataset.ready = "true";
     });
   }

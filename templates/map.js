@@ -2,7 +2,7 @@
    the plan, painted once, under the layers a route redraws), the closed zones hatched, the
    route's legs, its start, end and floor changes with their words, "You are here", and a
    kiosk's map turned so that up is the way its reader faces.
-   Uses from G2GPage: V, kiosk, state, byId, floorById, $, el; nm, ui, kindWords, zoneName,
+   Uses from G2GPage: V, kiosk, state, byId, floorById, $, el; nm, ui, kindWords,
    relabel (i18n.js), zonesOf (load.js), closedSet (closures.js), markScale, frameMap (frame.js).
    Gives frame.js planBoxes and overlays, filled by buildPanels. */
 (function () {
@@ -99,7 +99,7 @@
           points: zone.polygon.map(function (rc) { return [rc[1] * KX, rc[0] * KY].join(","); }).join(" "),
           "stroke-width": Math.max(f.cols * KX, f.rows * KY) / 300 }, true);
         var title = el("title", {}, true);
-        title.textContent = G.zoneName(zone);
+        title.textContent = G.nm(zone);
         shape.appendChild(title);
         g.appendChild(shape);
       });
@@ -113,10 +113,11 @@
       if (!legsByFloor.has(leg.floor)) legsByFloor.set(leg.floor, []);
       legsByFloor.get(leg.floor).push(leg.polyline);
     });
+    var onRoute = route ? floorsInOrder(route) : [];
     V.floors.forEach(function (f) {
       var g = overlays[f.id];
       g.textContent = "";
-      var order = route ? floorsInOrder(route).indexOf(f.id) : -1, tab = $("tab-" + f.id);
+      var order = onRoute.indexOf(f.id), tab = $("tab-" + f.id);
       tab.textContent = (order >= 0 ? (order + 1) + " · " : "") + tabLabel(f);
       tab.classList.toggle("on-route", order >= 0);
       tab.setAttribute("aria-label", tabName(f, order));

@@ -16,9 +16,9 @@
      qr.js          the QR code of the route's deep link
      app.js         the address, the modes, the idle reset, and the wiring that starts it all
    Each script is an IIFE that adds its functions to G2GPage. A script reads the data of this
-   one (aliased at load) and calls the others' functions as G.name(...) at run time, never
-   while it loads, so that only this file must come first of the page's own (after routes.js) and app.js (which starts the page)
-   last. */
+   one (aliased at load) and calls the others' functions as G.name(...) at run time, not
+   while it loads; so this file comes first of the page's own (after routes.js), and app.js,
+   which starts the page, last. */
 (function () {
   "use strict";
   var V = window.G2G_VENUE;

@@ -37,8 +37,8 @@ def pytest_collection_modifyitems(config, items):
                 item.add_marker(skip)
     weight = Counter()
     for item in items:
-        weight[item.fspath] += sum(item.get_closest_marker(m) is not None for m in ("slow", "model"))
-    items.sort(key=lambda item: -weight[item.fspath])
+        weight[item.path] += sum(item.get_closest_marker(m) is not None for m in ("slow", "model"))
+    items.sort(key=lambda item: -weight[item.path])
 
 
 def pytest_deselected(items):

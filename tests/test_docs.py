@@ -79,9 +79,10 @@ def test_every_bench_part_has_its_block_in_benchmarks_md():
 def test_make_bench_replaces_only_the_parts_it_ran():
     from bench.__main__ import write_docs
     page = (DOCS / "benchmarks.md").read_text()
-    new = write_docs(page, "router", ["### Router now\n\n| a |\n|---|\n| 1 |\n"])
+    new = write_docs(page, "router", ["### Router now\n\n| a |\n|---|\n| 1 |\n", "### Then\n\n| b |\n|---|\n| 2 |\n"])
     before, _, after = page.partition("<!-- bench:router -->")
     assert new.startswith(before) and "### Router now" in new and "Moving AI ground truth" not in new
+    assert "| 1 |\n\n### Then" in new                  # a table, a blank line, the next heading
     assert new.split("<!-- /bench:router -->")[1] == after.split("<!-- /bench:router -->")[1]
     with pytest.raises(SystemExit, match="no <!-- bench:nope --> block"):
         write_docs(page, "nope", ["x"])

@@ -296,7 +296,7 @@ def test_watch_follows_no_link_out_survives_link_loops_and_follows_a_swapped_ven
         proc.wait()
 
 
-def test_an_unreadable_subfolder_is_said_once_and_the_rest_is_watched(deadline, tmp_path):
+def test_an_unreadable_subfolder_is_said_once_and_the_rest_is_watched(deadline):
     """A subfolder the watch cannot read (root reads everything, so the watcher runs as
     nobody here while it starts): one line names it, and a save elsewhere is seen."""
     deadline(90)                                          # (a deaf watch would wait for ever)
@@ -461,11 +461,6 @@ def _status_file(doc) -> bytes:
 def _orio_portals(vout):
     return [p["id"] for p in json.loads((vout / "site/data/venue.js").read_text().split("=", 1)[1]
                                         .rstrip().rstrip(";"))["portals"]]
-
-
-def _orio_zones(vout):
-    return [z["id"] for z in json.loads((vout / "site/data/venue.js").read_text().split("=", 1)[1]
-                                        .rstrip().rstrip(";"))["zones"]]
 
 
 def _python_takes(data: bytes, portals, zones=("corridor",)) -> bool:

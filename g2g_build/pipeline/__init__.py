@@ -7,9 +7,14 @@ page (``review``) and ``copy`` to a kiosk (``deploy``). The top room below ``cli
 Rooms it may import: base, disk, text, sources, routing, kiosk, slm.
 
 Its entry points, as ``pipeline.build_venue``: ``build_venue``, ``venue_name`` and ``clean``
-(from ``run``).
+(from ``run``, loaded on first use: ``copy`` and ``status`` never load the build).
 """
 
-from g2g_build.pipeline.run import build_venue, clean, venue_name
-
 __all__ = ["build_venue", "clean", "venue_name"]
+
+
+def __getattr__(name):
+    if name in __all__:
+        from g2g_build.pipeline import run
+        return getattr(run, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -26,7 +26,8 @@ from g2g_build.kiosk import site
 from g2g_build.sources.images import MID_GREY, choose_ink_below, grey_cells, read_gray
 from g2g_build.sources import convert, placement, venue
 from g2g_build.sources.checker import MAX_ERRORS
-from g2g_build.disk.inputs import read_text
+from g2g_build import limits
+from g2g_build.disk.inputs import Inputs
 from g2g_build.errors import VenueError
 
 log = logging.getLogger(__name__)
@@ -58,8 +59,9 @@ def check(venue_dir: Path, out: Path = Path("build")) -> dict:
     venue_dir = Path(venue_dir)
     name = pipeline.venue_name(venue_dir)
     dst = Path(out) / name / "check"
+    inputs = Inputs()                                        # every file read once, as a build reads them
     try:
-        spec, placed, images, grids, caught, errors, walls = _read(venue_dir)
+        spec, placed, images, grids, caught, errors, walls = _read(venue_dir, inputs)
     except VenueError:
         shutil.rmtree(dst, ignore_errors=True)               # no picture of an earlier run left stale
         raise
@@ -85,7 +87,7 @@ def check(venue_dir: Path, out: Path = Path("build")) -> dict:
     warnings = _warnings(placed, caught.texts, stuck, grids, images)
     errors = [{"text": t, "floor": _floor_named(placed, t)} for t in errors]
     (tmp / "index.html").write_text(site.render(
-        site.template_files(venue_dir), "check.html.j2", title=spec.title, venue=name, floors=pngs, warnings=warnings,
+        site.template_files(venue_dir, inputs), "check.html.j2", title=spec.title, venue=name, floors=pngs, warnings=warnings,
         errors=errors, stuck=stuck, pois=len(placed.pois), main_pois=sum(counts[m] for m in mains),
         regions=len(counts)), "utf-8")
     _swap(tmp, dst)
@@ -148,7 +150,7 @@ def _mains(spec, poi_region: dict) -> tuple[set, dict]:
     return {max(c, key=lambda r: (c[r], -r)) for c in per.values()}, counts
 
 
-def _read(venue_dir: Path):
+def _read(venue_dir: Path, inputs: Inputs):
     """(the venue, its POIs placed where they could be, the floor images, the grids, the
     warnings they logged, the placement's errors, the POIs left on blocked cells)."""
     toml = venue_dir / "venue.toml"
@@ -156,10 +158,10 @@ def _read(venue_dir: Path):
     root = logging.getLogger("g2g_build")
     root.addHandler(caught)
     try:
-        spec = venue.parse_venue(read_text(toml), toml, venue_dir, min_pois=0)
-        site.check_own_templates(venue_dir)
-        images = {f.id: read_gray(f.image, f"floors '{f.id}'.image") for f in spec.floors
-                  if f.image is not None}
+        spec = venue.parse_venue(inputs.text(toml, limits.MAX_FILE_BYTES), toml, venue_dir, inputs, min_pois=0)
+        site.check_own_templates(venue_dir, inputs)
+        images = {f.id: read_gray(f.image, field, inputs.read(f.image, limits.MAX_FILE_BYTES, field))
+                  for f in spec.floors if f.image is not None for field in [f"floors '{f.id}'.image"]}
         grids = {f.id: stages.make_grid(spec, f, images.get(f.id)) for f in spec.floors}
         placed, errors, walls = placement.try_place(spec, grids, toml, images)
     finally:

@@ -29,7 +29,7 @@ from g2g_build import limits
 from g2g_build.pipeline import route_file
 from g2g_build.disk import artefacts, cache as cachemod
 from g2g_build.kiosk import site, status
-from g2g_build.routing import _overlay, overlay, pieces, zones as zonesmod
+from g2g_build.routing import overlay, pieces, zones as zonesmod
 from g2g_build.sources.images import build_grid, read_gray
 from g2g_build.sources import convert, placement, walking
 from g2g_build.text import phrasebook, phrasing, summary
@@ -323,7 +323,7 @@ def routes(b: Build, p: VenuePieces, o: OverlayLines) -> RoutesWritten:
     sbook = summary.SummaryBook(before.summary_keys if before else ())
     n = len(spec.pois)
     ids, portal_ids = [q.id for q in spec.pois], [q.id for q in spec.portals]
-    piece_hash = _overlay.piece_hashes(ov.pieces)
+    piece_hash = overlay.piece_hashes(ov)
     changed, lost, unreachable, takes, across = 0, {}, {}, {}, {}
     buildings = {f.id: f.building for f in spec.floors}
     building = np.array([sorted(set(buildings.values())).index(buildings[q.floor]) for q in spec.pois], np.int64)

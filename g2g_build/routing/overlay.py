@@ -230,6 +230,11 @@ def summary_codes(ov: Overlay, items: np.ndarray, item_ptr: np.ndarray) -> np.nd
     return _overlay.summary_codes(ov.pieces, ov.ends, ov.hops, ov.portal_kind, ov.ordinal, items, item_ptr)
 
 
+def piece_hashes(ov: Overlay) -> np.ndarray:
+    """(P,) uint64: each piece's hash of its floor, drawn points and step rows (``_overlay.piece_hashes``)."""
+    return _overlay.piece_hashes(ov.pieces)
+
+
 def rides(ov: Overlay, portals) -> np.ndarray:
     """(R, 3 + NCOL) int64: every ride a route can take on one portal, from its cell a to its
     cell b (a < b on a one-way portal), with the portal step ``_overlay.assemble`` makes of it:

@@ -12,7 +12,7 @@ import numpy as np
 from g2g_build.routing import overlay
 from g2g_build.schema import PORTAL_KINDS, STEP_COLUMNS, STEP_ENUMS, STEP_IDS
 from g2g_build.sources import walking
-from g2g_build.text import phrasebook, phrasing, summary, terse
+from g2g_build.text import phrasebook, summary, terse
 
 _COL = {c: i for i, c in enumerate(STEP_COLUMNS)}
 # a step's keys as json.dumps(sort_keys=True) orders them, around the distances and the span
@@ -34,7 +34,6 @@ class Writer:
         self._pieces: dict = {}                # piece -> (leg, terse, [(head, tail)], line ids)
         self._rows: dict = {}                  # a portal step row but for its span -> (head, tail, line id)
         self._hops: dict = {}                  # hop -> its terse command
-        self._portal = phrasing.load_phrases("en")["terse"]["portal"]      # as terse.terse_commands says a hop
         self._numbered: dict = {}              # (line ids, first number) -> their text
         self._runs: dict = {}                  # (direction, steps) -> its terse command
         self._summaries: dict = {}             # (summary id or key, language) -> its format string
@@ -145,8 +144,7 @@ class Writer:
             R, ov = self.r, self.r.overlay
             a, b = ov.ends.pe_end[ov.hops.src[hop]], ov.ends.pe_end[ov.hops.dst[hop]]
             kind = PORTAL_KINDS[ov.portal_kind[ov.hops.portal[hop]]]
-            self._hops[hop] = _STR(self._portal.format(portal=kind, from_floor=R.floor_names[ov.ends.floor[a]],
-                                                       to_floor=R.floor_names[ov.ends.floor[b]]))
+            self._hops[hop] = _STR(terse.terse_hop(kind, R.floor_names[ov.ends.floor[a]], R.floor_names[ov.ends.floor[b]]))
         return self._hops[hop]
 
     def _end(self, e: int) -> str:

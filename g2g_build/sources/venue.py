@@ -78,7 +78,7 @@ def parse_venue(text: str, path: Path, root: Path, inputs: Inputs | None = None,
     name = field(lambda: ck.get(doc, "name", "", str, required=True), "")
     cell, shape, oblong = field(lambda: _cell_size(ck, doc), (1.0, (1.0, 1.0), None))
     source = field(lambda: _source(ck, doc), "images")
-    langs = field(lambda: _languages(ck, ck.get(doc, "languages", "", list, ["en", "it"])), ("en",))
+    langs = field(lambda: _languages(ck, ck.get(doc, "languages", "", list, list(_DEFAULT["languages"]))), ("en",))
     speeds = {key: field(lambda: _positive(ck, doc, key, default), default) for key, default in NUMBERS}
     logo, accent = field(lambda: _theme(ck, doc, root), (None, ""))
     common = dict(name=name, root=root, cell_size_m=cell, cell_shape=shape, theme_logo=logo, theme_accent=accent,

@@ -56,15 +56,18 @@ def terse_commands(corners: np.ndarray, floor_names: list[str], hops: dict[int, 
     corners = np.asarray(corners, np.int64).reshape(-1, 3)
     at = sorted(i for i in hops if 0 <= i < len(corners) - 1)
     moved, run_ptr = runs(corners[:, 1:], [0, *(i + 1 for i in at), len(corners)])
-    t = phrasing.load_phrases(lang)["terse"]
     out = []
     for q, (a, b) in enumerate(zip(run_ptr[:-1].tolist(), run_ptr[1:].tolist())):
         out += [terse_move(d, n, lang) for d, n in moved[a:b].tolist()]
         if q < len(at):
             i = at[q]
-            out.append(t["portal"].format(portal=hops[i], from_floor=floor_names[int(corners[i, 0])],
-                                          to_floor=floor_names[int(corners[i + 1, 0])]))
+            out.append(terse_hop(hops[i], floor_names[int(corners[i, 0])], floor_names[int(corners[i + 1, 0])], lang))
     return out
+
+
+def terse_hop(kind: str, from_floor: str, to_floor: str, lang: str = "en") -> str:
+    """One floor change: "Take the escalator from Floor 0 to Floor 1"."""
+    return phrasing.load_phrases(lang)["terse"]["portal"].format(portal=kind, from_floor=from_floor, to_floor=to_floor)
 
 
 def terse_move(d: int, n: int, lang: str = "en") -> str:
